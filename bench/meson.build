@@ -1,0 +1,5 @@
+foreach d : ['linemod', 'lmo', 'pipeline']
+  if import('fs').exists(d / 'meson.build')
+    subdir(d)
+  endif
+endforeach

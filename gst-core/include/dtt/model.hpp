@@ -1,0 +1,40 @@
+// The model: objects, their templates and the parameters they were learnt with.
+#pragma once
+
+#include "dtt/params.hpp"
+#include "dtt/types.hpp"
+
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dtt {
+
+struct Model {
+  Params params;
+  std::vector<ObjectInfo> objects;
+  std::vector<Template> templates;
+
+  // Index of the object called `name`, or -1.
+  int findObject(const std::string& name) const;
+  // Index of the object called `name`, created when missing.
+  int addObject(const std::string& name, const std::string& source = "");
+  // Appends a template, fixing its id; returns the id.
+  int addTemplate(Template t);
+  int templateCount(int object_id) const;
+};
+
+// Thrown by loadModel/saveModel; what() names the file and says what is wrong.
+class ModelError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// Model file format version written by this build.
+constexpr uint32_t kModelVersion = 1;
+
+// Writes atomically (temporary file in the same folder, fsync, rename).
+void saveModel(const Model& model, const std::string& path);
+Model loadModel(const std::string& path);
+
+}  // namespace dtt

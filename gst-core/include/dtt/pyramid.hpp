@@ -1,0 +1,53 @@
+// Per-frame preprocessing: the orientation pyramid, response maps and linearized memories.
+#pragma once
+
+#include "dtt/params.hpp"
+#include "dtt/types.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <memory>
+
+namespace dtt {
+
+// Everything one pyramid level of one frame provides to the matcher.
+struct LevelMaps {
+  int T = 1;
+  cv::Size size;                          // image size at this level
+  cv::Mat quantized;                      // CV_8U orientation bitmask
+  std::array<cv::Mat, kNumOrientations> response;  // CV_8U, one per orientation, `size`
+  // Linearized memories (only on the coarsest level): per orientation a CV_8U matrix with T*T
+  // rows (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra row is zero padding.
+  std::array<cv::Mat, kNumOrientations> linear;
+  int grid_w = 0;                         // ceil(width / T)
+  int grid_h = 0;                         // ceil(height / T)
+
+  const uint8_t* linearRow(int label, int dx, int dy) const {
+    return linear[label].ptr<uint8_t>(dy * T + dx);
+  }
+};
+
+// The preprocessed frame. Immutable once built, so it can be shared between matchers.
+struct FeaturePyramid {
+  Params params;                  // parameters it was built with
+  std::vector<LevelMaps> levels;  // level 0 is full resolution
+  cv::Size size() const { return levels.empty() ? cv::Size() : levels[0].size; }
+};
+
+struct PyramidTimings {
+  double gradients_ms = 0;  // blur, Sobel, quantization, vote
+  double response_ms = 0;   // spreading, response maps, linearization
+};
+
+// Builds the pyramid from an 8-bit GRAY or BGR image of any size (at least 1x1).
+// Throws std::invalid_argument on an empty image or unsupported type.
+std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
+                                                   PyramidTimings* timings = nullptr);
+
+// Response maps of one level from its quantized bitmask (exposed for tests and training).
+void computeResponseMaps(const cv::Mat& spread, std::array<cv::Mat, kNumOrientations>& response);
+// Linearizes response maps for spreading size T (see LevelMaps::linear).
+void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, LevelMaps& level);
+
+}  // namespace dtt

@@ -1,0 +1,29 @@
+// Run-time selection of the SIMD kernels (scalar reference, SSE, AVX2).
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace dtt::simd {
+
+enum class Level { Scalar = 0, SSE = 1, AVX2 = 2 };
+
+struct Kernels {
+  // dst[i] += src[i] for i < n (uint8 widened to uint16, saturating).
+  void (*accumulate)(uint16_t* dst, const uint8_t* src, size_t n);
+  // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
+  void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
+};
+
+Level detected();                 // best level this CPU supports
+Level active();                   // level currently used by the engine
+void setActive(Level level);      // clamped to detected(); for tests and benchmarks
+const Kernels& kernels(Level level);
+inline const Kernels& kernels() { return kernels(active()); }
+const char* name(Level level);
+
+// Response of orientation `label` to a spread bitmask (reference definition, used by all paths):
+// 4 when the bit of `label` is set, 1 when a neighbouring orientation (circular) is set, else 0.
+uint8_t responseOf(int label, uint8_t mask);
+
+}  // namespace dtt::simd

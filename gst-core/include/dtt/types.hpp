@@ -1,0 +1,72 @@
+// Core value types shared by every engine module.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace dtt {
+
+constexpr int kNumOrientations = 8;   // quantized gradient orientations over 0-180 deg
+constexpr int kMaxResponse = 4;       // response of an exact orientation match
+constexpr int kMaxLevels = 4;         // pyramid levels supported
+
+// Which sensor channel a feature set comes from. Only gradients exist today; depth normals
+// (LINEMOD) slot in as another modality without changing the template layout.
+enum class Modality : uint8_t { Gradient = 0, DepthNormal = 1 };
+
+// One template feature: a position relative to the template origin at its pyramid level and a
+// quantized orientation label (0..7).
+struct Feature {
+  int16_t x = 0;
+  int16_t y = 0;
+  uint8_t label = 0;
+};
+
+// A rigid 6D pose of the object in the camera frame (OpenCV convention: x right, y down, z forward).
+struct Pose {
+  bool valid = false;
+  cv::Matx33d R = cv::Matx33d::eye();
+  cv::Vec3d t = cv::Vec3d(0, 0, 0);  // millimetres
+};
+
+// The features of a template at one pyramid level. Level 0 is full resolution.
+struct TemplateLevel {
+  Modality modality = Modality::Gradient;
+  int width = 0;   // extent of the features at this level, in that level's pixels
+  int height = 0;
+  std::vector<Feature> features;
+};
+
+// A template: one view of one object. The origin of level l is the level-0 origin divided by 2^l;
+// `box` is the object's box relative to the level-0 origin.
+struct Template {
+  int id = -1;          // index in Model::templates
+  int object_id = -1;   // index in Model::objects
+  int view_id = 0;      // which training view (image or rendered viewpoint)
+  float rotation = 0;   // in-plane rotation, degrees
+  float scale = 1;      // scale relative to the training view
+  cv::Rect box;         // object bounding box at level 0, relative to the template origin
+  Pose pose;            // optional 6D pose of the view
+  std::vector<TemplateLevel> levels;
+};
+
+struct ObjectInfo {
+  std::string name;
+  std::string source;  // where it was learnt from (image or mesh path), informational
+};
+
+// A detection: template `template_id` placed with its level-0 origin at (x, y).
+struct Match {
+  int x = 0;
+  int y = 0;
+  float score = 0;      // percent, 0..100
+  int template_id = -1;
+  int object_id = -1;
+  cv::Rect box;         // object box in image coordinates
+};
+
+}  // namespace dtt

@@ -1,0 +1,45 @@
+#include "dtt/model.hpp"
+
+#include <sstream>
+
+namespace dtt {
+
+std::string Params::validate() const {
+  std::ostringstream e;
+  if (T.empty() || T.size() > static_cast<size_t>(kMaxLevels))
+    e << "pyramid levels must be 1.." << kMaxLevels << " (got " << T.size() << ")";
+  for (int t : T)
+    if (t < 1 || t > 16) { e << "spreading T must be 1..16 (got " << t << ")"; break; }
+  if (!(weak_threshold >= 0)) e << "weak threshold must be >= 0";
+  if (!(strong_threshold >= 0)) e << "strong threshold must be >= 0";
+  if (vote_min < 1 || vote_min > 9) e << "vote count must be 1..9 (got " << vote_min << ")";
+  if (blur_ksize < 0 || blur_ksize > 31) e << "blur kernel must be 0..31 (got " << blur_ksize << ")";
+  return e.str();
+}
+
+int Model::findObject(const std::string& name) const {
+  for (size_t i = 0; i < objects.size(); ++i)
+    if (objects[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+int Model::addObject(const std::string& name, const std::string& source) {
+  int id = findObject(name);
+  if (id >= 0) return id;
+  objects.push_back({name, source});
+  return static_cast<int>(objects.size()) - 1;
+}
+
+int Model::addTemplate(Template t) {
+  t.id = static_cast<int>(templates.size());
+  templates.push_back(std::move(t));
+  return templates.back().id;
+}
+
+int Model::templateCount(int object_id) const {
+  int n = 0;
+  for (const Template& t : templates) n += t.object_id == object_id;
+  return n;
+}
+
+}  // namespace dtt

@@ -1,0 +1,334 @@
+// Model file: a fixed header (magic, version, payload size, CRC-32) followed by tagged chunks.
+// Readers skip chunks they do not know, so later versions can add chunks (SVM weights,
+// clusters, cascades) without breaking older files.
+#include "dtt/model.hpp"
+
+#include <zlib.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <fcntl.h>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <unistd.h>
+
+namespace dtt {
+namespace {
+
+constexpr char kMagic[8] = {'D', 'T', 'T', 'M', 'O', 'D', 'E', 'L'};
+constexpr uint32_t kHeaderSize = 32;
+
+constexpr uint32_t fourcc(const char (&s)[5]) {
+  return uint32_t(uint8_t(s[0])) | uint32_t(uint8_t(s[1])) << 8 | uint32_t(uint8_t(s[2])) << 16 |
+         uint32_t(uint8_t(s[3])) << 24;
+}
+constexpr uint32_t kParams = fourcc("PARM");
+constexpr uint32_t kObjects = fourcc("OBJS");
+constexpr uint32_t kTemplates = fourcc("TMPL");
+
+class Writer {
+ public:
+  template <typename T>
+  void put(T v) {
+    const size_t n = buf_.size();
+    buf_.resize(n + sizeof(T));
+    std::memcpy(&buf_[n], &v, sizeof(T));  // little-endian hosts only (x86-64, arm64)
+  }
+  void str(const std::string& s) {
+    put<uint32_t>(static_cast<uint32_t>(s.size()));
+    buf_.insert(buf_.end(), s.begin(), s.end());
+  }
+  size_t beginChunk(uint32_t tag, uint32_t version) {
+    put(tag);
+    put(version);
+    put<uint64_t>(0);
+    return buf_.size();
+  }
+  void endChunk(size_t start) {
+    const uint64_t size = buf_.size() - start;
+    std::memcpy(&buf_[start - sizeof(uint64_t)], &size, sizeof(size));
+  }
+  std::vector<char>& bytes() { return buf_; }
+
+ private:
+  std::vector<char> buf_;
+};
+
+class Reader {
+ public:
+  Reader(const char* p, size_t n, const std::string& file, const char* what)
+      : p_(p), n_(n), file_(file), what_(what) {}
+  template <typename T>
+  T get() {
+    need(sizeof(T));
+    T v;
+    std::memcpy(&v, p_ + off_, sizeof(T));
+    off_ += sizeof(T);
+    return v;
+  }
+  std::string str() {
+    const uint32_t len = get<uint32_t>();
+    need(len);
+    std::string s(p_ + off_, len);
+    off_ += len;
+    return s;
+  }
+  void need(size_t k) const {
+    if (k > n_ - off_) fail("ends early");
+  }
+  size_t left() const { return n_ - off_; }
+  void skip(size_t k) {
+    need(k);
+    off_ += k;
+  }
+  [[noreturn]] void fail(const std::string& why) const {
+    throw ModelError(file_ + ": corrupt " + what_ + " section: " + why);
+  }
+
+ private:
+  const char* p_;
+  size_t n_, off_ = 0;
+  const std::string& file_;
+  const char* what_;
+};
+
+std::vector<char> serialize(const Model& m) {
+  Writer w;
+  size_t c = w.beginChunk(kParams, 1);
+  w.put<float>(m.params.weak_threshold);
+  w.put<float>(m.params.strong_threshold);
+  w.put<int32_t>(m.params.vote_min);
+  w.put<int32_t>(m.params.blur_ksize);
+  w.put<uint32_t>(static_cast<uint32_t>(m.params.T.size()));
+  for (int t : m.params.T) w.put<int32_t>(t);
+  w.endChunk(c);
+
+  c = w.beginChunk(kObjects, 1);
+  w.put<uint32_t>(static_cast<uint32_t>(m.objects.size()));
+  for (const ObjectInfo& o : m.objects) {
+    w.str(o.name);
+    w.str(o.source);
+  }
+  w.endChunk(c);
+
+  c = w.beginChunk(kTemplates, 1);
+  w.put<uint32_t>(static_cast<uint32_t>(m.templates.size()));
+  for (const Template& t : m.templates) {
+    w.put<int32_t>(t.object_id);
+    w.put<int32_t>(t.view_id);
+    w.put<float>(t.rotation);
+    w.put<float>(t.scale);
+    w.put<int32_t>(t.box.x);
+    w.put<int32_t>(t.box.y);
+    w.put<int32_t>(t.box.width);
+    w.put<int32_t>(t.box.height);
+    w.put<uint8_t>(t.pose.valid ? 1 : 0);
+    for (int i = 0; i < 9; ++i) w.put<double>(t.pose.R.val[i]);
+    for (int i = 0; i < 3; ++i) w.put<double>(t.pose.t[i]);
+    w.put<uint32_t>(static_cast<uint32_t>(t.levels.size()));
+    for (const TemplateLevel& l : t.levels) {
+      w.put<uint8_t>(static_cast<uint8_t>(l.modality));
+      w.put<int32_t>(l.width);
+      w.put<int32_t>(l.height);
+      w.put<uint32_t>(static_cast<uint32_t>(l.features.size()));
+      for (const Feature& f : l.features) {
+        w.put<int16_t>(f.x);
+        w.put<int16_t>(f.y);
+        w.put<uint8_t>(f.label);
+      }
+    }
+  }
+  w.endChunk(c);
+  return std::move(w.bytes());
+}
+
+void parseParams(Reader& r, Params& p) {
+  p.weak_threshold = r.get<float>();
+  p.strong_threshold = r.get<float>();
+  p.vote_min = r.get<int32_t>();
+  p.blur_ksize = r.get<int32_t>();
+  const uint32_t n = r.get<uint32_t>();
+  if (n < 1 || n > static_cast<uint32_t>(kMaxLevels)) r.fail("bad pyramid level count " + std::to_string(n));
+  p.T.resize(n);
+  for (uint32_t i = 0; i < n; ++i) p.T[i] = r.get<int32_t>();
+  const std::string err = p.validate();
+  if (!err.empty()) r.fail(err);
+}
+
+void parseObjects(Reader& r, std::vector<ObjectInfo>& objects) {
+  const uint32_t n = r.get<uint32_t>();
+  if (n > r.left() / 8) r.fail("object count " + std::to_string(n) + " exceeds the data");
+  objects.resize(n);
+  for (ObjectInfo& o : objects) {
+    o.name = r.str();
+    o.source = r.str();
+  }
+}
+
+void parseTemplates(Reader& r, Model& m) {
+  const uint32_t n = r.get<uint32_t>();
+  constexpr size_t kMinTemplateBytes = 4 * 8 + 1 + 12 * 8 + 4;
+  if (n > r.left() / kMinTemplateBytes) r.fail("template count " + std::to_string(n) + " exceeds the data");
+  m.templates.resize(n);
+  for (uint32_t i = 0; i < n; ++i) {
+    Template& t = m.templates[i];
+    t.id = static_cast<int>(i);
+    t.object_id = r.get<int32_t>();
+    if (t.object_id < 0 || t.object_id >= static_cast<int>(m.objects.size()))
+      r.fail("template " + std::to_string(i) + " names object " + std::to_string(t.object_id) +
+             " of " + std::to_string(m.objects.size()));
+    t.view_id = r.get<int32_t>();
+    t.rotation = r.get<float>();
+    t.scale = r.get<float>();
+    t.box.x = r.get<int32_t>();
+    t.box.y = r.get<int32_t>();
+    t.box.width = r.get<int32_t>();
+    t.box.height = r.get<int32_t>();
+    t.pose.valid = r.get<uint8_t>() != 0;
+    for (int k = 0; k < 9; ++k) t.pose.R.val[k] = r.get<double>();
+    for (int k = 0; k < 3; ++k) t.pose.t[k] = r.get<double>();
+    const uint32_t nl = r.get<uint32_t>();
+    if (nl != m.params.T.size())
+      r.fail("template " + std::to_string(i) + " has " + std::to_string(nl) + " levels, the model " +
+             std::to_string(m.params.T.size()));
+    t.levels.resize(nl);
+    for (TemplateLevel& l : t.levels) {
+      const uint8_t mod = r.get<uint8_t>();
+      if (mod > static_cast<uint8_t>(Modality::DepthNormal)) r.fail("unknown modality " + std::to_string(mod));
+      l.modality = static_cast<Modality>(mod);
+      l.width = r.get<int32_t>();
+      l.height = r.get<int32_t>();
+      const uint32_t nf = r.get<uint32_t>();
+      if (nf > r.left() / 5) r.fail("feature count " + std::to_string(nf) + " exceeds the data");
+      if (l.width < 1 || l.height < 1 || l.width > 32767 || l.height > 32767)
+        r.fail("template " + std::to_string(i) + " has a bad size");
+      l.features.resize(nf);
+      for (Feature& f : l.features) {
+        f.x = r.get<int16_t>();
+        f.y = r.get<int16_t>();
+        f.label = r.get<uint8_t>();
+        if (f.label >= kNumOrientations || f.x < 0 || f.y < 0 || f.x >= l.width || f.y >= l.height)
+          r.fail("template " + std::to_string(i) + " has a feature out of range");
+      }
+    }
+  }
+}
+
+std::string errnoText() { return std::strerror(errno); }
+
+}  // namespace
+
+void saveModel(const Model& model, const std::string& path) {
+  std::vector<char> payload = serialize(model);
+  const uint32_t crc = static_cast<uint32_t>(
+      crc32(0L, reinterpret_cast<const Bytef*>(payload.data()), static_cast<uInt>(payload.size())));
+  Writer header;
+  for (char ch : kMagic) header.put<char>(ch);
+  header.put<uint32_t>(kModelVersion);
+  header.put<uint32_t>(kHeaderSize);
+  header.put<uint64_t>(payload.size());
+  header.put<uint32_t>(crc);
+  header.put<uint32_t>(0);
+
+  std::mt19937_64 rng(std::random_device{}());
+  const std::string tmp = path + ".tmp." + std::to_string(getpid()) + "." + std::to_string(rng() % 1000000);
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
+  if (fd < 0) throw ModelError(path + ": cannot create " + tmp + ": " + errnoText());
+  auto writeAll = [&](const std::vector<char>& b) {
+    size_t off = 0;
+    while (off < b.size()) {
+      const ssize_t k = ::write(fd, b.data() + off, b.size() - off);
+      if (k < 0 && errno == EINTR) continue;
+      if (k <= 0) return false;
+      off += static_cast<size_t>(k);
+    }
+    return true;
+  };
+  const bool ok = writeAll(header.bytes()) && writeAll(payload) && ::fsync(fd) == 0;
+  const std::string err = ok ? "" : errnoText();
+  if (::close(fd) != 0 || !ok) {
+    ::unlink(tmp.c_str());
+    throw ModelError(path + ": write failed: " + (err.empty() ? errnoText() : err));
+  }
+  if (::rename(tmp.c_str(), path.c_str()) != 0) {
+    const std::string e = errnoText();
+    ::unlink(tmp.c_str());
+    throw ModelError(path + ": cannot rename the temporary file into place: " + e);
+  }
+  // Make the rename durable too.
+  const size_t slash = path.find_last_of('/');
+  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
+  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd >= 0) {
+    ::fsync(dfd);
+    ::close(dfd);
+  }
+}
+
+Model loadModel(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ModelError(path + ": cannot open: " + errnoText());
+  std::vector<char> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw ModelError(path + ": read failed");
+  if (data.size() < kHeaderSize) {
+    if (data.size() >= 8 && std::memcmp(data.data(), kMagic, 8) != 0)
+      throw ModelError(path + ": not a gst-dtt model (bad magic)");
+    throw ModelError(path + ": truncated: " + std::to_string(data.size()) + " bytes, the header alone is " +
+                     std::to_string(kHeaderSize));
+  }
+  if (std::memcmp(data.data(), kMagic, 8) != 0) throw ModelError(path + ": not a gst-dtt model (bad magic)");
+  Reader h(data.data() + 8, kHeaderSize - 8, path, "header");
+  const uint32_t version = h.get<uint32_t>();
+  const uint32_t header_size = h.get<uint32_t>();
+  const uint64_t payload_size = h.get<uint64_t>();
+  const uint32_t crc = h.get<uint32_t>();
+  if (version == 0 || version > kModelVersion)
+    throw ModelError(path + ": model format version " + std::to_string(version) +
+                     " is not supported (this build reads up to " + std::to_string(kModelVersion) + ")");
+  if (header_size != kHeaderSize) throw ModelError(path + ": corrupt header (bad header size)");
+  if (payload_size != data.size() - kHeaderSize) {
+    if (payload_size > data.size() - kHeaderSize)
+      throw ModelError(path + ": truncated: expected " + std::to_string(payload_size + kHeaderSize) +
+                       " bytes, found " + std::to_string(data.size()));
+    throw ModelError(path + ": corrupt: " + std::to_string(data.size() - kHeaderSize - payload_size) +
+                     " unexpected bytes after the payload");
+  }
+  const char* payload = data.data() + kHeaderSize;
+  const uint32_t actual = static_cast<uint32_t>(
+      crc32(0L, reinterpret_cast<const Bytef*>(payload), static_cast<uInt>(payload_size)));
+  if (actual != crc) throw ModelError(path + ": corrupt: checksum mismatch (the file was damaged)");
+
+  Model m;
+  bool have_params = false, have_objects = false, have_templates = false;
+  Reader chunks(payload, payload_size, path, "chunk table");
+  while (chunks.left() > 0) {
+    const uint32_t tag = chunks.get<uint32_t>();
+    chunks.get<uint32_t>();  // chunk version: every chunk here is at version 1
+    const uint64_t size = chunks.get<uint64_t>();
+    if (size > chunks.left()) chunks.fail("chunk larger than the file");
+    const char* body = payload + (payload_size - chunks.left());
+    if (tag == kParams) {
+      Reader r(body, size, path, "parameters");
+      parseParams(r, m.params);
+      have_params = true;
+    } else if (tag == kObjects) {
+      Reader r(body, size, path, "objects");
+      parseObjects(r, m.objects);
+      have_objects = true;
+    } else if (tag == kTemplates) {
+      if (!have_params || !have_objects) chunks.fail("templates come before parameters or objects");
+      Reader r(body, size, path, "templates");
+      parseTemplates(r, m);
+      have_templates = true;
+    }
+    // Unknown chunks are skipped: they belong to newer writers.
+    chunks.skip(size);
+  }
+  if (!have_params || !have_objects || !have_templates)
+    throw ModelError(path + ": corrupt: a required section is missing");
+  return m;
+}
+
+}  // namespace dtt

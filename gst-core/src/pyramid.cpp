@@ -1,0 +1,91 @@
+#include "dtt/pyramid.hpp"
+
+#include "dtt/gradient.hpp"
+#include "dtt/simd.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <chrono>
+#include <stdexcept>
+
+namespace dtt {
+namespace {
+
+double msSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+void computeResponseMaps(const cv::Mat& spread_map, std::array<cv::Mat, kNumOrientations>& response) {
+  CV_Assert(spread_map.type() == CV_8U);
+  cv::Mat src = spread_map.isContinuous() ? spread_map : spread_map.clone();
+  uint8_t* out[kNumOrientations];
+  for (int o = 0; o < kNumOrientations; ++o) {
+    response[o].create(src.size(), CV_8U);
+    out[o] = response[o].ptr<uint8_t>();
+  }
+  simd::kernels().responses(src.ptr<uint8_t>(), src.total(), out);
+}
+
+void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, LevelMaps& level) {
+  const int w = response[0].cols, h = response[0].rows;
+  level.grid_w = (w + T - 1) / T;
+  level.grid_h = (h + T - 1) / T;
+  const int stride = level.grid_w * (level.grid_h + 1);  // one zero row past the end
+  for (int o = 0; o < kNumOrientations; ++o) {
+    cv::Mat& lin = level.linear[o];
+    lin.create(T * T, stride, CV_8U);
+    lin.setTo(0);
+    for (int dy = 0; dy < T; ++dy)
+      for (int dx = 0; dx < T; ++dx) {
+        uint8_t* dst = lin.ptr<uint8_t>(dy * T + dx);
+        for (int gy = 0; gy < level.grid_h; ++gy) {
+          const int y = gy * T + dy;
+          if (y >= h) break;
+          const uint8_t* src = response[o].ptr<uint8_t>(y);
+          uint8_t* row = dst + gy * level.grid_w;
+          for (int gx = 0, x = dx; x < w; ++gx, x += T) row[gx] = src[x];
+        }
+      }
+  }
+}
+
+std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
+                                                   PyramidTimings* timings) {
+  const std::string err = params.validate();
+  if (!err.empty()) throw std::invalid_argument(err);
+  if (image.empty() || image.cols < 1 || image.rows < 1) throw std::invalid_argument("empty image");
+  if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
+    throw std::invalid_argument("image must be 8-bit GRAY or BGR");
+
+  auto pyr = std::make_shared<FeaturePyramid>();
+  pyr->params = params;
+  pyr->levels.resize(params.levels());
+  PyramidTimings t;
+  cv::Mat img = image;
+  for (int l = 0; l < params.levels(); ++l) {
+    if (l > 0) {
+      cv::Mat down;
+      cv::pyrDown(img, down);
+      img = down;
+    }
+    LevelMaps& lev = pyr->levels[l];
+    lev.T = params.T[l];
+    lev.size = img.size();
+    auto t0 = std::chrono::steady_clock::now();
+    quantizedOrientations(img, params.blur_ksize, params.weak_threshold, params.vote_min,
+                          lev.quantized);
+    t.gradients_ms += msSince(t0);
+    t0 = std::chrono::steady_clock::now();
+    cv::Mat spread_map;
+    spread(lev.quantized, lev.T, spread_map);
+    computeResponseMaps(spread_map, lev.response);
+    if (l == params.levels() - 1) linearize(lev.response, lev.T, lev);
+    t.response_ms += msSince(t0);
+  }
+  if (timings) *timings = t;
+  return pyr;
+}
+
+}  // namespace dtt

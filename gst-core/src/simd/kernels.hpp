@@ -1,0 +1,24 @@
+// Internal: per-ISA kernel entry points, each compiled in its own translation unit.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace dtt::simd::detail {
+
+void accumulateScalar(uint16_t* dst, const uint8_t* src, size_t n);
+void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]);
+void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);
+void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]);
+void accumulateAVX2(uint16_t* dst, const uint8_t* src, size_t n);
+void responsesAVX2(const uint8_t* spread, size_t n, uint8_t* const out[8]);
+
+// Nibble lookup tables: response of orientation o to the low (orientations 0-3) and high
+// (4-7) nibble of a spread bitmask; the response is the max of both.
+struct ResponseLut {
+  alignas(32) uint8_t lo[8][16];
+  alignas(32) uint8_t hi[8][16];
+};
+const ResponseLut& responseLut();
+
+}  // namespace dtt::simd::detail

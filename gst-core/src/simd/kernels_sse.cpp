@@ -1,0 +1,43 @@
+// SSE4.1/SSSE3 kernels; this file is compiled with -mssse3 -msse4.1.
+#include "kernels.hpp"
+
+#include <immintrin.h>
+
+namespace dtt::simd::detail {
+
+void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n) {
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const __m128i s = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i));
+    const __m128i lo = _mm_cvtepu8_epi16(s);
+    const __m128i hi = _mm_cvtepu8_epi16(_mm_srli_si128(s, 8));
+    __m128i* d = reinterpret_cast<__m128i*>(dst + i);
+    _mm_storeu_si128(d, _mm_adds_epu16(_mm_loadu_si128(d), lo));
+    _mm_storeu_si128(d + 1, _mm_adds_epu16(_mm_loadu_si128(d + 1), hi));
+  }
+  accumulateScalar(dst + i, src + i, n - i);
+}
+
+void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
+  const ResponseLut& lut = responseLut();
+  const __m128i low_mask = _mm_set1_epi8(0x0f);
+  size_t i = 0;
+  for (; i + 16 <= n; i += 16) {
+    const __m128i s = _mm_loadu_si128(reinterpret_cast<const __m128i*>(spread + i));
+    const __m128i lo = _mm_and_si128(s, low_mask);
+    const __m128i hi = _mm_and_si128(_mm_srli_epi16(s, 4), low_mask);
+    for (int o = 0; o < 8; ++o) {
+      const __m128i tl = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o]));
+      const __m128i th = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o]));
+      const __m128i r = _mm_max_epu8(_mm_shuffle_epi8(tl, lo), _mm_shuffle_epi8(th, hi));
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(out[o] + i), r);
+    }
+  }
+  if (i < n) {
+    uint8_t* rest[8];
+    for (int o = 0; o < 8; ++o) rest[o] = out[o] + i;
+    responsesScalar(spread + i, n - i, rest);
+  }
+}
+
+}  // namespace dtt::simd::detail

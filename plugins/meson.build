@@ -1,0 +1,3 @@
+if import('fs').exists('dtt/meson.build')
+  subdir('dtt')
+endif

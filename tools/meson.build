@@ -1,0 +1,7 @@
+# Command-line programs, one folder each.
+tool_targets = {}
+foreach d : ['dtt-train', 'dtt-detect', 'dtt-inspect', 'dtt-eval']
+  if import('fs').exists(d / 'meson.build')
+    subdir(d)
+  endif
+endforeach
