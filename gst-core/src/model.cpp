@@ -42,4 +42,18 @@ int Model::templateCount(int object_id) const {
   return n;
 }
 
+Pose estimatePose(const Model& model, const Match& m, const Camera* camera) {
+  Pose p;
+  if (m.template_id < 0 || m.template_id >= static_cast<int>(model.templates.size())) return p;
+  const Template& t = model.templates[m.template_id];
+  const Camera& cam = camera ? *camera : model.camera;
+  if (!t.pose.valid || !cam.valid || cam.fx <= 0 || cam.fy <= 0) return p;
+  const double z = t.pose.t[2];
+  const double u = m.x + t.anchor.x, v = m.y + t.anchor.y;
+  p.valid = true;
+  p.R = t.pose.R;
+  p.t = cv::Vec3d((u - cam.cx) / cam.fx * z, (v - cam.cy) / cam.fy * z, z);
+  return p;
+}
+
 }  // namespace dtt

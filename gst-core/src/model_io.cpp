@@ -27,6 +27,7 @@ constexpr uint32_t fourcc(const char (&s)[5]) {
 constexpr uint32_t kParams = fourcc("PARM");
 constexpr uint32_t kObjects = fourcc("OBJS");
 constexpr uint32_t kTemplates = fourcc("TMPL");
+constexpr uint32_t kCamera = fourcc("CAMR");
 
 class Writer {
  public:
@@ -127,6 +128,8 @@ std::vector<char> serialize(const Model& m) {
     w.put<uint8_t>(t.pose.valid ? 1 : 0);
     for (int i = 0; i < 9; ++i) w.put<double>(t.pose.R.val[i]);
     for (int i = 0; i < 3; ++i) w.put<double>(t.pose.t[i]);
+    w.put<float>(t.anchor.x);
+    w.put<float>(t.anchor.y);
     w.put<uint32_t>(static_cast<uint32_t>(t.levels.size()));
     for (const TemplateLevel& l : t.levels) {
       w.put<uint8_t>(static_cast<uint8_t>(l.modality));
@@ -141,6 +144,17 @@ std::vector<char> serialize(const Model& m) {
     }
   }
   w.endChunk(c);
+
+  if (m.camera.valid) {
+    c = w.beginChunk(kCamera, 1);
+    w.put<double>(m.camera.fx);
+    w.put<double>(m.camera.fy);
+    w.put<double>(m.camera.cx);
+    w.put<double>(m.camera.cy);
+    w.put<int32_t>(m.camera.width);
+    w.put<int32_t>(m.camera.height);
+    w.endChunk(c);
+  }
   return std::move(w.bytes());
 }
 
@@ -169,7 +183,7 @@ void parseObjects(Reader& r, std::vector<ObjectInfo>& objects) {
 
 void parseTemplates(Reader& r, Model& m) {
   const uint32_t n = r.get<uint32_t>();
-  constexpr size_t kMinTemplateBytes = 4 * 8 + 1 + 12 * 8 + 4;
+  constexpr size_t kMinTemplateBytes = 4 * 8 + 1 + 12 * 8 + 2 * 4 + 4;
   if (n > r.left() / kMinTemplateBytes) r.fail("template count " + std::to_string(n) + " exceeds the data");
   m.templates.resize(n);
   for (uint32_t i = 0; i < n; ++i) {
@@ -189,6 +203,8 @@ void parseTemplates(Reader& r, Model& m) {
     t.pose.valid = r.get<uint8_t>() != 0;
     for (int k = 0; k < 9; ++k) t.pose.R.val[k] = r.get<double>();
     for (int k = 0; k < 3; ++k) t.pose.t[k] = r.get<double>();
+    t.anchor.x = r.get<float>();
+    t.anchor.y = r.get<float>();
     const uint32_t nl = r.get<uint32_t>();
     if (nl != m.params.T.size())
       r.fail("template " + std::to_string(i) + " has " + std::to_string(nl) + " levels, the model " +
@@ -322,6 +338,16 @@ Model loadModel(const std::string& path) {
       Reader r(body, size, path, "templates");
       parseTemplates(r, m);
       have_templates = true;
+    } else if (tag == kCamera) {
+      Reader r(body, size, path, "camera");
+      m.camera.fx = r.get<double>();
+      m.camera.fy = r.get<double>();
+      m.camera.cx = r.get<double>();
+      m.camera.cy = r.get<double>();
+      m.camera.width = r.get<int32_t>();
+      m.camera.height = r.get<int32_t>();
+      if (!(m.camera.fx > 0 && m.camera.fy > 0)) r.fail("focal lengths must be positive");
+      m.camera.valid = true;
     }
     // Unknown chunks are skipped: they belong to newer writers.
     chunks.skip(size);

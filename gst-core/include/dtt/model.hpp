@@ -14,6 +14,7 @@ struct Model {
   Params params;
   std::vector<ObjectInfo> objects;
   std::vector<Template> templates;
+  Camera camera;  // intrinsics the posed templates were rendered with (optional)
 
   // Index of the object called `name`, or -1.
   int findObject(const std::string& name) const;
@@ -23,6 +24,11 @@ struct Model {
   int addTemplate(Template t);
   int templateCount(int object_id) const;
 };
+
+// Coarse 6D pose of a match: the rotation of its template; the translation from the template's
+// depth and where the template's anchor lands in the image, through `camera` (the model's
+// camera when null). Invalid when the template has no pose or no camera is known.
+Pose estimatePose(const Model& model, const Match& match, const Camera* camera = nullptr);
 
 // Thrown by loadModel/saveModel; what() names the file and says what is wrong.
 class ModelError : public std::runtime_error {

@@ -51,7 +51,16 @@ struct Template {
   float scale = 1;      // scale relative to the training view
   cv::Rect box;         // object bounding box at level 0, relative to the template origin
   Pose pose;            // optional 6D pose of the view
+  // Where the object's origin projects, relative to the level-0 origin (valid with `pose`).
+  cv::Point2f anchor = cv::Point2f(0, 0);
   std::vector<TemplateLevel> levels;
+};
+
+// Pinhole intrinsics in pixels.
+struct Camera {
+  bool valid = false;
+  double fx = 0, fy = 0, cx = 0, cy = 0;
+  int width = 0, height = 0;  // image size the intrinsics belong to (0 = unknown)
 };
 
 struct ObjectInfo {
