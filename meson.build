@@ -2,7 +2,7 @@ project('gst-dtt', 'cpp', 'c',
   version : '0.1.0',
   license : 'LGPL-2.1-or-later',
   meson_version : '>= 1.0.0',
-  default_options : ['cpp_std=c++17', 'buildtype=release', 'optimization=2',
+  default_options : ['cpp_std=c++17', 'buildtype=release', 'optimization=3',
                      'warning_level=2', 'b_ndebug=if-release'])
 
 cxx = meson.get_compiler('cpp')

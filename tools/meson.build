@@ -1,5 +1,6 @@
 # Command-line programs, one folder each.
 tool_targets = {}
+subdir('common')
 foreach d : ['dtt-train', 'dtt-detect', 'dtt-inspect', 'dtt-eval']
   if import('fs').exists(d / 'meson.build')
     subdir(d)

@@ -3,22 +3,94 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <memory>
+#include <utility>
 #include <stdexcept>
 #include <vector>
 
 namespace dtt {
 namespace {
 
-// Orientation bin (0..7 over 0-180 deg) of a gradient, from tangent comparisons instead of atan2.
-inline uint8_t orientationBin(int dx, int dy) {
-  if (dy < 0) { dx = -dx; dy = -dy; }      // fold to 0-180 deg
+// Orientation bin (0..7 over 0-180 deg) of a gradient, from tangent comparisons instead of
+// atan2; branch-free so the loops below vectorize.
+inline int orientationBin(int dx, int dy) {
+  const int flip = dy < 0;                   // fold to 0-180 deg
+  dx = flip ? -dx : dx;
+  dy = flip ? -dy : dy;
   const int ax = dx < 0 ? -dx : dx;
-  int b;                                     // bin of the angle to the x axis within 0-90 deg
-  if (dy * 1000 < ax * 414) b = 0;           // tan 22.5
-  else if (dy < ax) b = 1;
-  else if (dy * 1000 < ax * 2414) b = 2;     // tan 67.5
-  else b = 3;
-  return static_cast<uint8_t>(dx >= 0 ? b : 7 - b);
+  // Bin of the angle to the x axis within 0-90 deg: thresholds tan 22.5, tan 45, tan 67.5.
+  const int b = (dy * 1000 >= ax * 414) + (dy >= ax) + (dy * 1000 >= ax * 2414);
+  return dx >= 0 ? b : 7 - b;
+}
+
+// The row loops are compiled for several instruction sets and picked at load time (GCC
+// target_clones): the baseline x86-64 lacks the 32-bit multiplies and shifts they need.
+#define DTT_MULTIVERSION __attribute__((target_clones("avx2", "sse4.1", "default")))
+
+DTT_MULTIVERSION
+void gradientRow3(const int16_t* __restrict gx0, const int16_t* __restrict gy0, const int16_t* __restrict gx1,
+                  const int16_t* __restrict gy1, const int16_t* __restrict gx2, const int16_t* __restrict gy2, int n,
+                  int32_t* __restrict m, uint8_t* __restrict b) {
+  for (int x = 0; x < n; ++x) {
+    int bx = gx0[x], by = gy0[x];
+    int best = bx * bx + by * by;
+    const int m1 = gx1[x] * gx1[x] + gy1[x] * gy1[x];
+    bx = m1 > best ? gx1[x] : bx;
+    by = m1 > best ? gy1[x] : by;
+    best = m1 > best ? m1 : best;
+    const int m2 = gx2[x] * gx2[x] + gy2[x] * gy2[x];
+    bx = m2 > best ? gx2[x] : bx;
+    by = m2 > best ? gy2[x] : by;
+    best = m2 > best ? m2 : best;
+    m[x] = best;
+    b[x] = static_cast<uint8_t>(orientationBin(bx, by));
+  }
+}
+
+DTT_MULTIVERSION
+void gradientRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, int n, int32_t* __restrict m,
+                  uint8_t* __restrict b) {
+  for (int x = 0; x < n; ++x) {
+    const int cx = gx[x], cy = gy[x];
+    m[x] = cx * cx + cy * cy;
+    b[x] = static_cast<uint8_t>(orientationBin(cx, cy));
+  }
+}
+
+DTT_MULTIVERSION
+void histogramRow(const uint8_t* b, int n, uint32_t* out) {
+  for (int x = 1; x + 1 < n; ++x)
+    out[x] = (1u << (4 * b[x - 1])) + (1u << (4 * b[x])) + (1u << (4 * b[x + 1]));
+}
+
+// vote_min >= 5: at most one nibble can reach it, and c + 8 - vote_min sets that nibble's bit 3
+// exactly then; gathering the eight bit-3s into one byte gives the label's bit directly.
+DTT_MULTIVERSION
+void voteRow(const uint32_t* r0, const uint32_t* r1, const uint32_t* r2, const uint8_t* s, int n,
+             uint32_t bias, uint8_t* q) {
+  for (int x = 1; x + 1 < n; ++x) {
+    const uint32_t hit = (((r0[x] + r1[x] + r2[x]) + bias) & 0x88888888u) >> 3;
+    uint32_t bit = 0;
+    for (int o = 0; o < 8; ++o) bit |= ((hit >> (4 * o)) & 1u) << o;
+    q[x] = static_cast<uint8_t>(s[x] ? bit : 0);
+  }
+}
+
+// Per-thread scratch buffers: reusing them avoids fresh page faults on every frame, which cost
+// more than the arithmetic on virtual machines.
+struct Scratch {
+  cv::Mat blurred, dx, dy, mag2, bins, strong, horiz;
+  std::vector<cv::Mat> dx_planes, dy_planes;
+  std::vector<uint32_t> hsum;
+};
+// One set per image size, since pyramid levels alternate sizes frame after frame.
+Scratch& scratch(cv::Size size) {
+  thread_local std::vector<std::pair<cv::Size, std::unique_ptr<Scratch>>> sets;
+  for (auto& s : sets)
+    if (s.first == size) return *s.second;
+  if (sets.size() >= 8) sets.erase(sets.begin());
+  sets.emplace_back(size, std::make_unique<Scratch>());
+  return *sets.back().second;
 }
 
 void sobel(const cv::Mat& src, cv::Mat& dx, cv::Mat& dy) {
@@ -31,7 +103,7 @@ cv::Mat prepare(const cv::Mat& image, int blur_ksize) {
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("image must be 8-bit GRAY or BGR");
   if (blur_ksize > 1) {
-    cv::Mat blurred;
+    cv::Mat& blurred = scratch(image.size()).blurred;
     const int k = blur_ksize | 1;
     cv::GaussianBlur(image, blurred, cv::Size(k, k), 0, 0, cv::BORDER_REPLICATE);
     return blurred;
@@ -41,26 +113,26 @@ cv::Mat prepare(const cv::Mat& image, int blur_ksize) {
 
 // Per pixel: the channel with the largest squared magnitude gives the bin. mag2 is int32.
 void binsAndMagnitude(const cv::Mat& src, cv::Mat& mag2, cv::Mat& bins) {
-  cv::Mat dx, dy;
+  cv::Mat& dx = scratch(src.size()).dx;
+  cv::Mat& dy = scratch(src.size()).dy;
   sobel(src, dx, dy);
   const int cn = src.channels();
   mag2.create(src.size(), CV_32S);
   bins.create(src.size(), CV_8U);
+  // Planar channels keep the per-pixel loop contiguous, so the compiler vectorizes it.
+  Scratch& sc = scratch(src.size());
+  cv::split(dx, sc.dx_planes);
+  cv::split(dy, sc.dy_planes);
   for (int y = 0; y < src.rows; ++y) {
-    const int16_t* px = dx.ptr<int16_t>(y);
-    const int16_t* py = dy.ptr<int16_t>(y);
-    int32_t* m = mag2.ptr<int32_t>(y);
-    uint8_t* b = bins.ptr<uint8_t>(y);
-    for (int x = 0; x < src.cols; ++x) {
-      int best = 0, bx = 0, by = 0;
-      for (int c = 0; c < cn; ++c) {
-        const int gx = px[x * cn + c], gy = py[x * cn + c];
-        const int mm = gx * gx + gy * gy;
-        if (mm > best) { best = mm; bx = gx; by = gy; }
-      }
-      m[x] = best;
-      b[x] = orientationBin(bx, by);
+    const int16_t* gx[3];
+    const int16_t* gy[3];
+    for (int c = 0; c < cn; ++c) {
+      gx[c] = sc.dx_planes[c].ptr<int16_t>(y);
+      gy[c] = sc.dy_planes[c].ptr<int16_t>(y);
     }
+    if (cn == 3)
+      gradientRow3(gx[0], gy[0], gx[1], gy[1], gx[2], gy[2], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
+    else gradientRow1(gx[0], gy[0], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
   }
 }
 
@@ -71,13 +143,9 @@ void vote(const cv::Mat& bins, const cv::Mat& strong, int vote_min, cv::Mat& qua
   quantized.create(bins.size(), CV_8U);
   quantized.setTo(0);
   if (w < 3 || h < 3) return;
-  std::vector<uint32_t> hsum(static_cast<size_t>(w) * h, 0);
-  for (int y = 0; y < h; ++y) {
-    const uint8_t* b = bins.ptr<uint8_t>(y);
-    uint32_t* out = &hsum[static_cast<size_t>(y) * w];
-    for (int x = 1; x + 1 < w; ++x)
-      out[x] = (1u << (4 * b[x - 1])) + (1u << (4 * b[x])) + (1u << (4 * b[x + 1]));
-  }
+  std::vector<uint32_t>& hsum = scratch(bins.size()).hsum;
+  hsum.resize(static_cast<size_t>(w) * h);
+  for (int y = 0; y < h; ++y) histogramRow(bins.ptr<uint8_t>(y), w, &hsum[static_cast<size_t>(y) * w]);
   vote_min = std::clamp(vote_min, 1, 9);
   const uint32_t bias = static_cast<uint32_t>(8 - vote_min) * 0x11111111u;
   for (int y = 1; y + 1 < h; ++y) {
@@ -86,14 +154,13 @@ void vote(const cv::Mat& bins, const cv::Mat& strong, int vote_min, cv::Mat& qua
     const uint32_t* r2 = r1 + w;
     const uint8_t* s = strong.ptr<uint8_t>(y);
     uint8_t* q = quantized.ptr<uint8_t>(y);
-    for (int x = 1; x + 1 < w; ++x) {
-      if (!s[x]) continue;
+    if (vote_min >= 5) {
+      voteRow(r0, r1, r2, s, w, bias, q);
+      continue;
+    }
+    for (int x = 1; x + 1 < w; ++x) {  // a low vote count can tie: take the largest count
       const uint32_t counts = r0[x] + r1[x] + r2[x];
-      if (vote_min >= 5) {
-        // At most one nibble can reach vote_min; c + 8 - vote_min sets bit 3 exactly then.
-        const uint32_t hit = (counts + bias) & 0x88888888u;
-        if (hit) q[x] = static_cast<uint8_t>(1u << (__builtin_ctz(hit) >> 2));
-      } else {
+      if (s[x]) {
         int best = 0, label = -1;
         for (int o = 0; o < 8; ++o) {
           const int c = (counts >> (4 * o)) & 0xf;
@@ -123,10 +190,13 @@ void quantize(const cv::Mat& magnitude, const cv::Mat& bins, float weak_threshol
 
 void quantizedOrientations(const cv::Mat& image, int blur_ksize, float weak_threshold,
                            int vote_min, cv::Mat& quantized, cv::Mat* magnitude) {
-  cv::Mat mag2, bins;
+  Scratch& sc = scratch(image.size());
+  cv::Mat& mag2 = sc.mag2;
+  cv::Mat& bins = sc.bins;
   binsAndMagnitude(prepare(image, blur_ksize), mag2, bins);
   const double t2 = static_cast<double>(weak_threshold) * weak_threshold;
-  cv::Mat strong = mag2 > t2;
+  cv::Mat& strong = sc.strong;
+  cv::compare(mag2, t2, strong, cv::CMP_GT);
   vote(bins, strong, vote_min, quantized);
   if (magnitude) {
     mag2.convertTo(*magnitude, CV_32F);
@@ -138,7 +208,9 @@ void spread(const cv::Mat& quantized, int T, cv::Mat& out) {
   CV_Assert(quantized.type() == CV_8U && T >= 1);
   const int w = quantized.cols, h = quantized.rows;
   const int lo = -(T / 2), hi = T - 1 - T / 2;  // window [x+lo, x+hi]
-  cv::Mat horiz(quantized.size(), CV_8U, cv::Scalar(0));
+  cv::Mat& horiz = scratch(quantized.size()).horiz;
+  horiz.create(quantized.size(), CV_8U);
+  horiz.setTo(0);
   for (int y = 0; y < h; ++y) {
     const uint8_t* s = quantized.ptr<uint8_t>(y);
     uint8_t* d = horiz.ptr<uint8_t>(y);

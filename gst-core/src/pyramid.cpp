@@ -51,17 +51,17 @@ void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, Lev
   }
 }
 
-std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
-                                                   PyramidTimings* timings) {
+namespace {
+
+void fillPyramid(const cv::Mat& image, const Params& params, FeaturePyramid& pyr, PyramidTimings* timings) {
   const std::string err = params.validate();
   if (!err.empty()) throw std::invalid_argument(err);
   if (image.empty() || image.cols < 1 || image.rows < 1) throw std::invalid_argument("empty image");
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("image must be 8-bit GRAY or BGR");
 
-  auto pyr = std::make_shared<FeaturePyramid>();
-  pyr->params = params;
-  pyr->levels.resize(params.levels());
+  pyr.params = params;
+  pyr.levels.resize(params.levels());
   PyramidTimings t;
   cv::Mat img = image;
   for (int l = 0; l < params.levels(); ++l) {
@@ -70,7 +70,7 @@ std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const P
       cv::pyrDown(img, down);
       img = down;
     }
-    LevelMaps& lev = pyr->levels[l];
+    LevelMaps& lev = pyr.levels[l];
     lev.T = params.T[l];
     lev.size = img.size();
     auto t0 = std::chrono::steady_clock::now();
@@ -78,14 +78,34 @@ std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const P
                           lev.quantized);
     t.gradients_ms += msSince(t0);
     t0 = std::chrono::steady_clock::now();
-    cv::Mat spread_map;
+    cv::Mat& spread_map = lev.spread;
     spread(lev.quantized, lev.T, spread_map);
     computeResponseMaps(spread_map, lev.response);
     if (l == params.levels() - 1) linearize(lev.response, lev.T, lev);
     t.response_ms += msSince(t0);
   }
   if (timings) *timings = t;
+}
+
+}  // namespace
+
+std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
+                                                   PyramidTimings* timings) {
+  auto pyr = std::make_shared<FeaturePyramid>();
+  fillPyramid(image, params, *pyr, timings);
   return pyr;
+}
+
+PyramidBuilder::PyramidBuilder(Params params) : params_(std::move(params)) {
+  const std::string err = params_.validate();
+  if (!err.empty()) throw std::invalid_argument(err);
+}
+
+std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image, PyramidTimings* timings) {
+  // use_count 1 means only this builder still holds the last pyramid, so it can be refilled.
+  if (!last_ || last_.use_count() != 1) last_ = std::make_shared<FeaturePyramid>();
+  fillPyramid(image, params_, *last_, timings);
+  return last_;
 }
 
 }  // namespace dtt

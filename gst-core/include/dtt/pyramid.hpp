@@ -16,6 +16,7 @@ struct LevelMaps {
   int T = 1;
   cv::Size size;                          // image size at this level
   cv::Mat quantized;                      // CV_8U orientation bitmask
+  cv::Mat spread;                         // CV_8U bitmask OR-ed over TxT
   std::array<cv::Mat, kNumOrientations> response;  // CV_8U, one per orientation, `size`
   // Linearized memories (only on the coarsest level): per orientation a CV_8U matrix with T*T
   // rows (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra row is zero padding.
@@ -44,6 +45,19 @@ struct PyramidTimings {
 // Throws std::invalid_argument on an empty image or unsupported type.
 std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
                                                    PyramidTimings* timings = nullptr);
+
+// Builds pyramids frame after frame, reusing the buffers of the last pyramid once nobody holds
+// it any more (fresh buffers every frame cost page faults that outweigh the arithmetic).
+class PyramidBuilder {
+ public:
+  explicit PyramidBuilder(Params params = Params());
+  const Params& params() const { return params_; }
+  std::shared_ptr<const FeaturePyramid> build(const cv::Mat& image, PyramidTimings* timings = nullptr);
+
+ private:
+  Params params_;
+  std::shared_ptr<FeaturePyramid> last_;
+};
 
 // Response maps of one level from its quantized bitmask (exposed for tests and training).
 void computeResponseMaps(const cv::Mat& spread, std::array<cv::Mat, kNumOrientations>& response);

@@ -1,0 +1,48 @@
+/* Reading and writing dtt detections on GStreamer buffers.
+ *
+ * Each detection is a GstVideoRegionOfInterestMeta whose roi_type is the object name. Its params
+ * hold a "detection" structure in DL Streamer's layout (label, label_id, confidence 0..1,
+ * normalized x_min/y_min/x_max/y_max) and a "dtt" structure with the matcher's details
+ * (template-id, score in percent, rotation, scale, view-id, the unclipped box and, when known,
+ * the 6D pose). Plain C so that C apps can use it too. */
+#pragma once
+
+#include <gst/gst.h>
+#include <gst/video/video.h>
+
+G_BEGIN_DECLS
+
+#define DTT_DETECTION_STRUCTURE "detection"
+#define DTT_DTT_STRUCTURE "dtt"
+
+typedef struct {
+  const gchar *object;      /* the ROI's roi_type; valid while the buffer lives */
+  gint object_id;           /* index in the model, -1 when unknown */
+  gdouble score;            /* percent, 0..100 */
+  gdouble confidence;       /* score / 100 */
+  gint x, y, width, height; /* box in pixels; may reach over the frame border */
+  gint template_id;         /* -1 when the ROI did not come from dttmatch */
+  gint view_id;
+  gdouble rotation;         /* degrees */
+  gdouble scale;
+  gint origin_x, origin_y;  /* where the template's level-0 origin sits, pixels */
+  gboolean has_pose;
+  gdouble R[9];             /* row-major rotation, camera frame */
+  gdouble t[3];             /* translation, millimetres */
+  gboolean from_dtt;        /* TRUE when the ROI carries the "dtt" structure */
+  GstVideoRegionOfInterestMeta *meta;
+} DttDetection;
+
+/* Fills `out` from one ROI meta. ROIs without a "dtt" structure are read from their box and the
+ * "detection" confidence, with from_dtt = FALSE. */
+void dtt_detection_from_roi (GstVideoRegionOfInterestMeta *roi, DttDetection *out);
+
+/* Number of ROI metas on `buffer`; the first `max` are written to `out` (which may be NULL). */
+guint dtt_buffer_get_detections (GstBuffer *buffer, DttDetection *out, guint max);
+
+/* Attaches `d` as a ROI meta on a writable buffer, for a frame of frame_width x frame_height.
+ * The ROI box is clipped to the frame; the "dtt" structure keeps the unclipped one. */
+GstVideoRegionOfInterestMeta *dtt_buffer_add_detection (GstBuffer *buffer, const DttDetection *d,
+                                                        guint frame_width, guint frame_height);
+
+G_END_DECLS

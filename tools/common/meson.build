@@ -1,0 +1,2 @@
+cli_lib = static_library('dtt-cli', 'cli.cpp')
+cli_dep = declare_dependency(link_with : cli_lib, include_directories : include_directories('.'))

@@ -1,0 +1,186 @@
+// dtt-detect: finds a model's objects in images and prints one JSON line per image.
+#include "cli.hpp"
+
+#include "dtt/detection_json.hpp"
+#include "dtt/matcher.hpp"
+#include "dtt/model.hpp"
+#include "dtt/nms.hpp"
+#include "dtt/pyramid.hpp"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+namespace {
+
+const char* kTool = "dtt-detect";
+
+void help() {
+  std::printf(
+      "Usage: dtt-detect --model MODEL [options] IMAGE...\n"
+      "Detects the model's objects in each image and writes one JSON line per image to stdout:\n"
+      "  {\"image\": \"a.png\", \"width\": 640, \"height\": 480, \"detections\": [{\"object\": \"part\",\n"
+      "   \"score\": 91.5, \"box\": [x, y, w, h], \"template_id\": 17, \"rotation\": 30.0, \"scale\": 1.0}]}\n"
+      "Detections of posed templates (learnt from meshes) also carry \"pose\": {\"R\": [...], \"t\": [...]}.\n\n"
+      "  --model MODEL         model file from dtt-train\n"
+      "  --threshold PCT       minimum score in percent, 0..100 (default 80)\n"
+      "  --nms IOU             overlap above which the weaker detection is dropped (default 0.3; 1 = off)\n"
+      "  --nms-mode MODE       per-object | across-objects | largest-wins (default across-objects)\n"
+      "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
+      "  --objects A,B         only look for these objects\n"
+      "  --threads N           matching threads (default 1)\n"
+      "  --annotate DIR        write each image with boxes and template features to DIR\n"
+      "  --repeat K            match each image K times and print the median milliseconds per stage\n"
+      "                        (gradients, response, matching, nms, total) as a JSON line on stderr\n"
+      "  -h, --help            this help\n\n"
+      "Exit codes: 0 ok, 1 failure (unreadable model or image), 2 usage error.\n");
+}
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+cv::Scalar orientationColour(int label) {
+  static const cv::Scalar c[8] = {{0, 0, 255}, {0, 128, 255}, {0, 255, 255}, {0, 255, 0},
+                                  {255, 255, 0}, {255, 0, 0}, {255, 0, 255}, {128, 0, 255}};
+  return c[label & 7];
+}
+
+void annotate(cv::Mat& img, const dtt::Model& model, const std::vector<dtt::Match>& dets) {
+  if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
+  for (const dtt::Match& m : dets) {
+    const dtt::Template& t = model.templates[m.template_id];
+    for (const dtt::Feature& f : t.levels[0].features)
+      cv::circle(img, cv::Point(m.x + f.x, m.y + f.y), 2, orientationColour(f.label), cv::FILLED);
+    cv::rectangle(img, m.box, cv::Scalar(0, 255, 0), 2);
+    char label[128];
+    std::snprintf(label, sizeof label, "%s %.1f%%", model.objects[m.object_id].name.c_str(), m.score);
+    cv::putText(img, label, cv::Point(m.box.x, std::max(12, m.box.y - 4)), cv::FONT_HERSHEY_SIMPLEX, 0.5,
+                cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
+  }
+}
+
+std::string baseName(const std::string& p) {
+  const size_t s = p.find_last_of('/');
+  return s == std::string::npos ? p : p.substr(s + 1);
+}
+
+bool writeAtomically(const std::string& path, const cv::Mat& img) {
+  const size_t dot = path.find_last_of('.');
+  const std::string ext = dot == std::string::npos ? ".png" : path.substr(dot);
+  const std::string tmp = path + ".tmp" + ext;
+  if (!cv::imwrite(tmp, img)) return false;
+  return std::rename(tmp.c_str(), path.c_str()) == 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace dtt;
+  cli::Args args(argc, argv,
+                 {"model", "threshold", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat"},
+                 {"help"});
+  if (args.has("help")) { help(); return cli::kOk; }
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+  if (!args.has("model")) return cli::usageError(kTool, "--model is required");
+  if (args.positional().empty()) return cli::usageError(kTool, "give at least one image");
+  MatchOptions opt;
+  opt.threshold = static_cast<float>(args.number("threshold", 80, 0, 100));
+  const float nms_iou = static_cast<float>(args.number("nms", 0.3, 0, 1));
+  const int max_det = args.integer("max-detections", 0, 0, 1000000);
+  opt.threads = args.integer("threads", 1, 1, 256);
+  const int repeat = args.integer("repeat", 1, 1, 100000);
+  NmsMode mode = NmsMode::AcrossObjects;
+  if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), mode))
+    return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+
+  std::shared_ptr<const Model> model;
+  try {
+    model = std::make_shared<const Model>(loadModel(args.get("model")));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+    return cli::kFailure;
+  }
+  if (args.has("objects")) {
+    std::stringstream in(args.get("objects"));
+    std::string name;
+    while (std::getline(in, name, ',')) {
+      const int id = model->findObject(name);
+      if (id < 0) return cli::usageError(kTool, "--objects: the model has no object '" + name + "'");
+      opt.objects.push_back(id);
+    }
+  }
+  const Matcher matcher(model);
+  PyramidBuilder builder(model->params);
+  const std::string annotate_dir = args.get("annotate");
+  int failures = 0;
+  for (const std::string& path : args.positional()) {
+    try {
+      cv::Mat img = cv::imread(path, cv::IMREAD_COLOR);
+      if (img.empty()) {
+        std::fprintf(stderr, "%s: %s: cannot read the image (missing or not an image)\n", kTool, path.c_str());
+        ++failures;
+        continue;
+      }
+      std::vector<double> tg, tr, tm, tn, tt;
+      std::vector<Match> dets;
+      for (int k = 0; k < repeat; ++k) {
+        const auto t0 = std::chrono::steady_clock::now();
+        PyramidTimings pt;
+        auto pyr = builder.build(img, &pt);
+        MatchTimings mt;
+        std::vector<Match> raw = matcher.match(*pyr, opt, &mt);
+        const auto t1 = std::chrono::steady_clock::now();
+        dets = nms_iou < 1 ? nms(std::move(raw), nms_iou, mode) : std::move(raw);
+        if (max_det > 0 && dets.size() > static_cast<size_t>(max_det)) dets.resize(max_det);
+        const auto t2 = std::chrono::steady_clock::now();
+        tg.push_back(pt.gradients_ms);
+        tr.push_back(pt.response_ms);
+        tm.push_back(mt.matching_ms);
+        tn.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+        tt.push_back(std::chrono::duration<double, std::milli>(t2 - t0).count());
+      }
+      nlohmann::json line = {{"image", path}, {"width", img.cols}, {"height", img.rows}};
+      nlohmann::json arr = nlohmann::json::array();
+      for (const Match& m : dets) {
+        const Pose pose = estimatePose(*model, m);
+        arr.push_back(detectionToJson(*model, m, &pose));
+      }
+      line["detections"] = arr;
+      std::cout << line.dump() << std::endl;
+      if (args.has("repeat")) {
+        nlohmann::json t = {{"image", path},
+                            {"repeat", repeat},
+                            {"threads", opt.threads},
+                            {"templates", model->templates.size()},
+                            {"gradients", median(tg)},
+                            {"response", median(tr)},
+                            {"matching", median(tm)},
+                            {"nms", median(tn)},
+                            {"total", median(tt)}};
+        std::cerr << t.dump() << std::endl;
+      }
+      if (!annotate_dir.empty()) {
+        annotate(img, *model, dets);
+        const std::string out = annotate_dir + "/" + baseName(path);
+        if (!writeAtomically(out, img)) {
+          std::fprintf(stderr, "%s: %s: cannot write the annotated image\n", kTool, out.c_str());
+          ++failures;
+        }
+      }
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: %s: %s\n", kTool, path.c_str(), e.what());
+      ++failures;
+    }
+  }
+  return failures ? cli::kFailure : cli::kOk;
+}
