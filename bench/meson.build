@@ -1,3 +1,4 @@
+subdir('common')
 foreach d : ['linemod', 'lmo', 'pipeline']
   if import('fs').exists(d / 'meson.build')
     subdir(d)

@@ -15,14 +15,16 @@
 namespace dtt {
 namespace {
 
-// Candidates kept per template from the coarse search, so a low threshold cannot explode the
-// refinement work.
-constexpr size_t kMaxCandidatesPerTemplate = 32;
+// Final candidates kept per template (in raster order), so a very low threshold cannot explode
+// the pixel refinement.
+constexpr size_t kMaxCandidatesPerTemplate = 256;
 
 struct Scratch {
   std::vector<uint16_t> acc;
   std::vector<uint16_t> window;
-  std::vector<std::pair<uint16_t, int>> cands;
+  std::vector<const uint8_t*> rows;
+  std::vector<cv::Point> cells;   // candidate origins of the current level, in its pixels
+  std::vector<uint8_t> mark;
   std::vector<Match> out;
 };
 
@@ -58,69 +60,113 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
   return best;
 }
 
+// Scores of `t` on the T-grid of `lev`, for grid rows gy0..gy1 (all columns), with the
+// linearized memories: entry (gy - gy0) * grid_w + gx is the raw score at origin (gx*T, gy*T).
+// Columns past the last valid one hold garbage from the next row (they would wrap) and must
+// be ignored by the caller.
+void scoreRows(const TemplateLevel& t, const LevelMaps& lev, int gy0, int gy1, const simd::Kernels& k,
+               Scratch& s) {
+  const int T = lev.T, gw = lev.grid_w;
+  s.rows.clear();
+  for (const Feature& f : t.features)
+    s.rows.push_back(lev.linearRow(f.label, f.x % T, f.y % T) + (f.y / T + gy0) * gw + f.x / T);
+  const size_t n = static_cast<size_t>(gy1 - gy0 + 1) * gw;
+  s.acc.resize(n);
+  k.sumRows(s.acc.data(), s.rows.data(), s.rows.size(), n);
+}
+
+struct Grid {
+  int gx_max = -1, gy_max = -1;  // last origins where the template fits
+  bool fits() const { return gx_max >= 0 && gy_max >= 0; }
+};
+
+Grid gridOf(const TemplateLevel& t, const LevelMaps& lev) {
+  Grid g;
+  if (t.width <= lev.size.width && t.height <= lev.size.height) {
+    g.gx_max = (lev.size.width - t.width) / lev.T;
+    g.gy_max = (lev.size.height - t.height) / lev.T;
+  }
+  return g;
+}
+
+// Coarse to fine: a dense pass on the coarsest grid gives candidates; each finer level is scored
+// on its own grid, but only near the coarser candidates (within the coarser grid's uncertainty)
+// and only on the rows those neighbourhoods touch; a template leaves as soon as a level has
+// no candidate. Survivors of level 0 that are local maxima get a pixel-accurate position.
 void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float threshold,
                    const simd::Kernels& k, Scratch& s) {
   const int L = static_cast<int>(pyr.levels.size());
-  const LevelMaps& top = pyr.levels[L - 1];
-  const TemplateLevel& tl = tpl.levels[L - 1];
-  const size_t F = tl.features.size();
-  if (F == 0 || tl.width > top.size.width || tl.height > top.size.height) return;
-  const int T = top.T;
-  const int gx_max = (top.size.width - tl.width) / T;
-  const int gy_max = (top.size.height - tl.height) / T;
-  const int gw = top.grid_w;
-  const size_t n = static_cast<size_t>(gy_max + 1) * gw;
-  s.acc.assign(n, 0);
-  for (const Feature& f : tl.features) {
-    const uint8_t* mem = top.linearRow(f.label, f.x % T, f.y % T) + (f.y / T) * gw + f.x / T;
-    k.accumulate(s.acc.data(), mem, n);
+  {
+    const TemplateLevel& tl = tpl.levels[L - 1];
+    const LevelMaps& top = pyr.levels[L - 1];
+    const Grid g = gridOf(tl, top);
+    if (tl.features.empty() || !g.fits()) return;
+    scoreRows(tl, top, 0, g.gy_max, k, s);
+    const int thr = std::max(1, rawThreshold(threshold, tl.features.size()));
+    s.cells.clear();
+    for (int gy = 0; gy <= g.gy_max; ++gy) {
+      const uint16_t* a = &s.acc[static_cast<size_t>(gy) * top.grid_w];
+      for (int gx = 0; gx <= g.gx_max; ++gx)
+        if (a[gx] >= thr) s.cells.emplace_back(gx * top.T, gy * top.T);
+    }
   }
-  const int raw_thr = std::max(1, rawThreshold(threshold, F));
-  s.cands.clear();
-  const uint16_t* a = s.acc.data();
-  for (int gy = 0; gy <= gy_max; ++gy)
-    for (int gx = 0; gx <= gx_max; ++gx) {
-      const int v = a[gy * gw + gx];
-      if (v < raw_thr) continue;
-      // Local maximum on the grid (ties go to the first position), within valid positions only.
-      bool peak = true;
-      for (int dy = -1; dy <= 1 && peak; ++dy)
-        for (int dx = -1; dx <= 1; ++dx) {
-          const int nx = gx + dx, ny = gy + dy;
-          if ((!dx && !dy) || nx < 0 || ny < 0 || nx > gx_max || ny > gy_max) continue;
-          const int u = a[ny * gw + nx];
-          if (u > v || (u == v && (ny * gw + nx) < (gy * gw + gx))) { peak = false; break; }
+  for (int l = L - 2; l >= 0 && !s.cells.empty(); --l) {
+    const TemplateLevel& tl = tpl.levels[l];
+    const LevelMaps& lev = pyr.levels[l];
+    const Grid g = gridOf(tl, lev);
+    if (tl.features.empty() || !g.fits()) return;
+    const int T = lev.T, gw = lev.grid_w;
+    // Uncertainty of a coarser origin, in this level's pixels: the coarser T, plus half this T.
+    const int rc = (pyr.levels[l + 1].T + T / 2 + T - 1) / T;
+    s.mark.assign(static_cast<size_t>(g.gy_max + 1) * (g.gx_max + 1), 0);
+    int y_lo = g.gy_max, y_hi = 0;
+    for (const cv::Point& c : s.cells) {
+      const int cx = (2 * c.x + T / 2) / T, cy = (2 * c.y + T / 2) / T;
+      const int x0 = std::max(0, cx - rc), x1 = std::min(g.gx_max, cx + rc);
+      const int y0 = std::max(0, cy - rc), y1 = std::min(g.gy_max, cy + rc);
+      for (int y = y0; y <= y1; ++y)
+        for (int x = x0; x <= x1; ++x) s.mark[static_cast<size_t>(y) * (g.gx_max + 1) + x] = 1;
+      if (y0 <= y1) { y_lo = std::min(y_lo, y0); y_hi = std::max(y_hi, y1); }
+    }
+    s.cells.clear();
+    if (y_lo > y_hi) return;
+    scoreRows(tl, lev, y_lo, y_hi, k, s);
+    const int thr = std::max(1, rawThreshold(threshold, tl.features.size()));
+    auto at = [&](int x, int y) { return static_cast<int>(s.acc[static_cast<size_t>(y - y_lo) * gw + x]); };
+    for (int y = y_lo; y <= y_hi; ++y)
+      for (int x = 0; x <= g.gx_max; ++x) {
+        if (!s.mark[static_cast<size_t>(y) * (g.gx_max + 1) + x]) continue;
+        const int v = at(x, y);
+        if (v < thr) continue;
+        if (l == 0) {
+          // Keep local maxima of the finest grid (ties go to the first position).
+          bool peak = true;
+          for (int dy = -1; dy <= 1 && peak; ++dy)
+            for (int dx = -1; dx <= 1; ++dx) {
+              const int nx = x + dx, ny = y + dy;
+              if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < y_lo || ny > y_hi) continue;
+              const int u = at(nx, ny);
+              if (u > v || (u == v && (ny < y || (ny == y && nx < x)))) { peak = false; break; }
+            }
+          if (!peak) continue;
         }
-      if (peak) s.cands.emplace_back(static_cast<uint16_t>(v), gy * gw + gx);
-    }
-  if (s.cands.size() > kMaxCandidatesPerTemplate) {
-    std::partial_sort(s.cands.begin(), s.cands.begin() + kMaxCandidatesPerTemplate, s.cands.end(),
-                      [](const auto& p, const auto& q) { return p.first > q.first; });
-    s.cands.resize(kMaxCandidatesPerTemplate);
+        s.cells.emplace_back(x * T, y * T);
+      }
   }
-  for (const auto& c : s.cands) {
-    int x = (c.second % gw) * T, y = (c.second / gw) * T;
-    int raw = c.first;
-    size_t feats = F;
-    bool ok = true;
-    for (int l = L - 2; l >= 0 && ok; --l) {
-      const TemplateLevel& t = tpl.levels[l];
-      const int r = pyr.levels[l + 1].T + 1;
-      int bx = 0, by = 0;
-      raw = scoreWindow(t, pyr.levels[l], 2 * x, 2 * y, r, k, s.window, bx, by);
-      feats = t.features.size();
-      ok = raw >= 0 && !t.features.empty() && raw >= rawThreshold(threshold, feats);
-      x = bx;
-      y = by;
-    }
-    if (!ok) continue;
+  if (s.cells.size() > kMaxCandidatesPerTemplate) s.cells.resize(kMaxCandidatesPerTemplate);
+  const TemplateLevel& t0 = tpl.levels[0];
+  const LevelMaps& lev0 = pyr.levels[0];
+  for (const cv::Point& c : s.cells) {
+    int bx = c.x, by = c.y;
+    const int raw = scoreWindow(t0, lev0, c.x, c.y, lev0.T / 2 + 1, k, s.window, bx, by);
+    if (raw < rawThreshold(threshold, t0.features.size())) continue;
     Match m;
-    m.x = x;
-    m.y = y;
-    m.score = percentOf(raw, feats);
+    m.x = bx;
+    m.y = by;
+    m.score = percentOf(raw, t0.features.size());
     m.template_id = tpl.id;
     m.object_id = tpl.object_id;
-    m.box = cv::Rect(x + tpl.box.x, y + tpl.box.y, tpl.box.width, tpl.box.height);
+    m.box = cv::Rect(bx + tpl.box.x, by + tpl.box.y, tpl.box.width, tpl.box.height);
     s.out.push_back(m);
   }
 }

@@ -81,7 +81,7 @@ void fillPyramid(const cv::Mat& image, const Params& params, FeaturePyramid& pyr
     cv::Mat& spread_map = lev.spread;
     spread(lev.quantized, lev.T, spread_map);
     computeResponseMaps(spread_map, lev.response);
-    if (l == params.levels() - 1) linearize(lev.response, lev.T, lev);
+    linearize(lev.response, lev.T, lev);
     t.response_ms += msSince(t0);
   }
   if (timings) *timings = t;

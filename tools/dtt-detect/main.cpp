@@ -6,6 +6,9 @@
 #include "dtt/model.hpp"
 #include "dtt/nms.hpp"
 #include "dtt/pyramid.hpp"
+#ifdef DTT_HAVE_CAMERA_IO
+#include "dtt/camera_io.hpp"
+#endif
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -34,6 +37,7 @@ void help() {
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
       "  --objects A,B         only look for these objects\n"
       "  --threads N           matching threads (default 1)\n"
+      "  --camera FILE         intrinsics JSON for the poses (default: the model's own camera)\n"
       "  --annotate DIR        write each image with boxes and template features to DIR\n"
       "  --repeat K            match each image K times and print the median milliseconds per stage\n"
       "                        (gradients, response, matching, nms, total) as a JSON line on stderr\n"
@@ -86,7 +90,8 @@ bool writeAtomically(const std::string& path, const cv::Mat& img) {
 int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
-                 {"model", "threshold", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat"},
+                 {"model", "threshold", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
+                  "camera"},
                  {"help"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -118,6 +123,21 @@ int main(int argc, char** argv) {
       if (id < 0) return cli::usageError(kTool, "--objects: the model has no object '" + name + "'");
       opt.objects.push_back(id);
     }
+  }
+  // Intrinsics of the images, when they differ from those the model was rendered with.
+  Camera camera = model->camera;
+  if (args.has("camera")) {
+#ifdef DTT_HAVE_CAMERA_IO
+    try {
+      camera = loadCamera(args.get("camera"));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+      return cli::kFailure;
+    }
+#else
+    std::fprintf(stderr, "%s: this build cannot read camera files\n", kTool);
+    return cli::kFailure;
+#endif
   }
   const Matcher matcher(model);
   PyramidBuilder builder(model->params);
@@ -152,7 +172,7 @@ int main(int argc, char** argv) {
       nlohmann::json line = {{"image", path}, {"width", img.cols}, {"height", img.rows}};
       nlohmann::json arr = nlohmann::json::array();
       for (const Match& m : dets) {
-        const Pose pose = estimatePose(*model, m);
+        const Pose pose = estimatePose(*model, m, &camera);
         arr.push_back(detectionToJson(*model, m, &pose));
       }
       line["detections"] = arr;

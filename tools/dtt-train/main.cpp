@@ -3,6 +3,10 @@
 
 #include "dtt/model.hpp"
 #include "dtt/train.hpp"
+#ifdef DTT_HAVE_RENDER
+#include "dtt/camera_io.hpp"
+#include "dtt/mesh_train.hpp"
+#endif
 
 #include <opencv2/imgcodecs.hpp>
 
@@ -18,6 +22,7 @@ const char* kTool = "dtt-train";
 void help() {
   std::printf(
       "Usage: dtt-train --image IMG (--mask MASK | --auto-mask) --name NAME --output MODEL [options]\n"
+      "       dtt-train --mesh MESH --camera CAMERA.json --name NAME --output MODEL [view options]\n"
       "Learns templates of one object and writes them to MODEL. When MODEL exists, the object is\n"
       "added to it (one model holds many objects) unless --overwrite is given.\n\n"
       "Input:\n"
@@ -27,6 +32,14 @@ void help() {
       "  --box X,Y,W,H         the object's box: alone, the box is the mask; with --auto-mask, the\n"
       "                        segmentation runs inside the box only\n"
       "  --name NAME           object name\n"
+      "From a 3D mesh (PLY, OBJ, STL; per-vertex colour used when present):\n"
+      "  --mesh MESH           mesh in millimetres; each rendered view becomes a posed template\n"
+      "  --camera FILE         intrinsics JSON: {\"fx\",\"fy\",\"cx\",\"cy\",...} or a BOP scene_camera.json\n"
+      "  --subdivisions N      icosahedron subdivisions of the view sphere, 0..6 (default 2: 162 points)\n"
+      "  --elevation MIN:MAX   elevation range in degrees (default 0:90, the upper hemisphere)\n"
+      "  --azimuth MIN:MAX     azimuth range in degrees (default 0:360)\n"
+      "  --inplane MIN:MAX:STEP  in-plane rotations of the camera in degrees (default 0:0:1)\n"
+      "  --distances D1,D2,..  camera distances in mm (default 600)\n"
       "Views:\n"
       "  --rotations MIN:MAX:STEP   in-plane rotations in degrees (default 0:0:1)\n"
       "  --scales MIN:MAX:STEP      scales (default 1:1:1)\n"
@@ -66,17 +79,109 @@ bool parsePyramid(const std::string& s, std::vector<int>& T) {
   return !T.empty();
 }
 
+
+// Parameters of a new model from the flags (shared by the image and the mesh paths).
+bool modelParams(dtt::cli::Args& args, dtt::Params& params, std::string& err) {
+  if (args.has("pyramid") && !parsePyramid(args.get("pyramid"), params.T)) {
+    err = "--pyramid must be a comma list of integers, e.g. 4,8";
+    return false;
+  }
+  params.weak_threshold = static_cast<float>(args.number("weak-threshold", params.weak_threshold, 0, 1e5));
+  params.strong_threshold = static_cast<float>(args.number("strong-threshold", params.strong_threshold, 0, 1e5));
+  params.vote_min = args.integer("vote", params.vote_min, 1, 9);
+  params.blur_ksize = args.integer("blur", params.blur_ksize, 0, 31);
+  if (!args.ok()) { err = args.error(); return false; }
+  err = params.validate();
+  return err.empty();
+}
+
+bool parsePair(const std::string& s, float& a, float& b) {
+  char tail;
+  return std::sscanf(s.c_str(), "%f:%f%c", &a, &b, &tail) == 2 && a <= b;
+}
+
+// --mesh: renders the sampled views of a mesh into posed templates.
+int trainMesh(dtt::cli::Args& args) {
+  using namespace dtt;
+#ifndef DTT_HAVE_RENDER
+  (void)args;
+  std::fprintf(stderr, "%s: this build has no mesh support (Assimp or OSMesa were missing at build time)\n", kTool);
+  return cli::kFailure;
+#else
+  for (const char* f : {"camera", "name", "output"})
+    if (!args.has(f)) return cli::usageError(kTool, std::string("--") + f + " is required with --mesh");
+  for (const char* f : {"image", "mask", "box", "auto-mask", "rotations", "scales", "min-difference"})
+    if (args.has(f)) return cli::usageError(kTool, std::string("--") + f + " does not apply to --mesh");
+  ViewSampling vs;
+  vs.distances = {600};
+  vs.subdivisions = args.integer("subdivisions", vs.subdivisions, 0, 6);
+  if (args.has("elevation") && !parsePair(args.get("elevation"), vs.elevation_min, vs.elevation_max))
+    return cli::usageError(kTool, "--elevation must be MIN:MAX in degrees with MIN <= MAX");
+  if (args.has("azimuth") && !parsePair(args.get("azimuth"), vs.azimuth_min, vs.azimuth_max))
+    return cli::usageError(kTool, "--azimuth must be MIN:MAX in degrees with MIN <= MAX");
+  if (args.has("inplane") && !Range::parse(args.get("inplane"), vs.inplane))
+    return cli::usageError(kTool, "--inplane must be MIN:MAX:STEP with MIN <= MAX and STEP > 0");
+  if (args.has("distances") && !parseDistances(args.get("distances"), vs.distances))
+    return cli::usageError(kTool, "--distances must be a comma list of positive millimetres, e.g. 400,600,900");
+  FeatureParams fp;
+  fp.num_features = args.integer("features", 63, 8, 8192);
+  Params params;
+  std::string err;
+  if (!modelParams(args, params, err)) return cli::usageError(kTool, err);
+  if (const std::string e = vs.validate(); !e.empty()) return cli::usageError(kTool, e);
+
+  const std::string mesh_path = args.get("mesh"), output = args.get("output");
+  try {
+    const Camera camera = loadCamera(args.get("camera"));
+    const Mesh mesh = loadMesh(mesh_path);
+    Model model;
+    if (fileExists(output) && !args.has("overwrite")) {
+      model = loadModel(output);
+      std::fprintf(stderr, "%s: adding to %s (%zu objects, %zu templates)\n", kTool, output.c_str(),
+                   model.objects.size(), model.templates.size());
+    } else {
+      model.params = params;
+    }
+    const int object_id = model.addObject(args.get("name"), mesh_path);
+    std::fprintf(stderr, "%s: %s: %zu triangles, radius %.1f mm, %s; %zu views\n", kTool, mesh_path.c_str(),
+                 mesh.triangles(), mesh.radius(), mesh.hasColours() ? "vertex colours" : "no colours (grey)",
+                 sampleViews(vs).size());
+    const auto t0 = std::chrono::steady_clock::now();
+    cli::Progress progress("training " + args.get("name"));
+    const MeshTrainStats st = trainFromMesh(model, object_id, mesh, camera, vs, fp, std::ref(progress));
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    char summary[256];
+    std::snprintf(summary, sizeof summary, "%d views, %d templates kept, %d too weak, %.2f s (render %.2f s, features %.2f s)",
+                  st.views, st.kept, st.rejected_weak, secs, st.render_ms / 1000, st.template_ms / 1000);
+    progress.finish(summary);
+    if (st.kept == 0) {
+      std::fprintf(stderr, "%s: no template could be learnt from %s\n", kTool, mesh_path.c_str());
+      return cli::kFailure;
+    }
+    saveModel(model, output);
+    std::fprintf(stderr, "%s: wrote %s (%zu objects, %zu templates)\n", kTool, output.c_str(), model.objects.size(),
+                 model.templates.size());
+    return cli::kOk;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+    return cli::kFailure;
+  }
+#endif
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"image", "mask", "box", "name", "rotations", "scales", "features", "output", "min-difference",
-                  "pyramid", "weak-threshold", "strong-threshold", "vote", "blur"},
+                  "pyramid", "weak-threshold", "strong-threshold", "vote", "blur", "mesh", "camera", "subdivisions",
+                  "elevation", "azimuth", "inplane", "distances"},
                  {"auto-mask", "overwrite", "help"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (!args.positional().empty()) return cli::usageError(kTool, "unexpected argument '" + args.positional()[0] + "'");
+  if (args.has("mesh")) return trainMesh(args);
   for (const char* f : {"image", "name", "output"})
     if (!args.has(f)) return cli::usageError(kTool, std::string("--") + f + " is required");
   if (args.has("mask") && (args.has("auto-mask") || args.has("box")))

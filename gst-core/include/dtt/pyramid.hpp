@@ -18,7 +18,7 @@ struct LevelMaps {
   cv::Mat quantized;                      // CV_8U orientation bitmask
   cv::Mat spread;                         // CV_8U bitmask OR-ed over TxT
   std::array<cv::Mat, kNumOrientations> response;  // CV_8U, one per orientation, `size`
-  // Linearized memories (only on the coarsest level): per orientation a CV_8U matrix with T*T
+  // Linearized memories: per orientation a CV_8U matrix with T*T
   // rows (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra row is zero padding.
   std::array<cv::Mat, kNumOrientations> linear;
   int grid_w = 0;                         // ceil(width / T)

@@ -11,6 +11,9 @@ enum class Level { Scalar = 0, SSE = 1, AVX2 = 2 };
 struct Kernels {
   // dst[i] += src[i] for i < n (uint8 widened to uint16, saturating).
   void (*accumulate)(uint16_t* dst, const uint8_t* src, size_t n);
+  // dst[i] = sum over r < nsrc of src[r][i], for i < n. Sums up to 63 rows in 8 bits in
+  // registers (63 * 4 <= 255), then widens to 16 bits: the hot loop of template matching.
+  void (*sumRows)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };
@@ -23,7 +26,8 @@ inline const Kernels& kernels() { return kernels(active()); }
 const char* name(Level level);
 
 // Response of orientation `label` to a spread bitmask (reference definition, used by all paths):
-// 4 when the bit of `label` is set, 1 when a neighbouring orientation (circular) is set, else 0.
+// 4 when the bit of `label` is set, 3 when a neighbouring orientation (circular, 22.5 deg away:
+// |cos| 0.92) is set, else 0. The same scale as cv::linemod, so scores compare one to one.
 uint8_t responseOf(int label, uint8_t mask);
 
 }  // namespace dtt::simd

@@ -8,6 +8,11 @@ namespace dtt::simd::detail {
 
 void accumulateScalar(uint16_t* dst, const uint8_t* src, size_t n);
 void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]);
+void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
+void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
+void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
+// Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
+constexpr size_t kChunkRows = 63;
 void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 void accumulateAVX2(uint16_t* dst, const uint8_t* src, size_t n);

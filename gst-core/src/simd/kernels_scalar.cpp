@@ -8,7 +8,7 @@ namespace dtt::simd {
 uint8_t responseOf(int label, uint8_t mask) {
   if (mask & (1u << label)) return 4;
   const int prev = (label + 7) % 8, next = (label + 1) % 8;
-  if (mask & ((1u << prev) | (1u << next))) return 1;
+  if (mask & ((1u << prev) | (1u << next))) return 3;
   return 0;
 }
 
@@ -30,6 +30,14 @@ const ResponseLut& responseLut() {
 void accumulateScalar(uint16_t* dst, const uint8_t* src, size_t n) {
   for (size_t i = 0; i < n; ++i) {
     const unsigned v = dst[i] + src[i];
+    dst[i] = static_cast<uint16_t>(std::min(v, 65535u));
+  }
+}
+
+void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n) {
+  for (size_t i = 0; i < n; ++i) {
+    unsigned v = 0;
+    for (size_t r = 0; r < nsrc; ++r) v += src[r][i];
     dst[i] = static_cast<uint16_t>(std::min(v, 65535u));
   }
 }

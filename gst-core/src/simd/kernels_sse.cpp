@@ -18,6 +18,36 @@ void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n) {
   accumulateScalar(dst + i, src + i, n - i);
 }
 
+void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n) {
+  size_t i = 0;
+  for (; i + 64 <= n; i += 64) {
+    __m128i w[8];
+    for (auto& v : w) v = _mm_setzero_si128();
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m128i a0 = _mm_setzero_si128(), a1 = a0, a2 = a0, a3 = a0;
+      for (size_t r = r0; r < r1; ++r) {
+        const uint8_t* p = src[r] + i;
+        a0 = _mm_add_epi8(a0, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)));
+        a1 = _mm_add_epi8(a1, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 16)));
+        a2 = _mm_add_epi8(a2, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 32)));
+        a3 = _mm_add_epi8(a3, _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + 48)));
+      }
+      const __m128i a[4] = {a0, a1, a2, a3};
+      for (int k = 0; k < 4; ++k) {
+        w[2 * k] = _mm_adds_epu16(w[2 * k], _mm_cvtepu8_epi16(a[k]));
+        w[2 * k + 1] = _mm_adds_epu16(w[2 * k + 1], _mm_cvtepu8_epi16(_mm_srli_si128(a[k], 8)));
+      }
+    }
+    for (int k = 0; k < 8; ++k) _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i + 8 * k), w[k]);
+  }
+  for (; i < n; ++i) {
+    unsigned v = 0;
+    for (size_t r = 0; r < nsrc; ++r) v += src[r][i];
+    dst[i] = static_cast<uint16_t>(v < 65535u ? v : 65535u);
+  }
+}
+
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   const ResponseLut& lut = responseLut();
   const __m128i low_mask = _mm_set1_epi8(0x0f);

@@ -1,0 +1,351 @@
+// LM-O benchmark: learns the 8 LM-O objects from their meshes, detects them in every frame of
+// test/000002 with our engine and with cv::linemod on the very same rendered views, and scores
+// both with dtt-eval against bbox_visib.
+#include "cli.hpp"
+#include "linemod_engine.hpp"
+
+#include "dtt/camera_io.hpp"
+#include "dtt/detection_json.hpp"
+#include "dtt/matcher.hpp"
+#include "dtt/mesh_train.hpp"
+#include "dtt/nms.hpp"
+#include "dtt/pyramid.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <array>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <thread>
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+const char* kTool = "lmo-bench";
+
+// The LM-O objects (BOP ids) under the names dtt-eval gives them.
+const std::array<std::pair<int, const char*>, 8> kObjects = {{{1, "ape"}, {5, "can"}, {6, "cat"}, {8, "driller"},
+                                                              {9, "duck"}, {10, "eggbox"}, {11, "glue"},
+                                                              {12, "holepuncher"}}};
+
+struct Settings {
+  dtt::ViewSampling views;
+  dtt::FeatureParams features;
+  float threshold = 75;        // both engines
+  float nms_iou = 0.4f;
+  dtt::NmsMode nms_mode = dtt::NmsMode::PerObject;
+  int per_object = 5;          // detections kept per object and frame after NMS
+  int frames = 0;              // 0 = all
+  int threads = 0;             // "all threads" (0 = hardware)
+  bool linemod = true;
+};
+
+struct Frame {
+  std::string path;
+  cv::Mat image;
+};
+
+struct EngineRun {
+  std::string name;
+  std::vector<std::vector<dtt::Match>> detections;  // per frame, from the one-thread pass
+  double ms_1 = 0, ms_all = 0;                       // mean per frame
+  int templates = 0;
+  double train_s = 0;
+};
+
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+void help() {
+  std::printf(
+      "Usage: lmo-bench [--data DIR] [--out DIR] [options]\n"
+      "Trains the 8 LM-O objects from DIR/lmo/models, detects them in every DIR/lmo/test/000002/rgb frame\n"
+      "with our engine and with cv::linemod on the same rendered views, scores both with dtt-eval and\n"
+      "writes OUT/summary.json and OUT/summary.md.\n\n"
+      "  --data DIR            data root (default $DTT_DATA, else ../shared/data)\n"
+      "  --out DIR             output folder (default bench-lmo-out)\n"
+      "  --eval PATH           dtt-eval program (default the one of this build)\n"
+      "  --subdivisions N      view sphere icosahedron subdivisions (default 2)\n"
+      "  --elevation MIN:MAX   (default 0:90)\n"
+      "  --inplane MIN:MAX:STEP  (default -30:30:15)\n"
+      "  --distances D1,D2,..  mm (default 480,600,750,940,1180,1480)\n"
+      "  --features N          features per template (default 63, linemod's limit)\n"
+      "  --threshold PCT       detection threshold of both engines (default 75)\n"
+      "  --nms IOU             per-object NMS overlap (default 0.4)\n"
+      "  --per-object K        detections kept per object and frame (default 5)\n"
+      "  --frames N            only the first N frames (default all)\n"
+      "  --threads N           the 'all threads' setting (default: all cores)\n"
+      "  --no-linemod          skip cv::linemod\n");
+}
+
+std::string defaultData() {
+  const char* e = std::getenv("DTT_DATA");
+  if (e && *e) return e;
+  return (fs::path("..") / "shared" / "data").string();
+}
+
+std::vector<Frame> loadFrames(const fs::path& rgb, int limit) {
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(rgb))
+    if (e.is_regular_file() && (e.path().extension() == ".png" || e.path().extension() == ".jpg"))
+      names.push_back(e.path().string());
+  std::sort(names.begin(), names.end());
+  if (limit > 0 && static_cast<int>(names.size()) > limit) names.resize(limit);
+  std::vector<Frame> frames;
+  for (const std::string& n : names) {
+    cv::Mat img = cv::imread(n, cv::IMREAD_COLOR);
+    if (img.empty()) throw std::runtime_error(n + ": cannot read the image");
+    frames.push_back({n, img});
+  }
+  return frames;
+}
+
+// NMS and the per-object cap, the same for both engines.
+std::vector<dtt::Match> postprocess(std::vector<dtt::Match> raw, const Settings& s) {
+  std::vector<dtt::Match> kept = dtt::nms(std::move(raw), s.nms_iou, s.nms_mode);
+  std::map<int, int> count;
+  std::vector<dtt::Match> out;
+  for (const dtt::Match& m : kept)
+    if (++count[m.object_id] <= s.per_object) out.push_back(m);
+  return out;
+}
+
+void writeDetections(const fs::path& file, const std::vector<Frame>& frames, const EngineRun& run,
+                     const dtt::Model& model) {
+  std::ofstream o(file);
+  for (size_t i = 0; i < frames.size(); ++i) {
+    nlohmann::json line = {{"image", frames[i].path}, {"width", frames[i].image.cols}, {"height", frames[i].image.rows}};
+    nlohmann::json arr = nlohmann::json::array();
+    for (const dtt::Match& m : run.detections[i]) {
+      const dtt::Pose pose = dtt::estimatePose(model, m);
+      arr.push_back(dtt::detectionToJson(model, m, &pose));
+    }
+    line["detections"] = arr;
+    o << line.dump() << '\n';
+  }
+  if (!o) throw std::runtime_error(file.string() + ": cannot write the detections");
+}
+
+std::string shellQuote(const std::string& s) {
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+// Runs dtt-eval and returns its JSON summary line.
+nlohmann::json score(const std::string& eval, const fs::path& gt, const fs::path& dets, const fs::path& out,
+                     double difficult_below) {
+  std::string cmd = shellQuote(eval) + " --gt " + shellQuote(gt.string()) + " --detections " +
+                    shellQuote(dets.string()) + " --out " + shellQuote(out.string());
+  if (difficult_below > 0) cmd += " --difficult-below " + std::to_string(difficult_below);
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (!p) throw std::runtime_error("cannot run " + eval);
+  std::string text;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) text.append(buf, n);
+  const int rc = ::pclose(p);
+  if (rc != 0) throw std::runtime_error("dtt-eval failed (" + cmd + ")");
+  const size_t start = text.rfind("{\"");
+  if (start == std::string::npos) throw std::runtime_error("dtt-eval printed no summary (" + cmd + ")");
+  return nlohmann::json::parse(text.substr(start));
+}
+
+double num(const nlohmann::json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN; }
+
+std::string cell(double v, int prec = 3) {
+  if (std::isnan(v)) return "-";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace dtt;
+  cli::Args args(argc, argv,
+                 {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
+                  "nms", "per-object", "frames", "threads"},
+                 {"no-linemod", "help"});
+  if (args.has("help")) { help(); return 0; }
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+  Settings s;
+  s.views.subdivisions = args.integer("subdivisions", 2, 0, 5);
+  s.views.inplane = {-30, 30, 15};
+  s.views.distances = {480, 600, 750, 940, 1180, 1480};
+  if (args.has("elevation") &&
+      std::sscanf(args.get("elevation").c_str(), "%f:%f", &s.views.elevation_min, &s.views.elevation_max) != 2)
+    return cli::usageError(kTool, "--elevation must be MIN:MAX");
+  if (args.has("inplane") && !Range::parse(args.get("inplane"), s.views.inplane))
+    return cli::usageError(kTool, "--inplane must be MIN:MAX:STEP");
+  if (args.has("distances") && !parseDistances(args.get("distances"), s.views.distances))
+    return cli::usageError(kTool, "--distances must be a comma list of millimetres");
+  s.features.num_features = args.integer("features", 63, 8, 63);
+  s.threshold = static_cast<float>(args.number("threshold", s.threshold, 1, 100));
+  s.nms_iou = static_cast<float>(args.number("nms", s.nms_iou, 0, 1));
+  s.per_object = args.integer("per-object", s.per_object, 1, 1000);
+  s.frames = args.integer("frames", 0, 0, 1000000);
+  s.threads = args.integer("threads", static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 256);
+  s.linemod = !args.has("no-linemod");
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+  if (const std::string e = s.views.validate(); !e.empty()) return cli::usageError(kTool, e);
+
+  const fs::path data = args.get("data", defaultData());
+  const fs::path lmo = data / "lmo";
+  const fs::path scene = lmo / "test" / "000002";
+  const fs::path out = args.get("out", "bench-lmo-out");
+  const std::string eval = args.get("eval", DTT_EVAL_BIN);
+  if (!fs::is_directory(scene / "rgb") || !fs::is_directory(lmo / "models")) {
+    std::fprintf(stderr, "%s: no LM-O data: looked for %s and %s (give --data DIR or set DTT_DATA)\n", kTool,
+                 (scene / "rgb").c_str(), (lmo / "models").c_str());
+    return 1;
+  }
+  if (!fs::exists(eval)) {
+    std::fprintf(stderr, "%s: dtt-eval not found at %s (give --eval PATH)\n", kTool, eval.c_str());
+    return 1;
+  }
+  try {
+    const auto t_start = Clock::now();
+    fs::create_directories(out / "dtt");
+    fs::create_directories(out / "linemod");
+    const Camera camera = loadCamera((lmo / "camera.json").string());
+    const std::vector<Frame> frames = loadFrames(scene / "rgb", s.frames);
+    if (frames.empty()) throw std::runtime_error((scene / "rgb").string() + ": no frames");
+    std::fprintf(stderr, "%s: %zu frames, %zu views per object\n", kTool, frames.size(), sampleViews(s.views).size());
+
+    // Training: one rendering per view feeds both engines.
+    auto model = std::make_shared<Model>();
+    lmo::LinemodEngine lm;
+    double lm_train_ms = 0;
+    const auto t_train = Clock::now();
+    for (const auto& [bop_id, name] : kObjects) {
+      char file[64];
+      std::snprintf(file, sizeof file, "obj_%06d.ply", bop_id);
+      const Mesh mesh = loadMesh((lmo / "models" / file).string());
+      const int id = model->addObject(name, (lmo / "models" / file).string());
+      lm.model().addObject(name, (lmo / "models" / file).string());
+      int lm_kept = 0;
+      const auto t0 = Clock::now();
+      const MeshTrainStats st = trainFromMesh(
+          *model, id, mesh, camera, s.views, s.features, nullptr, [&](const TrainingView& v) {
+            if (!s.linemod) return;
+            const auto l0 = Clock::now();
+            lm_kept += lm.addView(v, id, name);
+            lm_train_ms += msSince(l0);
+          });
+      std::fprintf(stderr, "%s: %-12s %5d views: ours %5d templates, linemod %5d (%.1f s; render %.1f s)\n", kTool, name,
+                   st.views, st.kept, lm_kept, msSince(t0) / 1000, st.render_ms / 1000);
+    }
+    lm.model().camera = model->camera;
+    const double train_s = msSince(t_train) / 1000;
+    saveModel(*model, (out / "lmo.dttm").string());
+
+    // Our engine: one thread (its detections are scored), then all threads.
+    EngineRun ours{"dtt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000};
+    {
+      const Matcher matcher(model);
+      PyramidBuilder builder(model->params);
+      for (int threads : {1, s.threads}) {
+        MatchOptions opt;
+        opt.threshold = s.threshold;
+        opt.threads = threads;
+        double total = 0;
+        std::vector<std::vector<Match>> dets;
+        for (const Frame& f : frames) {
+          const auto t0 = Clock::now();
+          auto pyr = builder.build(f.image);
+          dets.push_back(postprocess(matcher.match(*pyr, opt), s));
+          total += msSince(t0);
+        }
+        (threads == 1 ? ours.ms_1 : ours.ms_all) = total / frames.size();
+        if (threads == 1) ours.detections = std::move(dets);
+        std::fprintf(stderr, "%s: ours, %d thread(s): %.1f ms per frame\n", kTool, threads, total / frames.size());
+      }
+    }
+    writeDetections(out / "dtt" / "detections.jsonl", frames, ours, *model);
+
+    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000};
+    if (s.linemod) {
+      for (int threads : {1, s.threads}) {
+        cv::setNumThreads(threads);
+        double total = 0;
+        std::vector<std::vector<Match>> dets;
+        for (const Frame& f : frames) {
+          const auto t0 = Clock::now();
+          dets.push_back(postprocess(lm.match(f.image, s.threshold), s));
+          total += msSince(t0);
+        }
+        (threads == 1 ? theirs.ms_1 : theirs.ms_all) = total / frames.size();
+        if (threads == 1) theirs.detections = std::move(dets);
+        std::fprintf(stderr, "%s: cv::linemod, %d thread(s): %.1f ms per frame\n", kTool, threads, total / frames.size());
+      }
+      writeDetections(out / "linemod" / "detections.jsonl", frames, theirs, lm.model());
+    }
+
+    // Scoring with dtt-eval: every GT instance counts; a second pass marks those under 50% visible difficult.
+    nlohmann::json summary;
+    summary["frames"] = frames.size();
+    summary["data"] = data.string();
+    summary["settings"] = {{"subdivisions", s.views.subdivisions},
+                           {"elevation", {s.views.elevation_min, s.views.elevation_max}},
+                           {"azimuth", {s.views.azimuth_min, s.views.azimuth_max}},
+                           {"inplane", {s.views.inplane.min, s.views.inplane.max, s.views.inplane.step}},
+                           {"distances_mm", s.views.distances},
+                           {"views_per_object", sampleViews(s.views).size()},
+                           {"features", s.features.num_features},
+                           {"threshold", s.threshold},
+                           {"nms", {{"mode", nmsModeName(s.nms_mode)}, {"iou", s.nms_iou}}},
+                           {"per_object", s.per_object},
+                           {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},
+                                       {"strong", model->params.strong_threshold}}}};
+    std::vector<const EngineRun*> runs = {&ours};
+    if (s.linemod) runs.push_back(&theirs);
+    for (const EngineRun* r : runs) {
+      const fs::path dir = out / r->name;
+      nlohmann::json e;
+      e["templates"] = r->templates;
+      e["train_s"] = r->train_s;
+      e["ms_per_frame_1_thread"] = r->ms_1;
+      e["ms_per_frame_all_threads"] = r->ms_all;
+      e["threads_all"] = s.threads;
+      e["metrics"] = score(eval, scene, dir / "detections.jsonl", dir / "eval", 0);
+      e["metrics_visib50"] = score(eval, scene, dir / "detections.jsonl", dir / "eval-visib50", 0.5);
+      summary["engines"][r->name] = e;
+    }
+    summary["wall_s"] = msSince(t_start) / 1000;
+
+    // Markdown table, both engines side by side.
+    std::string md = "| object | engine | AP@0.5 | AP@0.7 | AuC | P@R50 | rot. err. median (deg) |\n|---|---|---|---|---|---|---|\n";
+    std::vector<std::string> names;
+    for (const auto& o : kObjects) names.push_back(o.second);
+    names.push_back("mean");
+    for (const std::string& n : names)
+      for (const EngineRun* r : runs) {
+        const auto& m = summary["engines"][r->name]["metrics"];
+        const nlohmann::json& j = n == "mean" ? m["mean"] : m["objects"].value(n, nlohmann::json::object());
+        md += "| " + n + " | " + r->name + " | " + cell(num(j, "ap50")) + " | " + cell(num(j, "ap70")) + " | " +
+              cell(num(j, "auc")) + " | " + cell(num(j, "p_at_r50")) + " | " + cell(num(j, "rot_err_median_deg"), 1) +
+              " |\n";
+      }
+    md += "\n| engine | templates | ms/frame, 1 thread | ms/frame, " + std::to_string(s.threads) + " threads |\n|---|---|---|---|\n";
+    for (const EngineRun* r : runs)
+      md += "| " + r->name + " | " + std::to_string(r->templates) + " | " + cell(r->ms_1, 1) + " | " + cell(r->ms_all, 1) + " |\n";
+    std::ofstream(out / "summary.md") << md;
+    std::ofstream(out / "summary.json") << summary.dump(2) << '\n';
+    std::printf("%s\n", md.c_str());
+    std::fprintf(stderr, "%s: wrote %s (%.0f s in all)\n", kTool, (out / "summary.json").c_str(), msSince(t_start) / 1000);
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+    return 1;
+  }
+}

@@ -1,0 +1,59 @@
+// Element registration and the helpers every dtt element shares.
+#pragma once
+
+#include <gst/gst.h>
+
+#include <exception>
+#include <string>
+#include <vector>
+
+G_BEGIN_DECLS
+GST_ELEMENT_REGISTER_DECLARE(dttgradient);
+GST_ELEMENT_REGISTER_DECLARE(dttmatch);
+GST_ELEMENT_REGISTER_DECLARE(dttnms);
+GST_ELEMENT_REGISTER_DECLARE(dttoverlay);
+GST_ELEMENT_REGISTER_DECLARE(dttjson);
+GST_ELEMENT_REGISTER_DECLARE(dttdetect);
+G_END_DECLS
+
+// Element types, for dttdetect's property proxies.
+GType gst_dtt_gradient_get_type();
+GType gst_dtt_match_get_type();
+GType gst_dtt_nms_get_type();
+
+// Flags of every property that may change while PLAYING.
+#define DTT_PARAM_PLAYING \
+  static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_PLAYING)
+#define DTT_PARAM_READY \
+  static_cast<GParamFlags>(G_PARAM_READWRITE | G_PARAM_STATIC_STRINGS | GST_PARAM_MUTABLE_READY)
+#define DTT_PARAM_STATS static_cast<GParamFlags>(G_PARAM_READABLE | G_PARAM_STATIC_STRINGS)
+
+// Runs `body` and turns any C++ exception into an element error, so that none crosses a vfunc.
+// Returns `fail` after posting the error.
+template <class R, class F>
+R dttGuard(GstElement* element, R fail, F&& body) {
+  try {
+    return body();
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(element, LIBRARY, FAILED, ("%s", e.what()), ("C++ exception in %s", GST_ELEMENT_NAME(element)));
+  } catch (...) {
+    GST_ELEMENT_ERROR(element, LIBRARY, FAILED, ("unknown C++ exception"), (nullptr));
+  }
+  return fail;
+}
+
+// Same for vfuncs that cannot report an error (property access): log and go on.
+template <class F>
+void dttGuardVoid(GObject* object, F&& body) {
+  try {
+    body();
+  } catch (const std::exception& e) {
+    GST_WARNING_OBJECT(object, "%s", e.what());
+  } catch (...) {
+    GST_WARNING_OBJECT(object, "unknown C++ exception");
+  }
+}
+
+// "4,8" -> {4, 8}; false on anything else.
+bool dttParseIntList(const std::string& text, std::vector<int>& out);
+std::string dttFormatIntList(const std::vector<int>& v);

@@ -1,0 +1,146 @@
+/**
+ * SECTION:element-dttdetect
+ * @title: dttdetect
+ *
+ * A bin of dttgradient ! dttmatch ! dttnms for one-element pipelines. The gradient takes its
+ * pyramid parameters from the model, so the maps always fit it.
+ *
+ * ## Example launch line
+ * |[
+ * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttdetect model=part.dtt threshold=85 ! dttjson location=- ! fakesink
+ * ]|
+ */
+#include "elements.hpp"
+
+#include <gst/video/video.h>
+
+struct GstDttDetect {
+  GstBin parent;
+  GstElement* gradient;
+  GstElement* match;
+  GstElement* nms;
+};
+struct GstDttDetectClass {
+  GstBinClass parent_class;
+};
+
+G_DEFINE_TYPE(GstDttDetect, gst_dtt_detect, GST_TYPE_BIN)
+#define DTT_DETECT(o) (reinterpret_cast<GstDttDetect*>(o))
+
+GST_ELEMENT_REGISTER_DEFINE(dttdetect, "dttdetect", GST_RANK_NONE, gst_dtt_detect_get_type())
+
+namespace {
+
+// Each bin property forwards to the child property of the same (or the given) name.
+struct Proxy {
+  const char* name;
+  int child;  // 0 gradient, 1 match, 2 nms
+  const char* child_name;
+};
+const Proxy kProxies[] = {{"model", 1, "model"},       {"threshold", 1, "threshold"},
+                          {"max-detections", 1, "max-detections"}, {"interval", 1, "interval"},
+                          {"threads", 1, "threads"},   {"objects", 1, "objects"},
+                          {"iou-threshold", 2, "iou-threshold"},   {"nms-mode", 2, "mode"}};
+constexpr guint kNumProxies = sizeof(kProxies) / sizeof(kProxies[0]);
+
+GstElement* child(GstDttDetect* self, int which) {
+  return which == 0 ? self->gradient : which == 1 ? self->match : self->nms;
+}
+
+void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
+  GstDttDetect* self = DTT_DETECT(object);
+  if (id < 1 || id > kNumProxies) {
+    G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+    return;
+  }
+  const Proxy& p = kProxies[id - 1];
+  g_object_set_property(G_OBJECT(child(self, p.child)), p.child_name, value);
+  if (p.child == 1 && g_str_equal(p.name, "model")) {
+    // The gradient reads its parameters from the model when it starts.
+    GstState state = GST_STATE_NULL;
+    gst_element_get_state(self->gradient, &state, nullptr, 0);
+    if (state <= GST_STATE_READY) g_object_set_property(G_OBJECT(self->gradient), "model", value);
+  }
+}
+
+void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
+  GstDttDetect* self = DTT_DETECT(object);
+  if (id < 1 || id > kNumProxies) {
+    G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+    return;
+  }
+  const Proxy& p = kProxies[id - 1];
+  g_object_get_property(G_OBJECT(child(self, p.child)), p.child_name, value);
+}
+
+}  // namespace
+
+static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
+  GObjectClass* gobject = G_OBJECT_CLASS(klass);
+  GstElementClass* element = GST_ELEMENT_CLASS(klass);
+  gobject->set_property = setProperty;
+  gobject->get_property = getProperty;
+  // Copy the children's property specs (type, range, default, blurb) under the bin's names.
+  const GType types[3] = {gst_dtt_gradient_get_type(), gst_dtt_match_get_type(), gst_dtt_nms_get_type()};
+  GObjectClass* classes[3] = {};
+  for (int i = 0; i < 3; ++i) classes[i] = G_OBJECT_CLASS(g_type_class_ref(types[i]));
+  for (guint i = 0; i < kNumProxies; ++i) {
+    GParamSpec* src = g_object_class_find_property(classes[kProxies[i].child], kProxies[i].child_name);
+    g_assert(src != nullptr);
+    const GParamFlags flags = static_cast<GParamFlags>((src->flags & ~G_PARAM_STATIC_NAME) | G_PARAM_STATIC_STRINGS);
+    GParamSpec* spec = nullptr;
+    GValue def = G_VALUE_INIT;
+    g_value_init(&def, src->value_type);
+    g_param_value_set_default(src, &def);
+    if (G_IS_PARAM_SPEC_STRING(src))
+      spec = g_param_spec_string(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                                 g_value_get_string(&def), flags);
+    else if (G_IS_PARAM_SPEC_FLOAT(src))
+      spec = g_param_spec_float(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                                G_PARAM_SPEC_FLOAT(src)->minimum, G_PARAM_SPEC_FLOAT(src)->maximum,
+                                g_value_get_float(&def), flags);
+    else if (G_IS_PARAM_SPEC_INT(src))
+      spec = g_param_spec_int(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                              G_PARAM_SPEC_INT(src)->minimum, G_PARAM_SPEC_INT(src)->maximum, g_value_get_int(&def),
+                              flags);
+    else if (G_IS_PARAM_SPEC_UINT(src))
+      spec = g_param_spec_uint(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                               G_PARAM_SPEC_UINT(src)->minimum, G_PARAM_SPEC_UINT(src)->maximum,
+                               g_value_get_uint(&def), flags);
+    else if (G_IS_PARAM_SPEC_ENUM(src))
+      spec = g_param_spec_enum(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                               src->value_type, g_value_get_enum(&def), flags);
+    g_value_unset(&def);
+    g_assert(spec != nullptr);
+    g_object_class_install_property(gobject, i + 1, spec);
+  }
+  for (GObjectClass* c : classes) g_type_class_unref(c);
+
+  GstCaps* caps = gst_caps_from_string(GST_VIDEO_CAPS_MAKE("{ GRAY8, BGR, BGRx, RGB, RGBx, I420, NV12 }"));
+  gst_element_class_add_pad_template(element, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));
+  gst_caps_unref(caps);
+  caps = gst_caps_from_string("video/x-raw(ANY)");
+  gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
+  gst_caps_unref(caps);
+  gst_element_class_set_static_metadata(element, "DTT detector", "Filter/Analyzer/Video",
+      "dttgradient ! dttmatch ! dttnms in one element. Example: gst-launch-1.0 filesrc location=clip.avi ! decodebin "
+      "! videoconvert ! dttdetect model=part.dtt threshold=85 ! dttjson location=- ! fakesink",
+      "gst-dtt developers");
+}
+
+static void gst_dtt_detect_init(GstDttDetect* self) {
+  self->gradient = gst_element_factory_make("dttgradient", "gradient");
+  self->match = gst_element_factory_make("dttmatch", "match");
+  self->nms = gst_element_factory_make("dttnms", "nms");
+  gst_bin_add_many(GST_BIN(self), self->gradient, self->match, self->nms, nullptr);
+  gst_element_link_many(self->gradient, self->match, self->nms, nullptr);
+  GstPad* sink = gst_element_get_static_pad(self->gradient, "sink");
+  GstPad* src = gst_element_get_static_pad(self->nms, "src");
+  GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
+  gst_element_add_pad(GST_ELEMENT(self), gst_ghost_pad_new_from_template(
+                                             "sink", sink, gst_element_class_get_pad_template(klass, "sink")));
+  gst_element_add_pad(GST_ELEMENT(self), gst_ghost_pad_new_from_template(
+                                             "src", src, gst_element_class_get_pad_template(klass, "src")));
+  gst_object_unref(sink);
+  gst_object_unref(src);
+}

@@ -1,0 +1,363 @@
+/**
+ * SECTION:element-dttmatch
+ * @title: dttmatch
+ *
+ * Matches the templates of a model against each frame and attaches one
+ * GstVideoRegionOfInterestMeta per detection: roi_type is the object name, a "detection"
+ * structure follows DL Streamer's layout and a "dtt" structure carries template, score,
+ * rotation, scale, view and pose. It reuses the pyramid meta of an upstream dttgradient when
+ * its parameters fit the model, and computes the maps itself otherwise. Works in place and only
+ * maps frames for reading. The model can be swapped while PLAYING without dropping frames.
+ *
+ * ## Example launch line
+ * |[
+ * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=part.dtt threshold=80 ! dttnms ! dttjson location=- ! fakesink
+ * ]|
+ */
+#include "elements.hpp"
+#include "model_cache.hpp"
+#include "pyramid_meta.hpp"
+#include "video_mat.hpp"
+
+#include "dtt/gst/detections.hpp"
+#include "dtt/matcher.hpp"
+
+#include <gst/video/gstvideofilter.h>
+
+#include <atomic>
+#include <sstream>
+
+GST_DEBUG_CATEGORY_STATIC(dtt_match_debug);
+#define GST_CAT_DEFAULT dtt_match_debug
+
+namespace {
+
+struct Loaded {
+  std::shared_ptr<const dtt::Model> model;
+  std::shared_ptr<const dtt::Matcher> matcher;
+};
+
+}  // namespace
+
+struct DttMatchImpl {
+  // Settings, under the object lock.
+  std::string model_path;
+  float threshold = 80.0f;
+  int max_detections = 0;
+  guint interval = 1;
+  int threads = 1;
+  std::string objects;           // comma list of names, empty = all
+  Loaded loaded;                 // swapped as a whole under the lock
+  std::vector<int> object_ids;   // `objects` resolved against loaded.model
+  bool started = false;
+  // Streaming thread only.
+  guint64 frame = 0;
+  bool warned_own_maps = false;
+  // Statistics.
+  std::atomic<guint64> own_pyramids{0};
+  std::atomic<guint64> shared_pyramids{0};
+  std::atomic<guint64> swaps{0};
+};
+
+struct GstDttMatch {
+  GstVideoFilter parent;
+  DttMatchImpl* impl;
+};
+struct GstDttMatchClass {
+  GstVideoFilterClass parent_class;
+};
+
+G_DEFINE_TYPE(GstDttMatch, gst_dtt_match, GST_TYPE_VIDEO_FILTER)
+#define DTT_MATCH(o) (reinterpret_cast<GstDttMatch*>(o))
+
+GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_get_type())
+
+enum {
+  PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
+  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS
+};
+
+namespace {
+
+// Object ids of the comma list `names` in `model`; false with `error` set on an unknown name.
+bool resolveObjects(const dtt::Model& model, const std::string& names, std::vector<int>& ids, std::string& error) {
+  std::vector<int> out;
+  std::stringstream in(names);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
+    if (b == std::string::npos) continue;
+    name = name.substr(b, e - b + 1);
+    const int id = model.findObject(name);
+    if (id < 0) {
+      error = "the model has no object \"" + name + "\"";
+      return false;
+    }
+    out.push_back(id);
+  }
+  ids = out;
+  return true;
+}
+
+Loaded load(const std::string& path) {
+  Loaded l;
+  l.model = dttLoadModelShared(path);
+  l.matcher = std::make_shared<const dtt::Matcher>(l.model);
+  return l;
+}
+
+// Hot swap while running: load in the caller's thread (streaming goes on with the old model),
+// then swap under the lock. A bad file keeps the old model and warns.
+void swapModel(GstDttMatch* self, const std::string& path) {
+  DttMatchImpl* impl = self->impl;
+  try {
+    Loaded l = load(path);
+    GST_OBJECT_LOCK(self);
+    std::vector<int> ids;
+    std::string err;
+    if (!resolveObjects(*l.model, impl->objects, ids, err)) {
+      GST_OBJECT_UNLOCK(self);
+      GST_ELEMENT_WARNING(self, RESOURCE, SETTINGS, ("Kept the previous model: \"%s\" does not fit.", path.c_str()),
+                          ("%s (objects=%s)", err.c_str(), impl->objects.c_str()));
+      return;
+    }
+    impl->loaded = std::move(l);
+    impl->object_ids = ids;
+    impl->model_path = path;
+    GST_OBJECT_UNLOCK(self);
+    ++impl->swaps;
+    GST_INFO_OBJECT(self, "swapped in model %s", path.c_str());
+  } catch (const std::exception& e) {
+    GST_ELEMENT_WARNING(self, RESOURCE, OPEN_READ, ("Kept the previous model: could not load \"%s\".", path.c_str()),
+                        ("%s", e.what()));
+  }
+}
+
+void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
+  GstDttMatch* self = DTT_MATCH(object);
+  DttMatchImpl* impl = self->impl;
+  dttGuardVoid(object, [&]() {
+    if (id == PROP_MODEL) {
+      const char* s = g_value_get_string(value);
+      const std::string path = s ? s : "";
+      GST_OBJECT_LOCK(object);
+      const bool started = impl->started;
+      if (!started) impl->model_path = path;
+      GST_OBJECT_UNLOCK(object);
+      if (started) swapModel(self, path);
+      return;
+    }
+    GST_OBJECT_LOCK(object);
+    switch (id) {
+      case PROP_THRESHOLD: impl->threshold = g_value_get_float(value); break;
+      case PROP_MAX_DETECTIONS: impl->max_detections = g_value_get_int(value); break;
+      case PROP_INTERVAL: impl->interval = g_value_get_uint(value); break;
+      case PROP_THREADS: impl->threads = g_value_get_int(value); break;
+      case PROP_OBJECTS: {
+        const char* s = g_value_get_string(value);
+        const std::string names = s ? s : "";
+        std::vector<int> ids;
+        std::string err;
+        if (impl->loaded.model && !resolveObjects(*impl->loaded.model, names, ids, err)) {
+          GST_OBJECT_UNLOCK(object);
+          GST_ELEMENT_WARNING(object, RESOURCE, SETTINGS, ("Ignored objects=\"%s\".", names.c_str()),
+                              ("%s", err.c_str()));
+          return;
+        }
+        impl->objects = names;
+        impl->object_ids = ids;
+        break;
+      }
+      default:
+        G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
+        break;
+    }
+    GST_OBJECT_UNLOCK(object);
+  });
+}
+
+void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
+  DttMatchImpl* impl = DTT_MATCH(object)->impl;
+  GST_OBJECT_LOCK(object);
+  switch (id) {
+    case PROP_MODEL: g_value_set_string(value, impl->model_path.empty() ? nullptr : impl->model_path.c_str()); break;
+    case PROP_THRESHOLD: g_value_set_float(value, impl->threshold); break;
+    case PROP_MAX_DETECTIONS: g_value_set_int(value, impl->max_detections); break;
+    case PROP_INTERVAL: g_value_set_uint(value, impl->interval); break;
+    case PROP_THREADS: g_value_set_int(value, impl->threads); break;
+    case PROP_OBJECTS: g_value_set_string(value, impl->objects.c_str()); break;
+    case PROP_OWN_PYRAMIDS: g_value_set_uint64(value, impl->own_pyramids.load()); break;
+    case PROP_SHARED_PYRAMIDS: g_value_set_uint64(value, impl->shared_pyramids.load()); break;
+    case PROP_SWAPS: g_value_set_uint64(value, impl->swaps.load()); break;
+    default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
+  }
+  GST_OBJECT_UNLOCK(object);
+}
+
+// The model is loaded here, at READY->PAUSED, so a missing or corrupt file fails the state
+// change with an error naming it, never mid-stream.
+gboolean start(GstBaseTransform* trans) {
+  GstDttMatch* self = DTT_MATCH(trans);
+  DttMatchImpl* impl = self->impl;
+  return dttGuard(GST_ELEMENT(trans), FALSE, [&]() -> gboolean {
+    GST_OBJECT_LOCK(trans);
+    const std::string path = impl->model_path, names = impl->objects;
+    GST_OBJECT_UNLOCK(trans);
+    if (path.empty()) {
+      GST_ELEMENT_ERROR(trans, RESOURCE, NOT_FOUND, ("No model file given."), ("set the \"model\" property"));
+      return FALSE;
+    }
+    Loaded l;
+    try {
+      l = load(path);
+    } catch (const std::exception& e) {
+      GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load model \"%s\".", path.c_str()), ("%s", e.what()));
+      return FALSE;
+    }
+    std::vector<int> ids;
+    std::string err;
+    if (!resolveObjects(*l.model, names, ids, err)) {
+      GST_ELEMENT_ERROR(trans, RESOURCE, SETTINGS, ("Model \"%s\" does not fit objects=\"%s\".", path.c_str(),
+                                                    names.c_str()), ("%s", err.c_str()));
+      return FALSE;
+    }
+    GST_OBJECT_LOCK(trans);
+    impl->loaded = std::move(l);
+    impl->object_ids = ids;
+    impl->started = true;
+    GST_OBJECT_UNLOCK(trans);
+    impl->frame = 0;
+    impl->warned_own_maps = false;
+    impl->own_pyramids = 0;
+    impl->shared_pyramids = 0;
+    return TRUE;
+  });
+}
+
+gboolean stop(GstBaseTransform* trans) {
+  DttMatchImpl* impl = DTT_MATCH(trans)->impl;
+  GST_OBJECT_LOCK(trans);
+  impl->started = false;
+  impl->loaded = Loaded();
+  GST_OBJECT_UNLOCK(trans);
+  return TRUE;
+}
+
+GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
+  GstDttMatch* self = DTT_MATCH(trans);
+  DttMatchImpl* impl = self->impl;
+  GstVideoFilter* filter = GST_VIDEO_FILTER(trans);
+  return dttGuard(GST_ELEMENT(trans), GST_FLOW_ERROR, [&]() {
+    GST_OBJECT_LOCK(trans);
+    const Loaded l = impl->loaded;
+    dtt::MatchOptions opt;
+    opt.threshold = impl->threshold;
+    opt.max_detections = impl->max_detections;
+    opt.threads = impl->threads;
+    opt.objects = impl->object_ids;
+    const guint interval = impl->interval;
+    GST_OBJECT_UNLOCK(trans);
+    const guint64 frame = impl->frame++;
+    if (!l.matcher || (interval > 1 && frame % interval != 0)) return GST_FLOW_OK;
+
+    const int w = GST_VIDEO_INFO_WIDTH(&filter->in_info), h = GST_VIDEO_INFO_HEIGHT(&filter->in_info);
+    auto pyramid = dttFindPyramid(buf, l.model->params, cv::Size(w, h));
+    if (pyramid) {
+      ++impl->shared_pyramids;
+    } else {
+      if (!impl->warned_own_maps) {
+        impl->warned_own_maps = true;
+        GST_WARNING_OBJECT(trans, "no dttgradient meta with the model's parameters (spreading %s): computing the maps "
+                           "here", dttFormatIntList(l.model->params.T).c_str());
+      }
+      GstVideoFrame vf;
+      if (!gst_video_frame_map(&vf, &filter->in_info, buf, GST_MAP_READ)) {
+        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
+        return GST_FLOW_ERROR;
+      }
+      try {
+        pyramid = dtt::buildPyramid(dttAnalysisImage(vf), l.model->params);
+      } catch (...) {
+        gst_video_frame_unmap(&vf);
+        throw;
+      }
+      gst_video_frame_unmap(&vf);
+      ++impl->own_pyramids;
+    }
+    const std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
+    for (const dtt::Match& m : matches) {
+      const dtt::Pose pose = dtt::estimatePose(*l.model, m);
+      const DttDetection d = dtt::gst::fromMatch(*l.model, m, &pose);
+      dtt_buffer_add_detection(buf, &d, static_cast<guint>(w), static_cast<guint>(h));
+    }
+    GST_LOG_OBJECT(trans, "frame %" G_GUINT64_FORMAT ": %zu detections", frame, matches.size());
+    return GST_FLOW_OK;
+  });
+}
+
+gboolean setInfo(GstVideoFilter*, GstCaps*, GstVideoInfo*, GstCaps*, GstVideoInfo*) { return TRUE; }
+
+void finalize(GObject* object) {
+  delete DTT_MATCH(object)->impl;
+  G_OBJECT_CLASS(gst_dtt_match_parent_class)->finalize(object);
+}
+
+}  // namespace
+
+static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
+  GObjectClass* gobject = G_OBJECT_CLASS(klass);
+  GstElementClass* element = GST_ELEMENT_CLASS(klass);
+  GstBaseTransformClass* trans = GST_BASE_TRANSFORM_CLASS(klass);
+  GST_DEBUG_CATEGORY_INIT(dtt_match_debug, "dttmatch", 0, "dtt template matching");
+  gobject->set_property = setProperty;
+  gobject->get_property = getProperty;
+  gobject->finalize = finalize;
+  g_object_class_install_property(gobject, PROP_MODEL,
+      g_param_spec_string("model", "Model",
+                          "Model file (dtt-train output). Loaded at READY->PAUSED; setting it while PLAYING loads the "
+                          "new file in the caller's thread and swaps it in without dropping frames",
+                          nullptr, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_THRESHOLD,
+      g_param_spec_float("threshold", "Threshold", "Minimum similarity in percent at every pyramid level", 0.0f, 100.0f,
+                         80.0f, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_MAX_DETECTIONS,
+      g_param_spec_int("max-detections", "Max detections", "Keep the best N detections per frame (0 = all)", 0,
+                       G_MAXINT, 0, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_INTERVAL,
+      g_param_spec_uint("interval", "Interval",
+                        "Match every Nth frame; the frames in between pass without detections", 1, G_MAXUINT, 1,
+                        DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_THREADS,
+      g_param_spec_int("threads", "Threads", "Matcher worker threads", 1, 256, 1, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_OBJECTS,
+      g_param_spec_string("objects", "Objects", "Comma-separated object names to look for (empty = all)", "",
+                          DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_OWN_PYRAMIDS,
+      g_param_spec_uint64("pyramids-computed", "Pyramids computed",
+                          "Frames for which no fitting dttgradient meta was found and the maps were computed here", 0,
+                          G_MAXUINT64, 0, DTT_PARAM_STATS));
+  g_object_class_install_property(gobject, PROP_SHARED_PYRAMIDS,
+      g_param_spec_uint64("pyramids-shared", "Pyramids shared", "Frames matched on a dttgradient meta", 0, G_MAXUINT64,
+                          0, DTT_PARAM_STATS));
+  g_object_class_install_property(gobject, PROP_SWAPS,
+      g_param_spec_uint64("model-swaps", "Model swaps", "Models swapped in while running", 0, G_MAXUINT64, 0,
+                          DTT_PARAM_STATS));
+
+  GstCaps* caps = gst_caps_from_string(GST_VIDEO_CAPS_MAKE(DTT_ANALYSIS_FORMATS));
+  gst_element_class_add_pad_template(element, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));
+  gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
+  gst_caps_unref(caps);
+  gst_element_class_set_static_metadata(element, "DTT template matcher", "Filter/Analyzer/Video",
+      "Finds the objects of a dtt model in each frame and attaches a GstVideoRegionOfInterestMeta per detection. "
+      "Example: gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch "
+      "model=part.dtt ! dttnms ! dttjson location=- ! fakesink",
+      "gst-dtt developers");
+  trans->start = start;
+  trans->stop = stop;
+  trans->transform_ip = transformIp;
+  GST_VIDEO_FILTER_CLASS(klass)->set_info = setInfo;
+}
+
+static void gst_dtt_match_init(GstDttMatch* self) {
+  self->impl = new DttMatchImpl();
+}

@@ -1,0 +1,10 @@
+# The dtt GStreamer plugin (one .so with all elements).
+dtt_plugin = shared_module('gstdtt',
+  'plugin.cpp', 'pyramid_meta.cpp', 'model_cache.cpp', 'video_mat.cpp',
+  'gstdttgradient.cpp', 'gstdttmatch.cpp', 'gstdttnms.cpp', 'gstdttoverlay.cpp', 'gstdttjson.cpp',
+  'gstdttdetect.cpp',
+  cpp_args : ['-DDTT_VERSION="' + meson.project_version() + '"', '-DGST_USE_UNSTABLE_API'],
+  dependencies : [dttmeta_dep, dttcore_dep, gst_dep, gstbase_dep, gstvideo_dep, opencv_dep],
+  install : true,
+  install_dir : get_option('libdir') / 'gstreamer-1.0')
+dtt_plugin_dir = meson.current_build_dir()

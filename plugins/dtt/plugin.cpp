@@ -1,0 +1,23 @@
+// The dtt plugin: LINE-2D / DTT gradient-template detection elements.
+#include "elements.hpp"
+#include "pyramid_meta.hpp"
+
+#ifndef PACKAGE
+#define PACKAGE "gst-dtt"
+#endif
+
+static gboolean plugin_init(GstPlugin* plugin) {
+  dtt_pyramid_meta_get_info();
+  gboolean ok = TRUE;
+  ok &= GST_ELEMENT_REGISTER(dttgradient, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttmatch, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttnms, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttoverlay, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttjson, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttdetect, plugin);  // last: it copies the others' properties
+  return ok;
+}
+
+GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, dtt,
+                  "Real-time object detection with gradient-orientation templates (LINE-2D, DTT)", plugin_init,
+                  DTT_VERSION, "LGPL", "gst-dtt", "https://example.invalid/gst-dtt")

@@ -1,0 +1,21 @@
+# Engine (gst-core) tests. One executable per area so meson runs them in parallel.
+core_test_support = static_library('dtt-core-test-support', 'synthetic.cpp',
+  cpp_args : test_data_args, dependencies : [dttcore_dep])
+
+core_tests = {
+  'core-simd' : 'test_simd.cpp',
+  'core-gradient' : 'test_gradient.cpp',
+  'core-matcher' : 'test_matcher.cpp',
+  'core-matcher-limits' : 'test_matcher_limits.cpp',
+  'core-model-io' : 'test_model_io.cpp',
+  'core-nms' : 'test_nms.cpp',
+  'core-train' : 'test_train.cpp',
+  'core-real-data' : 'test_real_data.cpp',
+}
+foreach name, src : core_tests
+  exe = executable(name, src,
+    cpp_args : test_data_args,
+    link_with : core_test_support,
+    dependencies : [dttcore_dep, gtest_dep])
+  test(name, exe, env : test_env, suite : 'core', timeout : 120)
+endforeach

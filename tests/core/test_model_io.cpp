@@ -1,0 +1,364 @@
+// Model files: round trip, atomic writes, and clear errors for damaged files.
+#include "dtt/model.hpp"
+
+#include <gtest/gtest.h>
+
+#include <sys/resource.h>
+#include <unistd.h>
+#include <zlib.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace fs = std::filesystem;
+
+namespace {
+
+// A scratch folder per test, removed afterwards.
+class ModelFile : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() /
+           ("dtt-model-test-" + std::to_string(getpid()) + "-" +
+            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  fs::path dir_;
+};
+
+std::vector<char> readFile(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+void writeFile(const std::string& p, const std::vector<char>& data) {
+  std::ofstream out(p, std::ios::binary | std::ios::trunc);
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+}
+
+// Header layout the loader documents: magic[8], version u32, header size u32, payload size u64,
+// crc32 u32, reserved u32; then the payload.
+constexpr size_t kHeader = 32, kVersionAt = 8, kCrcAt = 24;
+
+void fixCrc(std::vector<char>& d) {
+  const uint32_t crc = static_cast<uint32_t>(
+      crc32(0L, reinterpret_cast<const Bytef*>(d.data() + kHeader), static_cast<uInt>(d.size() - kHeader)));
+  std::memcpy(d.data() + kCrcAt, &crc, 4);
+}
+
+dtt::Model sampleModel(int templates = 3, int features = 40) {
+  dtt::Model m;
+  m.params.weak_threshold = 12.5f;
+  m.params.strong_threshold = 48.0f;
+  m.params.vote_min = 4;
+  m.params.blur_ksize = 3;
+  m.params.T = {5, 8, 8};
+  m.addObject("part", "images/part.png");
+  m.addObject("pin \xc3\xa9", "");  // UTF-8 name, empty source
+  m.camera = {true, 572.4114, 573.57043, 325.2611, 242.04899, 640, 480};
+  std::mt19937 rng(17);
+  for (int i = 0; i < templates; ++i) {
+    dtt::Template t;
+    t.object_id = i % 2;
+    t.view_id = 1000 + i;
+    t.rotation = -37.5f + i;
+    t.scale = 0.75f + 0.01f * i;
+    t.box = cv::Rect(3 + i, 4, 50 + i, 61);
+    t.pose.valid = i % 2 == 0;
+    for (int k = 0; k < 9; ++k) t.pose.R.val[k] = 0.1 * k - 0.33 * i;
+    t.pose.t = cv::Vec3d(-12.25 + i, 7.5, 640.125);
+    t.anchor = cv::Point2f(25.5f + i, 30.25f);
+    for (int l = 0; l < 3; ++l) {
+      dtt::TemplateLevel lev;
+      lev.modality = l == 2 ? dtt::Modality::DepthNormal : dtt::Modality::Gradient;
+      lev.width = 60 >> l;
+      lev.height = 70 >> l;
+      for (int f = 0; f < features; ++f)
+        lev.features.push_back({static_cast<int16_t>(rng() % lev.width), static_cast<int16_t>(rng() % lev.height),
+                                static_cast<uint8_t>(rng() % 8)});
+      t.levels.push_back(lev);
+    }
+    m.addTemplate(t);
+  }
+  return m;
+}
+
+void expectEqual(const dtt::Model& a, const dtt::Model& b) {
+  EXPECT_EQ(a.params.weak_threshold, b.params.weak_threshold);
+  EXPECT_EQ(a.params.strong_threshold, b.params.strong_threshold);
+  EXPECT_EQ(a.params.vote_min, b.params.vote_min);
+  EXPECT_EQ(a.params.blur_ksize, b.params.blur_ksize);
+  EXPECT_EQ(a.params.T, b.params.T);
+  ASSERT_EQ(a.objects.size(), b.objects.size());
+  for (size_t i = 0; i < a.objects.size(); ++i) {
+    EXPECT_EQ(a.objects[i].name, b.objects[i].name);
+    EXPECT_EQ(a.objects[i].source, b.objects[i].source);
+  }
+  EXPECT_EQ(a.camera.valid, b.camera.valid);
+  EXPECT_EQ(a.camera.fx, b.camera.fx);
+  EXPECT_EQ(a.camera.fy, b.camera.fy);
+  EXPECT_EQ(a.camera.cx, b.camera.cx);
+  EXPECT_EQ(a.camera.cy, b.camera.cy);
+  EXPECT_EQ(a.camera.width, b.camera.width);
+  EXPECT_EQ(a.camera.height, b.camera.height);
+  ASSERT_EQ(a.templates.size(), b.templates.size());
+  for (size_t i = 0; i < a.templates.size(); ++i) {
+    const auto &s = a.templates[i], &t = b.templates[i];
+    SCOPED_TRACE("template " + std::to_string(i));
+    EXPECT_EQ(s.id, t.id);
+    EXPECT_EQ(s.object_id, t.object_id);
+    EXPECT_EQ(s.view_id, t.view_id);
+    EXPECT_EQ(s.rotation, t.rotation);
+    EXPECT_EQ(s.scale, t.scale);
+    EXPECT_EQ(s.box, t.box);
+    EXPECT_EQ(s.pose.valid, t.pose.valid);
+    for (int k = 0; k < 9; ++k) EXPECT_EQ(s.pose.R.val[k], t.pose.R.val[k]);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(s.pose.t[k], t.pose.t[k]);
+    EXPECT_EQ(s.anchor, t.anchor);
+    ASSERT_EQ(s.levels.size(), t.levels.size());
+    for (size_t l = 0; l < s.levels.size(); ++l) {
+      EXPECT_EQ(s.levels[l].modality, t.levels[l].modality);
+      EXPECT_EQ(s.levels[l].width, t.levels[l].width);
+      EXPECT_EQ(s.levels[l].height, t.levels[l].height);
+      ASSERT_EQ(s.levels[l].features.size(), t.levels[l].features.size());
+      for (size_t f = 0; f < s.levels[l].features.size(); ++f) {
+        EXPECT_EQ(s.levels[l].features[f].x, t.levels[l].features[f].x);
+        EXPECT_EQ(s.levels[l].features[f].y, t.levels[l].features[f].y);
+        EXPECT_EQ(s.levels[l].features[f].label, t.levels[l].features[f].label);
+      }
+    }
+  }
+}
+
+// Loads `p` expecting a ModelError whose message names the file and contains `what`.
+void expectLoadError(const std::string& p, const std::string& what, const std::string& context) {
+  try {
+    dtt::loadModel(p);
+    ADD_FAILURE() << context << ": loaded without error";
+  } catch (const dtt::ModelError& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find(p), std::string::npos) << context << ": message does not name the file: " << msg;
+    EXPECT_NE(msg.find(what), std::string::npos) << context << ": expected '" << what << "' in: " << msg;
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << context << ": threw a non-ModelError: " << e.what();
+  }
+}
+
+TEST_F(ModelFile, RoundTripKeepsEveryField) {
+  const dtt::Model m = sampleModel();
+  const std::string p = path("m.dtt");
+  dtt::saveModel(m, p);
+  expectEqual(m, dtt::loadModel(p));
+  // Without a camera the camera stays invalid.
+  dtt::Model nocam = sampleModel(2);
+  nocam.camera = dtt::Camera();
+  dtt::saveModel(nocam, p);
+  const dtt::Model back = dtt::loadModel(p);
+  EXPECT_FALSE(back.camera.valid);
+  expectEqual(nocam, back);
+  // An empty model (no objects, no templates) also survives.
+  dtt::Model empty;
+  dtt::saveModel(empty, p);
+  expectEqual(empty, dtt::loadModel(p));
+}
+
+TEST_F(ModelFile, SaveLeavesNoTemporaryFile) {
+  dtt::saveModel(sampleModel(), path("a.dtt"));
+  dtt::saveModel(sampleModel(5), path("a.dtt"));  // overwrite
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(dir_)) names.push_back(e.path().filename().string());
+  ASSERT_EQ(names.size(), 1u) << "left over: " << (names.size() > 1 ? names[1] : "");
+  EXPECT_EQ(names[0], "a.dtt");
+  EXPECT_EQ(dtt::loadModel(path("a.dtt")).templates.size(), 5u);
+}
+
+TEST_F(ModelFile, SaveToAMissingFolderNamesThePath) {
+  const std::string p = path("no/such/folder/m.dtt");
+  try {
+    dtt::saveModel(sampleModel(), p);
+    FAIL() << "saved into a missing folder";
+  } catch (const dtt::ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+  }
+}
+
+// A write that fails half way (file size limit) must leave the old file intact and no temp file.
+TEST_F(ModelFile, FailedSaveLeavesTheExistingFileIntact) {
+  const std::string p = path("keep.dtt");
+  dtt::saveModel(sampleModel(2), p);
+  const auto before = readFile(p);
+  rlimit old{};
+  ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
+  auto old_handler = std::signal(SIGXFSZ, SIG_IGN);
+  rlimit small = old;
+  small.rlim_cur = 4096;
+  ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &small), 0);
+  bool threw = false;
+  std::string msg;
+  try {
+    dtt::saveModel(sampleModel(200, 60), p);  // far over 4 KiB
+  } catch (const dtt::ModelError& e) {
+    threw = true;
+    msg = e.what();
+  }
+  setrlimit(RLIMIT_FSIZE, &old);
+  std::signal(SIGXFSZ, old_handler);
+  EXPECT_TRUE(threw) << "a write over the file size limit did not fail";
+  EXPECT_NE(msg.find(p), std::string::npos) << msg;
+  EXPECT_EQ(readFile(p), before) << "the existing model was changed";
+  int files = 0;
+  for (const auto& e : fs::directory_iterator(dir_)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1) << "a temporary file was left behind";
+  expectEqual(sampleModel(2), dtt::loadModel(p));
+}
+
+TEST_F(ModelFile, MissingFileAndFolderAreErrors) {
+  expectLoadError(path("absent.dtt"), "cannot open", "missing file");
+  try {
+    dtt::loadModel(dir_.string());
+    ADD_FAILURE() << "loaded a folder";
+  } catch (const dtt::ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find(dir_.string()), std::string::npos) << e.what();
+  } catch (const std::exception& e) {
+    ADD_FAILURE() << "non-ModelError for a folder: " << e.what();
+  }
+}
+
+TEST_F(ModelFile, TruncatedFilesSayTruncated) {
+  const std::string good = path("good.dtt");
+  dtt::saveModel(sampleModel(), good);
+  const auto data = readFile(good);
+  ASSERT_GT(data.size(), 200u);
+  for (size_t len : {size_t(0), size_t(7), size_t(8), size_t(31), size_t(32), size_t(33), data.size() / 2,
+                     data.size() - 1}) {
+    const std::string p = path("cut.dtt");
+    writeFile(p, std::vector<char>(data.begin(), data.begin() + static_cast<long>(len)));
+    expectLoadError(p, "truncated", "cut at " + std::to_string(len));
+  }
+  // Every length: never a crash, always a ModelError.
+  for (size_t len = 0; len < data.size(); len += 13) {
+    const std::string p = path("cut.dtt");
+    writeFile(p, std::vector<char>(data.begin(), data.begin() + static_cast<long>(len)));
+    EXPECT_THROW(dtt::loadModel(p), dtt::ModelError) << "cut at " << len;
+  }
+}
+
+TEST_F(ModelFile, BitFlipsInThePayloadFailTheChecksum) {
+  const std::string good = path("good.dtt");
+  dtt::saveModel(sampleModel(), good);
+  const auto data = readFile(good);
+  std::mt19937 rng(5);
+  for (int i = 0; i < 40; ++i) {
+    auto d = data;
+    const size_t at = kHeader + rng() % (d.size() - kHeader);
+    d[at] = static_cast<char>(d[at] ^ (1 << (rng() % 8)));
+    const std::string p = path("flip.dtt");
+    writeFile(p, d);
+    expectLoadError(p, "checksum", "bit flip at byte " + std::to_string(at));
+  }
+  // A damaged checksum field itself.
+  auto d = data;
+  d[kCrcAt] = static_cast<char>(d[kCrcAt] ^ 0x40);
+  writeFile(path("crc.dtt"), d);
+  expectLoadError(path("crc.dtt"), "checksum", "crc field");
+}
+
+TEST_F(ModelFile, WrongMagicAndFutureVersion) {
+  const std::string good = path("good.dtt");
+  dtt::saveModel(sampleModel(), good);
+  const auto data = readFile(good);
+  auto d = data;
+  d[0] = 'X';
+  writeFile(path("magic.dtt"), d);
+  expectLoadError(path("magic.dtt"), "magic", "wrong magic");
+  // A PNG is not a model, however long.
+  writeFile(path("png.dtt"), {'\x89', 'P', 'N', 'G', '\r', '\n', '\x1a', '\n', 0, 0, 0, 13});
+  expectLoadError(path("png.dtt"), "magic", "png signature");
+  d = data;
+  const uint32_t future = dtt::kModelVersion + 1;
+  std::memcpy(d.data() + kVersionAt, &future, 4);
+  writeFile(path("future.dtt"), d);
+  expectLoadError(path("future.dtt"), "version", "future version");
+  const uint32_t zero = 0;
+  std::memcpy(d.data() + kVersionAt, &zero, 4);
+  writeFile(path("zero.dtt"), d);
+  expectLoadError(path("zero.dtt"), "version", "version 0");
+  // Extra bytes after the payload.
+  d = data;
+  d.push_back('x');
+  writeFile(path("long.dtt"), d);
+  EXPECT_THROW(dtt::loadModel(path("long.dtt")), dtt::ModelError);
+}
+
+// Offset of the first feature's label in the single template of sampleModel(1, F): found by
+// saving a model whose only difference is that label, so the test does not hard-code the layout.
+size_t firstLabelOffset(const std::string& dir) {
+  dtt::Model a = sampleModel(1), b = a;
+  a.templates[0].levels[0].features[0].label = 1;
+  b.templates[0].levels[0].features[0].label = 6;
+  dtt::saveModel(a, dir + "/la.dtt");
+  dtt::saveModel(b, dir + "/lb.dtt");
+  const auto da = readFile(dir + "/la.dtt"), db = readFile(dir + "/lb.dtt");
+  fs::remove(dir + "/la.dtt");
+  fs::remove(dir + "/lb.dtt");
+  size_t diff = 0, at = 0;
+  for (size_t i = kHeader; i < da.size(); ++i)
+    if (da[i] != db[i]) { ++diff; at = i; }
+  EXPECT_EQ(diff, 1u);
+  return at;
+}
+
+TEST_F(ModelFile, BadContentWithAValidChecksumIsRejected) {
+  const size_t at = firstLabelOffset(dir_.string());
+  dtt::Model m = sampleModel(1);
+  m.templates[0].levels[0].features[0].label = 1;
+  dtt::saveModel(m, path("x.dtt"));
+  auto d = readFile(path("x.dtt"));
+  ASSERT_EQ(d[at], 1);
+  d[at] = 9;  // no such orientation
+  fixCrc(d);
+  writeFile(path("label.dtt"), d);
+  expectLoadError(path("label.dtt"), "feature", "feature label 9");
+  // Huge counts in an otherwise valid file: rejected, not allocated.
+  for (size_t off = kHeader; off + 4 <= d.size(); off += 97) {
+    auto e = readFile(path("x.dtt"));
+    const uint32_t huge = 0x7fffffff;
+    std::memcpy(e.data() + off, &huge, 4);
+    fixCrc(e);
+    writeFile(path("huge.dtt"), e);
+    try {
+      dtt::loadModel(path("huge.dtt"));  // some offsets hit plain values (a rotation): fine
+    } catch (const dtt::ModelError&) {
+    } catch (const std::exception& ex) {
+      ADD_FAILURE() << "count at " << off << ": non-ModelError " << ex.what();
+    }
+  }
+}
+
+TEST_F(ModelFile, ThirtyThousandTemplatesLoad) {
+  // Two levels, as the default parameters give.
+  dtt::Model m = sampleModel(30000, 63);
+  m.params.T = {4, 8};
+  for (auto& t : m.templates) t.levels.pop_back();
+  const std::string p = path("big.dtt");
+  auto t0 = std::chrono::steady_clock::now();
+  dtt::saveModel(m, p);
+  const double save_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  t0 = std::chrono::steady_clock::now();
+  const dtt::Model back = dtt::loadModel(p);
+  const double load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  std::printf("30000 templates x 2 levels x 63 features: %.1f MB, save %.0f ms, load %.0f ms\n",
+              fs::file_size(p) / 1e6, save_ms, load_ms);
+  ASSERT_EQ(back.templates.size(), 30000u);
+  EXPECT_EQ(back.templates.back().view_id, m.templates.back().view_id);
+  EXPECT_EQ(back.templates.back().levels[1].features.back().label, m.templates.back().levels[1].features.back().label);
+}
+
+}  // namespace

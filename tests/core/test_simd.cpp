@@ -1,0 +1,196 @@
+// The SSE and AVX2 kernels equal the scalar reference, result for result, and so does the pipeline.
+#include "dtt/matcher.hpp"
+#include "dtt/pyramid.hpp"
+#include "dtt/simd.hpp"
+
+#include "synthetic.hpp"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+namespace {
+
+using dtt::simd::Level;
+
+// Restores the engine's SIMD level when a test ends, even on failure.
+struct LevelGuard {
+  Level saved = dtt::simd::active();
+  ~LevelGuard() { dtt::simd::setActive(saved); }
+};
+
+std::vector<Level> simdLevels() {
+  std::vector<Level> out;
+  for (Level l : {Level::SSE, Level::AVX2})
+    if (dtt::simd::detected() >= l) out.push_back(l);
+  return out;
+}
+
+TEST(Simd, ReportsDetectedLevel) {
+  std::printf("detected SIMD level: %s\n", dtt::simd::name(dtt::simd::detected()));
+  if (simdLevels().size() < 2)
+    std::printf("note: this CPU lacks %s; those comparisons are skipped\n",
+                dtt::simd::detected() < Level::SSE ? "SSE4.1 and AVX2" : "AVX2");
+}
+
+// simd.hpp: 4 when the label's bit is set, 3 when a circular neighbour's is (cv::linemod's scale).
+constexpr int kNeighbourResponse = 3;
+
+TEST(Simd, ResponseOfMatchesDefinition) {
+  for (int label = 0; label < 8; ++label)
+    for (int mask = 0; mask < 256; ++mask) {
+      int expected = 0;
+      if (mask & (1 << label)) expected = 4;
+      else if (mask & ((1 << ((label + 1) % 8)) | (1 << ((label + 7) % 8)))) expected = kNeighbourResponse;
+      ASSERT_EQ(dtt::simd::responseOf(label, static_cast<uint8_t>(mask)), expected)
+          << "label " << label << " mask " << mask;
+    }
+  // Circular neighbours: orientation 0 and 7 are adjacent (0 and 180 deg are one orientation).
+  EXPECT_EQ(dtt::simd::responseOf(0, 1u << 7), kNeighbourResponse);
+  EXPECT_EQ(dtt::simd::responseOf(7, 1u << 0), kNeighbourResponse);
+  EXPECT_EQ(dtt::simd::responseOf(3, 1u << 5), 0);
+}
+
+TEST(Simd, ResponsesEqualScalarForAllLengthsAndOffsets) {
+  std::mt19937 rng(1234);
+  std::uniform_int_distribution<int> byte(0, 255);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  for (Level lev : simdLevels()) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t n = 0; n <= 1000; n += (n < 80 ? 1 : 37)) {
+      for (size_t off = 0; off < 3; ++off) {  // unaligned input and output pointers
+        std::vector<uint8_t> src(n + off + 1);
+        for (auto& v : src) v = static_cast<uint8_t>(byte(rng));
+        // Spread bitmasks are sparse in practice; mix in a few with 0, 1 or 2 bits set.
+        for (size_t i = 0; i < src.size(); i += 3) src[i] &= static_cast<uint8_t>(byte(rng));
+        std::vector<std::vector<uint8_t>> a(8, std::vector<uint8_t>(n + off + 16, 0xAB));
+        std::vector<std::vector<uint8_t>> b(8, std::vector<uint8_t>(n + off + 16, 0xAB));
+        uint8_t* pa[8];
+        uint8_t* pb[8];
+        for (int o = 0; o < 8; ++o) { pa[o] = a[o].data() + off; pb[o] = b[o].data() + off; }
+        ref.responses(src.data() + off, n, pa);
+        k.responses(src.data() + off, n, pb);
+        for (int o = 0; o < 8; ++o) {
+          ASSERT_EQ(a[o], b[o]) << dtt::simd::name(lev) << " n=" << n << " off=" << off << " o=" << o;
+          for (size_t i = 0; i < n; ++i)
+            ASSERT_EQ(a[o][off + i], dtt::simd::responseOf(o, src[off + i])) << "scalar differs from definition";
+          // Nothing written outside [off, off + n).
+          for (size_t i = 0; i < b[o].size(); ++i)
+            if (i < off || i >= off + n) {
+              ASSERT_EQ(b[o][i], 0xAB) << dtt::simd::name(lev) << " n=" << n << " i=" << i;
+            }
+        }
+      }
+    }
+  }
+}
+
+TEST(Simd, AccumulateEqualsScalarIncludingSaturation) {
+  std::mt19937 rng(99);
+  std::uniform_int_distribution<int> byte(0, 255);
+  std::uniform_int_distribution<int> word(0, 65535);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  for (Level lev : simdLevels()) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t n = 0; n <= 1000; n += (n < 80 ? 1 : 29)) {
+      for (size_t off = 0; off < 3; ++off) {
+        std::vector<uint8_t> src(n + off);
+        for (auto& v : src) v = static_cast<uint8_t>(byte(rng));
+        std::vector<uint16_t> a(n + off + 16), b;
+        // Half the values near the top so saturation is exercised.
+        for (size_t i = 0; i < a.size(); ++i)
+          a[i] = static_cast<uint16_t>(i % 2 ? word(rng) : 65535 - byte(rng));
+        b = a;
+        ref.accumulate(a.data() + off, src.data() + off, n);
+        k.accumulate(b.data() + off, src.data() + off, n);
+        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " n=" << n << " off=" << off;
+      }
+    }
+  }
+  // The reference itself saturates instead of wrapping.
+  uint16_t d[2] = {65530, 100};
+  const uint8_t s[2] = {200, 200};
+  ref.accumulate(d, s, 2);
+  EXPECT_EQ(d[0], 65535);
+  EXPECT_EQ(d[1], 300);
+}
+
+// sumRows adds nsrc response rows (values 0..4) in 8-bit chunks of 63 rows widened to 16 bits.
+TEST(Simd, SumRowsEqualsScalarForManyRowCountsAndLengths) {
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> resp(0, 4);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  for (Level lev : simdLevels()) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t rows : {0, 1, 2, 62, 63, 64, 126, 127, 200, 1000}) {
+      for (size_t n : {0, 1, 15, 16, 17, 31, 32, 33, 63, 64, 65, 127, 128, 129, 255, 300, 641, 1000}) {
+        const size_t off = (rows + n) % 3;  // unaligned rows
+        std::vector<std::vector<uint8_t>> data(rows, std::vector<uint8_t>(n + off));
+        std::vector<const uint8_t*> ptrs;
+        for (auto& r : data) {
+          for (auto& v : r) v = static_cast<uint8_t>(resp(rng));
+          ptrs.push_back(r.data() + off);
+        }
+        // All rows at the maximum response in the first positions: the chunk boundary must not wrap.
+        for (auto& r : data)
+          for (size_t i = off; i < std::min(off + 8, r.size()); ++i) r[i] = 4;
+        std::vector<uint16_t> a(n + 8, 0xBEEF), b(n + 8, 0xBEEF);
+        ref.sumRows(a.data() + 1, ptrs.data(), rows, n);
+        k.sumRows(b.data() + 1, ptrs.data(), rows, n);
+        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
+        for (size_t i = 0; i < std::min<size_t>(n, 8); ++i) ASSERT_EQ(a[1 + i], 4 * rows) << "scalar reference";
+        ASSERT_EQ(b[0], 0xBEEF) << "wrote before dst";
+        ASSERT_EQ(b[n + 1], 0xBEEF) << "wrote past n";
+      }
+    }
+  }
+}
+
+void expectSameMaps(const dtt::FeaturePyramid& a, const dtt::FeaturePyramid& b, const char* what) {
+  ASSERT_EQ(a.levels.size(), b.levels.size());
+  for (size_t l = 0; l < a.levels.size(); ++l)
+    for (int o = 0; o < dtt::kNumOrientations; ++o) {
+      EXPECT_EQ(cv::norm(a.levels[l].response[o], b.levels[l].response[o], cv::NORM_INF), 0)
+          << what << " level " << l << " orientation " << o;
+      if (!a.levels[l].linear[o].empty()) {
+        EXPECT_EQ(cv::norm(a.levels[l].linear[o], b.levels[l].linear[o], cv::NORM_INF), 0)
+            << what << " linear level " << l << " orientation " << o;
+      }
+    }
+}
+
+bool sameMatch(const dtt::Match& a, const dtt::Match& b) {
+  return a.x == b.x && a.y == b.y && a.score == b.score && a.template_id == b.template_id &&
+         a.object_id == b.object_id && a.box == b.box;
+}
+
+TEST(Simd, WholePipelineGivesIdenticalMatchesOnEveryLevel) {
+  LevelGuard guard;
+  auto model = std::make_shared<dtt::Model>(dtt::test::arrowModel(90, "-180:180:30", "1"));
+  // Odd size, so the SIMD tails are used on every row.
+  cv::Mat scene = dtt::test::clutter(cv::Size(333, 251), 5);
+  dtt::test::drawArrow(scene, cv::Point2f(120, 110), 60, 1.0f, 90);
+  dtt::test::drawArrow(scene, cv::Point2f(250, 170), -95, 1.0f, 90);
+  dtt::Matcher matcher(model);
+  dtt::MatchOptions opt;
+  opt.threshold = 50;  // low, so many candidates are compared
+
+  dtt::simd::setActive(Level::Scalar);
+  ASSERT_EQ(dtt::simd::active(), Level::Scalar);
+  auto ref_pyr = dtt::buildPyramid(scene, model->params);
+  const auto ref = matcher.match(*ref_pyr, opt);
+  ASSERT_FALSE(ref.empty()) << "the scene holds two arrows; the scalar path found nothing";
+  for (Level lev : simdLevels()) {
+    dtt::simd::setActive(lev);
+    ASSERT_EQ(dtt::simd::active(), lev);
+    auto pyr = dtt::buildPyramid(scene, model->params);
+    expectSameMaps(*ref_pyr, *pyr, dtt::simd::name(lev));
+    const auto got = matcher.match(*pyr, opt);
+    ASSERT_EQ(got.size(), ref.size()) << dtt::simd::name(lev);
+    for (size_t i = 0; i < ref.size(); ++i)
+      EXPECT_TRUE(sameMatch(ref[i], got[i])) << dtt::simd::name(lev) << " match " << i;
+  }
+}
+
+}  // namespace

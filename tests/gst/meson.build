@@ -1,0 +1,34 @@
+# GStreamer element, pipeline and replay tests (GoogleTest + GstHarness).
+if not (gstcheck_dep.found() and gstapp_dep.found() and is_variable('dtt_plugin'))
+  subdir_done()
+endif
+
+gst_test_util = static_library('dtt-gst-test-util', 'gst_test_util.cpp',
+  cpp_args : test_data_args,
+  dependencies : [dttcore_dep, gst_dep, gstvideo_dep, opencv_dep])
+gst_test_deps = [dttmeta_dep, dttcore_dep, gst_dep, gstbase_dep, gstvideo_dep, gstcheck_dep, gstapp_dep,
+                 opencv_dep, json_dep, gtest_nomain_dep]
+
+gst_test_env = test_env
+gst_test_env.set('GST_PLUGIN_PATH', dtt_plugin_dir)
+gst_test_env.set('GST_REGISTRY_FORK', 'no')
+
+foreach t : [['gst-elements', 'test_elements.cpp', 120],
+             ['gst-pipelines', 'test_pipelines.cpp', 240],
+             ['gst-vot-replay', 'test_vot_replay.cpp', 240]]
+  exe = executable('test-' + t[0], t[1], 'test_main.cpp',
+    cpp_args : test_data_args + ['-DDTT_TEST_BINARY="' + t[0] + '"'],
+    link_with : gst_test_util,
+    dependencies : gst_test_deps)
+  test(t[0], exe, env : gst_test_env, timeout : t[2], depends : dtt_plugin, suite : 'gst')
+endforeach
+
+# The embedding example (examples/app) and the demo the README starts with.
+dtt_example_app = executable('dtt-example-app', '../../examples/app/dtt_app.cpp',
+  dependencies : [dttmeta_dep, gst_dep, gstapp_dep])
+if 'dtt-train' in tool_targets
+  test('gst-demo-and-app', find_program('demo_and_app.sh'),
+    args : [meson.project_source_root(), meson.project_build_root(), dtt_example_app],
+    depends : [dtt_plugin, dtt_example_app, tool_targets['dtt-train']],
+    timeout : 180, suite : 'gst')
+endif

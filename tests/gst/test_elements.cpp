@@ -1,0 +1,567 @@
+// GstHarness tests of each element: caps, metadata in and out, properties, bad values.
+#include "gst_test_util.hpp"
+
+#include "dtt/detection_json.hpp"
+#include "dtt/gst/detections.hpp"
+#include "dtt/matcher.hpp"
+#include "dtt/nms.hpp"
+
+#include <gst/check/gstharness.h>
+#include <gtest/gtest.h>
+
+#include <fstream>
+
+using namespace dtt::test;
+
+namespace {
+
+const cv::Size kSize(320, 240);
+const cv::Point kAt(120, 90);
+
+std::string modelPath() {
+  static const std::string path = makeModel(scratchDir() + "/arrow.dtt");
+  return path;
+}
+
+GType pyramidApi() { return g_type_from_name("DttPyramidMetaAPI"); }
+
+GstElement* makeElement(const char* factory) {
+  GstElement* e = gst_element_factory_make(factory, nullptr);
+  EXPECT_NE(e, nullptr) << factory;
+  return e;
+}
+
+GstHarness* harnessFor(GstElement* element, GstVideoFormat fmt, cv::Size size = kSize) {
+  GstHarness* h = gst_harness_new_with_element(element, "sink", "src");
+  gst_harness_set_src_caps_str(h, rawCaps(fmt, size.width, size.height).c_str());
+  return h;
+}
+
+// Pushes one frame with the arrow at `at` and pulls the result.
+GstBuffer* pushFrame(GstHarness* h, GstVideoFormat fmt, cv::Point at = kAt, cv::Size size = kSize,
+                     unsigned seed = 1) {
+  GstBuffer* in = frameBuffer(makeFrame(size, {at}, seed), fmt);
+  EXPECT_EQ(gst_harness_push(h, in), GST_FLOW_OK);
+  return gst_harness_pull(h);
+}
+
+std::string messageOfError(GstElement* e) {
+  GstBus* bus = gst_element_get_bus(e);
+  std::string text;
+  if (!bus) return text;
+  while (GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR)) {
+    GError* err = nullptr;
+    gchar* dbg = nullptr;
+    gst_message_parse_error(m, &err, &dbg);
+    text += std::string(err->message) + " " + (dbg ? dbg : "");
+    g_error_free(err);
+    g_free(dbg);
+    gst_message_unref(m);
+  }
+  gst_object_unref(bus);
+  return text;
+}
+
+const GstVideoFormat kAnalysisFormats[] = {GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FORMAT_BGR,  GST_VIDEO_FORMAT_BGRx,
+                                           GST_VIDEO_FORMAT_RGB,   GST_VIDEO_FORMAT_RGBx, GST_VIDEO_FORMAT_I420,
+                                           GST_VIDEO_FORMAT_NV12};
+
+}  // namespace
+
+TEST(Plugin, ListsEveryElementWithDocsAndDashedProperties) {
+  for (const char* name : {"dttgradient", "dttmatch", "dttnms", "dttoverlay", "dttjson", "dttdetect"}) {
+    GstElementFactory* f = gst_element_factory_find(name);
+    ASSERT_NE(f, nullptr) << name;
+    const char* desc = gst_element_factory_get_metadata(f, GST_ELEMENT_METADATA_DESCRIPTION);
+    EXPECT_NE(std::string(desc).find("gst-launch-1.0"), std::string::npos) << name << ": no example launch line";
+    EXPECT_EQ(gst_element_factory_get_num_pad_templates(f), 2u) << name;
+    GstElement* e = gst_element_factory_create(f, nullptr);
+    guint n = 0;
+    GParamSpec** specs = g_object_class_list_properties(G_OBJECT_GET_CLASS(e), &n);
+    for (guint i = 0; i < n; ++i) {
+      EXPECT_EQ(std::string(specs[i]->name).find('_'), std::string::npos) << name << "." << specs[i]->name;
+      EXPECT_TRUE(g_param_spec_get_blurb(specs[i]) && *g_param_spec_get_blurb(specs[i])) << specs[i]->name;
+    }
+    g_free(specs);
+    gst_object_unref(e);
+    gst_object_unref(f);
+  }
+}
+
+TEST(Gradient, AttachesPyramidForEveryFormat) {
+  for (GstVideoFormat fmt : kAnalysisFormats) {
+    GstHarness* h = harnessFor(makeElement("dttgradient"), fmt);
+    GstBuffer* out = pushFrame(h, fmt);
+    ASSERT_NE(out, nullptr) << gst_video_format_to_string(fmt);
+    EXPECT_NE(gst_buffer_get_meta(out, pyramidApi()), nullptr) << gst_video_format_to_string(fmt);
+    guint64 computed = 0;
+    g_object_get(h->element, "pyramids-computed", &computed, nullptr);
+    EXPECT_EQ(computed, 1u);
+    gst_buffer_unref(out);
+    gst_harness_teardown(h);
+  }
+}
+
+TEST(Gradient, RefusesUnsupportedCaps) {
+  GstHarness* h = gst_harness_new("dttgradient");
+  gst_harness_set_src_caps_str(h, "video/x-raw,format=YUY2,width=320,height=240,framerate=30/1");
+  GstBuffer* in = gst_buffer_new_allocate(nullptr, 320 * 240 * 2, nullptr);
+  EXPECT_EQ(gst_harness_push(h, in), GST_FLOW_NOT_NEGOTIATED);
+  gst_harness_teardown(h);
+  GstElement* e = makeElement("dttgradient");
+  GstPad* sink = gst_element_get_static_pad(e, "sink");
+  GstCaps* audio = gst_caps_from_string("audio/x-raw,format=S16LE,rate=44100,channels=1");
+  EXPECT_FALSE(gst_pad_query_accept_caps(sink, audio));
+  gst_caps_unref(audio);
+  gst_object_unref(sink);
+  gst_object_unref(e);
+}
+
+TEST(Gradient, PropertiesAndBadValues) {
+  GstElement* e = makeElement("dttgradient");
+  g_object_set(e, "spreading", "5,10", "vote-min", 3, "blur", 7, "weak-threshold", 20.0f, nullptr);
+  gchar* s = nullptr;
+  gint vote = 0, blur = 0;
+  g_object_get(e, "spreading", &s, "vote-min", &vote, "blur", &blur, nullptr);
+  EXPECT_STREQ(s, "5,10");
+  g_free(s);
+  EXPECT_EQ(vote, 3);
+  EXPECT_EQ(blur, 7);
+  for (const char* bad : {"", "4,x", "4,,8", "0,8", "4,8,8,8,8", "17"}) {
+    g_object_set(e, "spreading", bad, nullptr);
+    g_object_get(e, "spreading", &s, nullptr);
+    EXPECT_STREQ(s, "5,10") << "accepted " << bad;
+    g_free(s);
+  }
+  gst_object_unref(e);
+}
+
+TEST(Gradient, DebugViewReplacesPicture) {
+  GstElement* e = makeElement("dttgradient");
+  g_object_set(e, "debug-view", TRUE, nullptr);
+  GstHarness* h = harnessFor(e, GST_VIDEO_FORMAT_BGR);
+  const cv::Mat frame = makeFrame(kSize, {kAt}, 1);
+  GstVideoInfo info;
+  gst_harness_push(h, frameBuffer(frame, GST_VIDEO_FORMAT_BGR, &info));
+  GstBuffer* out = gst_harness_pull(h);
+  const cv::Mat view = bufferToBgr(out, info);
+  // Flat background has no orientation (black); the object's outline is coloured.
+  EXPECT_EQ(view.at<cv::Vec3b>(5, 5), cv::Vec3b(0, 0, 0));
+  const cv::Rect box = objectBox(0, kAt);
+  EXPECT_GT(cv::countNonZero(cv::Mat(view(box).reshape(1)) > 0), box.area() / 10);
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(Gradient, MetaKeptOnCopyDroppedOnScale) {
+  GstHarness* h = harnessFor(makeElement("dttgradient"), GST_VIDEO_FORMAT_GRAY8);
+  GstBuffer* out = pushFrame(h, GST_VIDEO_FORMAT_GRAY8);
+  GstBuffer* copy = gst_buffer_copy(out);
+  EXPECT_NE(gst_buffer_get_meta(copy, pyramidApi()), nullptr);
+  GstMeta* meta = gst_buffer_get_meta(out, pyramidApi());
+  GstBuffer* scaled = gst_buffer_new();
+  GstVideoInfo in_info, out_info;
+  gst_video_info_set_format(&in_info, GST_VIDEO_FORMAT_GRAY8, 320, 240);
+  gst_video_info_set_format(&out_info, GST_VIDEO_FORMAT_GRAY8, 160, 120);
+  GstVideoMetaTransform scale = {&in_info, &out_info};
+  meta->info->transform_func(scaled, meta, out, gst_video_meta_transform_scale_get_quark(), &scale);
+  EXPECT_EQ(gst_buffer_get_meta(scaled, pyramidApi()), nullptr);
+  gst_buffer_unref(scaled);
+  gst_buffer_unref(copy);
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(Match, DetectsInEveryFormatWithRoiMeta) {
+  for (GstVideoFormat fmt : kAnalysisFormats) {
+    GstElement* e = makeElement("dttmatch");
+    g_object_set(e, "model", modelPath().c_str(), nullptr);
+    GstHarness* h = harnessFor(e, fmt);
+    GstBuffer* out = pushFrame(h, fmt);
+    ASSERT_NE(out, nullptr);
+    const auto dets = dtt::gst::dttDetections(out);
+    ASSERT_FALSE(dets.empty()) << gst_video_format_to_string(fmt);
+    // The best detection is the arrow where it was pasted.
+    const DttDetection* best = &dets[0];
+    for (const auto& d : dets)
+      if (d.score > best->score) best = &d;
+    EXPECT_STREQ(best->object, "arrow");
+    EXPECT_GT(iou(cv::Rect2d(best->x, best->y, best->width, best->height), objectBox(0, kAt)), 0.7f)
+        << gst_video_format_to_string(fmt);
+    GstVideoRegionOfInterestMeta* roi = best->meta;
+    EXPECT_STREQ(g_quark_to_string(roi->roi_type), "arrow");
+    GstStructure* det = gst_video_region_of_interest_meta_get_param(roi, "detection");
+    ASSERT_NE(det, nullptr);
+    double conf = -1, xmin = -1, xmax = -1;
+    gint label_id = -1;
+    EXPECT_STREQ(gst_structure_get_string(det, "label"), "arrow");
+    EXPECT_TRUE(gst_structure_get_int(det, "label_id", &label_id));
+    EXPECT_EQ(label_id, 0);
+    EXPECT_TRUE(gst_structure_get_double(det, "confidence", &conf));
+    EXPECT_TRUE(gst_structure_get_double(det, "x_min", &xmin));
+    EXPECT_TRUE(gst_structure_get_double(det, "x_max", &xmax));
+    EXPECT_NEAR(conf, best->score / 100.0, 1e-9);
+    EXPECT_GT(conf, 0.8);
+    EXPECT_LE(conf, 1.0);
+    EXPECT_NEAR(xmin, roi->x / 320.0, 1e-9);
+    EXPECT_NEAR(xmax, (roi->x + roi->w) / 320.0, 1e-9);
+    EXPECT_GE(best->template_id, 0);
+    EXPECT_FALSE(best->has_pose);  // trained from an image: no 6D pose
+    gst_buffer_unref(out);
+    gst_harness_teardown(h);
+  }
+}
+
+TEST(Match, SameDetectionsAsTheEngine) {
+  const cv::Mat frame = makeFrame(kSize, {kAt, {20, 20}}, 7);
+  auto model = std::make_shared<const dtt::Model>(dtt::loadModel(modelPath()));
+  dtt::MatchOptions opt;
+  opt.threshold = 75;
+  const auto expected = dtt::Matcher(model).detect(frame, opt);
+  GstElement* e = makeElement("dttmatch");
+  g_object_set(e, "model", modelPath().c_str(), "threshold", 75.0f, nullptr);
+  GstHarness* h = harnessFor(e, GST_VIDEO_FORMAT_BGR);
+  gst_harness_push(h, frameBuffer(frame, GST_VIDEO_FORMAT_BGR));
+  GstBuffer* out = gst_harness_pull(h);
+  const auto dets = dtt::gst::dttDetections(out);
+  ASSERT_EQ(dets.size(), expected.size());
+  ASSERT_GE(expected.size(), 2u);
+  for (size_t i = 0; i < dets.size(); ++i) {
+    EXPECT_EQ(dtt::gst::toJson(dets[i]), dtt::detectionToJson(*model, expected[i])) << i;
+    EXPECT_EQ(dets[i].origin_x, expected[i].x);
+    EXPECT_EQ(dets[i].origin_y, expected[i].y);
+  }
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(Match, UsesGradientMetaOnlyWhenParamsFit) {
+  for (const char* spreading : {"4,8", "5,8"}) {
+    GstHarness* h = gst_harness_new_parse(
+        ("dttgradient spreading=" + std::string(spreading) + " ! dttmatch name=m model=" + modelPath()).c_str());
+    gst_harness_set_src_caps_str(h, rawCaps(GST_VIDEO_FORMAT_GRAY8, 320, 240).c_str());
+    for (int i = 0; i < 3; ++i) gst_buffer_unref(pushFrame(h, GST_VIDEO_FORMAT_GRAY8));
+    GstElement* m = gst_bin_get_by_name(GST_BIN(h->element), "m");
+    guint64 own = 0, shared = 0;
+    g_object_get(m, "pyramids-computed", &own, "pyramids-shared", &shared, nullptr);
+    const bool fits = std::string(spreading) == "4,8";
+    EXPECT_EQ(own, fits ? 0u : 3u) << spreading;
+    EXPECT_EQ(shared, fits ? 3u : 0u) << spreading;
+    gst_object_unref(m);
+    gst_harness_teardown(h);
+  }
+}
+
+TEST(Match, MissingOrCorruptModelFailsAtStateChange) {
+  const std::string corrupt = scratchDir() + "/corrupt.dtt";
+  {
+    std::ofstream f(corrupt, std::ios::binary);
+    f << "this is not a model";
+  }
+  const std::string truncated = scratchDir() + "/truncated.dtt";
+  {
+    std::ifstream in(modelPath(), std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 2);
+  }
+  for (const std::string& path : {scratchDir() + "/missing.dtt", corrupt, truncated}) {
+    GstElement* pipe = gst_pipeline_new(nullptr);
+    GstElement* e = makeElement("dttmatch");
+    gst_bin_add(GST_BIN(pipe), e);
+    g_object_set(e, "model", path.c_str(), nullptr);
+    EXPECT_EQ(gst_element_set_state(pipe, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE) << path;
+    const std::string err = messageOfError(pipe);
+    EXPECT_NE(err.find(path), std::string::npos) << err;
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    gst_object_unref(pipe);
+  }
+  // No model at all, and an object the model does not have.
+  GstElement* pipe = gst_pipeline_new(nullptr);
+  GstElement* e = makeElement("dttmatch");
+  gst_bin_add(GST_BIN(pipe), e);
+  EXPECT_EQ(gst_element_set_state(pipe, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  EXPECT_NE(messageOfError(pipe).find("model"), std::string::npos);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  g_object_set(e, "model", modelPath().c_str(), "objects", "arrow,unicorn", nullptr);
+  EXPECT_EQ(gst_element_set_state(pipe, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  EXPECT_NE(messageOfError(pipe).find("unicorn"), std::string::npos);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+}
+
+TEST(Match, IntervalThresholdAndObjectsWhilePlaying) {
+  GstElement* e = makeElement("dttmatch");
+  g_object_set(e, "model", modelPath().c_str(), "interval", 2u, nullptr);
+  GstHarness* h = harnessFor(e, GST_VIDEO_FORMAT_GRAY8);
+  for (int i = 0; i < 4; ++i) {
+    GstBuffer* out = pushFrame(h, GST_VIDEO_FORMAT_GRAY8);
+    EXPECT_EQ(dtt::gst::dttDetections(out).empty(), i % 2 == 1) << "frame " << i;
+    gst_buffer_unref(out);
+  }
+  g_object_set(e, "interval", 1u, "threshold", 100.0f, nullptr);
+  GstBuffer* out = pushFrame(h, GST_VIDEO_FORMAT_GRAY8, kAt + cv::Point(3, 1));
+  for (const auto& d : dtt::gst::dttDetections(out)) EXPECT_GE(d.score, 100.0);
+  gst_buffer_unref(out);
+  g_object_set(e, "threshold", 70.0f, "max-detections", 1, nullptr);
+  out = pushFrame(h, GST_VIDEO_FORMAT_GRAY8);
+  EXPECT_EQ(dtt::gst::dttDetections(out).size(), 1u);
+  gst_buffer_unref(out);
+  // An unknown object while playing is refused with a warning and the old setting stays.
+  g_object_set(e, "objects", "unicorn", nullptr);
+  gchar* objects = nullptr;
+  g_object_get(e, "objects", &objects, nullptr);
+  EXPECT_STREQ(objects, "");
+  g_free(objects);
+  gst_harness_teardown(h);
+}
+
+TEST(Nms, RemovesSuppressedMetasPerMode) {
+  auto detection = [](const char* obj, int id, int x, double score) {
+    DttDetection d{};
+    d.object = obj;
+    d.object_id = id;
+    d.x = x;
+    d.y = 50;
+    d.width = 60;
+    d.height = 40;
+    d.score = score;
+    d.scale = 1;
+    d.from_dtt = TRUE;
+    return d;
+  };
+  struct Case {
+    const char* mode;
+    size_t kept;
+  };
+  for (const Case& c : {Case{"per-object", 3}, Case{"across-objects", 2}, Case{"largest-wins", 2}}) {
+    GstElement* e = makeElement("dttnms");
+    gst_util_set_object_arg(G_OBJECT(e), "mode", c.mode);
+    g_object_set(e, "iou-threshold", 0.5f, nullptr);
+    GstHarness* h = harnessFor(e, GST_VIDEO_FORMAT_GRAY8);
+    GstBuffer* in = frameBuffer(makeFrame(kSize, {}, 1), GST_VIDEO_FORMAT_GRAY8);
+    const DttDetection a = detection("arrow", 0, 100, 90), b = detection("arrow", 0, 104, 85),
+                       c2 = detection("cross", 1, 102, 80), far = detection("arrow", 0, 220, 70);
+    for (const DttDetection* d : {&a, &b, &c2, &far}) dtt_buffer_add_detection(in, d, 320, 240);
+    gst_buffer_add_video_region_of_interest_meta(in, "foreign", 100, 50, 60, 40);  // not ours: left alone
+    gst_harness_push(h, in);
+    GstBuffer* out = gst_harness_pull(h);
+    const auto kept = dtt::gst::dttDetections(out);
+    EXPECT_EQ(kept.size(), c.kept) << c.mode;
+    EXPECT_EQ(dtt::gst::detections(out).size(), c.kept + 1) << c.mode;
+    bool has_best = false, has_far = false;
+    for (const auto& d : kept) {
+      has_best |= d.score == 90 || (std::string(c.mode) == "largest-wins");
+      has_far |= d.x == 220;
+    }
+    EXPECT_TRUE(has_best && has_far) << c.mode;
+    gst_buffer_unref(out);
+    gst_harness_teardown(h);
+  }
+}
+
+TEST(Overlay, DrawsOnEveryFormatRespectingStrides) {
+  const GstVideoFormat formats[] = {GST_VIDEO_FORMAT_BGR, GST_VIDEO_FORMAT_BGRx, GST_VIDEO_FORMAT_RGB,
+                                    GST_VIDEO_FORMAT_RGBx, GST_VIDEO_FORMAT_I420, GST_VIDEO_FORMAT_NV12};
+  for (GstVideoFormat fmt : formats) {
+    // 318 wide: packed RGB rows are padded to a multiple of 4, so the stride differs from the width.
+    const cv::Size size(fmt == GST_VIDEO_FORMAT_I420 || fmt == GST_VIDEO_FORMAT_NV12 ? 316 : 318, 240);
+    GstHarness* h = harnessFor(makeElement("dttoverlay"), fmt, size);
+    const cv::Mat frame(size, CV_8UC3, cv::Scalar(128, 128, 128));
+    GstVideoInfo info;
+    GstBuffer* in = frameBuffer(frame, fmt, &info);
+    DttDetection d{};
+    d.object = "arrow";
+    d.x = 100;
+    d.y = 60;
+    d.width = 80;
+    d.height = 50;
+    d.score = 90;
+    d.from_dtt = TRUE;
+    dtt_buffer_add_detection(in, &d, size.width, size.height);
+    gst_harness_push(h, in);
+    GstBuffer* out = gst_harness_pull(h);
+    const cv::Mat drawn = bufferToBgr(out, info);
+    // Box edge is green (BGR 0,255,0), the inside and far away stay grey.
+    const cv::Vec3b edge = drawn.at<cv::Vec3b>(85, 100), inside = drawn.at<cv::Vec3b>(85, 140),
+                    corner = drawn.at<cv::Vec3b>(230, 5);
+    EXPECT_GT(edge[1], 180) << gst_video_format_to_string(fmt);
+    EXPECT_LT(edge[2], 90) << gst_video_format_to_string(fmt);
+    EXPECT_NEAR(inside[1], 128, 12) << gst_video_format_to_string(fmt);
+    EXPECT_NEAR(corner[0], 128, 12) << gst_video_format_to_string(fmt);
+    gst_buffer_unref(out);
+    gst_harness_teardown(h);
+  }
+  GstHarness* h = gst_harness_new("dttoverlay");
+  gst_harness_set_src_caps_str(h, rawCaps(GST_VIDEO_FORMAT_GRAY8, 320, 240).c_str());
+  EXPECT_EQ(gst_harness_push(h, gst_buffer_new_allocate(nullptr, 320 * 240, nullptr)), GST_FLOW_NOT_NEGOTIATED);
+  gst_harness_teardown(h);
+}
+
+TEST(Overlay, DrawsTemplateFeaturesWithModel) {
+  GstHarness* h = gst_harness_new_parse(
+      ("dttmatch model=" + modelPath() + " ! dttoverlay draw-labels=false draw-features=true model=" + modelPath())
+          .c_str());
+  gst_harness_set_src_caps_str(h, rawCaps(GST_VIDEO_FORMAT_BGR, 320, 240).c_str());
+  const cv::Mat frame = makeFrame(kSize, {kAt}, 3);
+  GstVideoInfo info;
+  gst_harness_push(h, frameBuffer(frame, GST_VIDEO_FORMAT_BGR, &info));
+  GstBuffer* out = gst_harness_pull(h);
+  const cv::Mat drawn = bufferToBgr(out, info);
+  cv::Mat diff;
+  cv::absdiff(drawn, frame, diff);
+  cv::Mat inner = diff(objectBox(0, kAt) - cv::Point(-4, -4) + cv::Size(-8, -8)).reshape(1);
+  EXPECT_GT(cv::countNonZero(inner > 40), 50);  // feature dots inside the box
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(Json, OneLinePerFrameWithEngineFieldsAndMessages) {
+  const std::string out_path = scratchDir() + "/elements.jsonl";
+  GstHarness* h = gst_harness_new_parse(("dttmatch model=" + modelPath() + " ! dttnms ! dttjson name=j location=" +
+                                         out_path + " post-messages=true").c_str());
+  GstElement* j = gst_bin_get_by_name(GST_BIN(h->element), "j");
+  GstBus* bus = gst_bus_new();
+  gst_element_set_bus(h->element, bus);
+  gst_harness_set_src_caps_str(h, rawCaps(GST_VIDEO_FORMAT_BGR, 320, 240).c_str());
+  for (int i = 0; i < 3; ++i) {
+    GstBuffer* in = frameBuffer(makeFrame(kSize, {kAt + cv::Point(10 * i, 0)}, 10 + i), GST_VIDEO_FORMAT_BGR);
+    GST_BUFFER_PTS(in) = i * GST_SECOND / 30;
+    gst_harness_push(h, in);
+    gst_buffer_unref(gst_harness_pull(h));
+  }
+  gst_harness_teardown(h);  // stops: closes the file
+  std::ifstream f(out_path);
+  std::string line;
+  int n = 0;
+  while (std::getline(f, line)) {
+    const auto js = nlohmann::json::parse(line);
+    EXPECT_EQ(js["frame"], n);
+    EXPECT_EQ(js["pts"].get<uint64_t>(), n * GST_SECOND / 30);
+    EXPECT_EQ(js["width"], 320);
+    EXPECT_EQ(js["height"], 240);
+    ASSERT_GE(js["objects"].size(), 1u);
+    const auto rec = dtt::detectionFromJson(js["objects"][0]);
+    EXPECT_EQ(rec.object, "arrow");
+    EXPECT_GT(iou(rec.box, objectBox(0, kAt + cv::Point(10 * n, 0))), 0.7f) << line;
+    ++n;
+  }
+  EXPECT_EQ(n, 3);
+  int messages = 0;
+  while (GstMessage* m = gst_bus_pop_filtered(bus, GST_MESSAGE_ELEMENT)) {
+    const GstStructure* s = gst_message_get_structure(m);
+    if (gst_structure_has_name(s, "dtt-detections")) {
+      guint64 ts = 0, rt = 0;
+      EXPECT_TRUE(gst_structure_get_uint64(s, "timestamp", &ts));
+      EXPECT_TRUE(gst_structure_get_uint64(s, "running-time", &rt));
+      EXPECT_TRUE(gst_structure_has_field(s, "stream-time"));
+      EXPECT_EQ(ts, messages * GST_SECOND / 30);
+      const GValue* objs = gst_structure_get_value(s, "objects");
+      ASSERT_TRUE(GST_VALUE_HOLDS_LIST(objs));
+      EXPECT_GE(gst_value_list_get_size(objs), 1u);
+      ++messages;
+    }
+    gst_message_unref(m);
+  }
+  EXPECT_EQ(messages, 3);
+  gst_object_unref(bus);
+  gst_object_unref(j);
+}
+
+TEST(Json, UnwritableLocationFailsAtStart) {
+  GstElement* pipe = gst_pipeline_new(nullptr);
+  GstElement* e = makeElement("dttjson");
+  gst_bin_add(GST_BIN(pipe), e);
+  g_object_set(e, "location", "/nonexistent-dir/x.jsonl", nullptr);
+  EXPECT_EQ(gst_element_set_state(pipe, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  EXPECT_NE(messageOfError(pipe).find("/nonexistent-dir/x.jsonl"), std::string::npos);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+}
+
+TEST(Detect, BinDetectsAndProxiesProperties) {
+  GstElement* e = makeElement("dttdetect");
+  g_object_set(e, "model", modelPath().c_str(), "threshold", 70.0f, "iou-threshold", 0.3f, nullptr);
+  gst_util_set_object_arg(G_OBJECT(e), "nms-mode", "across-objects");
+  gfloat thr = 0;
+  g_object_get(e, "threshold", &thr, nullptr);
+  EXPECT_FLOAT_EQ(thr, 70.0f);
+  GstHarness* h = harnessFor(e, GST_VIDEO_FORMAT_I420);
+  GstBuffer* out = pushFrame(h, GST_VIDEO_FORMAT_I420);
+  const auto dets = dtt::gst::dttDetections(out);
+  ASSERT_EQ(dets.size(), 1u);  // NMS leaves one detection of the single object
+  EXPECT_GT(iou(cv::Rect2d(dets[0].x, dets[0].y, dets[0].width, dets[0].height), objectBox(0, kAt)), 0.7f);
+  GstElement* m = gst_bin_get_by_name(GST_BIN(e), "match");
+  guint64 own = 0;
+  g_object_get(m, "pyramids-computed", &own, nullptr);
+  EXPECT_EQ(own, 0u);  // the bin's gradient took its parameters from the model
+  gst_object_unref(m);
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(MetaLibrary, RoundTripWithPoseAndForeignRois) {
+  GstBuffer* buf = gst_buffer_new();
+  DttDetection d{};
+  d.object = "duck";
+  d.object_id = 3;
+  d.score = 87.25;
+  d.x = -10;  // reaches over the left border
+  d.y = 20;
+  d.width = 50;
+  d.height = 40;
+  d.template_id = 42;
+  d.view_id = 7;
+  d.rotation = 30;
+  d.scale = 1.25;
+  d.has_pose = TRUE;
+  for (int i = 0; i < 9; ++i) d.R[i] = i == 0 || i == 4 || i == 8 ? 1 : 0;
+  d.t[0] = 1;
+  d.t[1] = 2;
+  d.t[2] = 600;
+  GstVideoRegionOfInterestMeta* roi = dtt_buffer_add_detection(buf, &d, 100, 100);
+  EXPECT_EQ(roi->x, 0u);  // the ROI is clipped to the frame
+  EXPECT_EQ(roi->w, 40u);
+  gst_buffer_add_video_region_of_interest_meta(buf, "face", 1, 2, 3, 4);
+  const auto all = dtt::gst::detections(buf);
+  ASSERT_EQ(all.size(), 2u);
+  const DttDetection& r = all[0];
+  EXPECT_TRUE(r.from_dtt);
+  EXPECT_STREQ(r.object, "duck");
+  EXPECT_EQ(r.x, -10);
+  EXPECT_EQ(r.width, 50);
+  EXPECT_EQ(r.template_id, 42);
+  EXPECT_DOUBLE_EQ(r.score, 87.25);
+  EXPECT_DOUBLE_EQ(r.scale, 1.25);
+  ASSERT_TRUE(r.has_pose);
+  EXPECT_DOUBLE_EQ(r.t[2], 600);
+  EXPECT_DOUBLE_EQ(r.R[4], 1);
+  const auto j = dtt::gst::toJson(r);
+  EXPECT_EQ(j["pose"]["t"][2], 600.0);
+  EXPECT_FALSE(all[1].from_dtt);
+  EXPECT_STREQ(all[1].object, "face");
+  EXPECT_EQ(all[1].template_id, -1);
+  EXPECT_EQ(dtt::gst::dttDetections(buf).size(), 1u);
+  // Same JSON as the engine for the same match and pose.
+  dtt::Model model;
+  model.addObject("a");
+  model.addObject("b");
+  model.addObject("c");
+  model.addObject("duck");
+  dtt::Template t;
+  t.view_id = 7;
+  t.rotation = 30;
+  t.scale = 1.25;
+  t.object_id = 3;
+  model.addTemplate(t);
+  dtt::Match m;
+  m.template_id = 0;
+  m.object_id = 3;
+  m.score = 87.25f;
+  m.box = cv::Rect(-10, 20, 50, 40);
+  dtt::Pose p;
+  p.valid = true;
+  p.t = cv::Vec3d(1, 2, 600);
+  const DttDetection fm = dtt::gst::fromMatch(model, m, &p);
+  EXPECT_EQ(dtt::gst::toJson(fm), dtt::detectionToJson(model, m, &p));
+  gst_buffer_unref(buf);
+}

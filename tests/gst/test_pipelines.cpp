@@ -1,0 +1,286 @@
+// Pipeline tests: a recorded clip with ground truth, hot swap while PLAYING, a tee sharing one
+// pyramid, a corrupt model, a resolution change, EOS and a flushing seek.
+#include "gst_test_util.hpp"
+
+#include "dtt/detection_json.hpp"
+#include "dtt/gst/detections.hpp"
+
+#include <gst/app/gstappsink.h>
+#include <gst/app/gstappsrc.h>
+#include <gtest/gtest.h>
+
+#include <atomic>
+#include <fstream>
+#include <thread>
+
+using namespace dtt::test;
+
+namespace {
+
+constexpr int kFps = 10;
+constexpr int kClipFrames = 16;
+const cv::Size kSize(320, 240);
+
+// Ground truth of the clip: the arrow moves on a line; frames 5 and 11 have no object.
+bool hasObject(int i) { return i != 5 && i != 11; }
+cv::Point arrowAt(int i) { return {20 + 13 * i, 40 + 7 * i}; }
+
+std::string arrowModel() {
+  static const std::string p = makeModel(scratchDir() + "/arrow.dtt", {0});
+  return p;
+}
+std::string crossModel() {
+  static const std::string p = makeModel(scratchDir() + "/cross.dtt", {1});
+  return p;
+}
+
+GstElement* launch(const std::string& desc) {
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(desc.c_str(), &err);
+  EXPECT_EQ(err, nullptr) << (err ? err->message : "") << "\n" << desc;
+  if (err) g_error_free(err);
+  return p;
+}
+
+GstElement* byName(GstElement* bin, const char* name) { return gst_bin_get_by_name(GST_BIN(bin), name); }
+
+void pushBgr(GstElement* appsrc, const cv::Mat& bgr, int index) {
+  GstBuffer* buf = frameBuffer(bgr, GST_VIDEO_FORMAT_BGR);
+  GST_BUFFER_PTS(buf) = gst_util_uint64_scale(index, GST_SECOND, kFps);
+  GST_BUFFER_DURATION(buf) = GST_SECOND / kFps;
+  ASSERT_EQ(gst_app_src_push_buffer(GST_APP_SRC(appsrc), buf), GST_FLOW_OK);
+}
+
+// Encodes the ground-truth clip as MJPEG in AVI once.
+std::string clipPath() {
+  static std::string path;
+  if (!path.empty()) return path;
+  const std::string p = scratchDir() + "/clip.avi";
+  GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width,
+                            kSize.height, kFps) + "\" ! videoconvert ! jpegenc quality=92 ! avimux ! filesink location=" + p);
+  GstElement* src = byName(pipe, "src");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  for (int i = 0; i < kClipFrames; ++i) {
+    const std::vector<cv::Point> at = hasObject(i) ? std::vector<cv::Point>{arrowAt(i)} : std::vector<cv::Point>{};
+    pushBgr(src, makeFrame(kSize, at, 100 + i), i);
+  }
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  EXPECT_EQ(runToEos(pipe), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(src);
+  gst_object_unref(pipe);
+  path = p;
+  return path;
+}
+
+std::vector<nlohmann::json> readLines(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream f(path);
+  std::string line;
+  while (std::getline(f, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+// Checks one JSON line against the clip's ground truth; returns true when it agrees.
+void checkAgainstTruth(const nlohmann::json& line) {
+  const int i = static_cast<int>(std::lround(line["pts"].get<double>() * kFps / GST_SECOND));
+  ASSERT_GE(i, 0);
+  ASSERT_LT(i, kClipFrames);
+  const auto& objs = line["objects"];
+  if (!hasObject(i)) {
+    EXPECT_EQ(objs.size(), 0u) << "frame " << i << ": " << line.dump();
+    return;
+  }
+  ASSERT_EQ(objs.size(), 1u) << "frame " << i << ": " << line.dump();
+  const auto rec = dtt::detectionFromJson(objs[0]);
+  EXPECT_EQ(rec.object, "arrow");
+  EXPECT_GE(iou(rec.box, objectBox(0, arrowAt(i))), 0.8f) << "frame " << i << ": " << line.dump();
+}
+
+}  // namespace
+
+TEST(Pipeline, EncodedClipMatchesGroundTruth) {
+  const std::string json = scratchDir() + "/clip.jsonl";
+  GstElement* pipe = launch("filesrc location=" + clipPath() +
+                            " ! decodebin ! videoconvert ! dttgradient ! dttmatch model=" + arrowModel() +
+                            " ! dttnms mode=across-objects ! dttjson location=" + json + " ! fakesink");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  EXPECT_EQ(runToEos(pipe), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  const auto lines = readLines(json);
+  ASSERT_EQ(lines.size(), static_cast<size_t>(kClipFrames));
+  for (size_t k = 0; k < lines.size(); ++k) {
+    EXPECT_EQ(lines[k]["frame"], k);
+    EXPECT_EQ(lines[k]["width"], kSize.width);
+    checkAgainstTruth(lines[k]);
+  }
+}
+
+TEST(Pipeline, FlushingSeekThenEos) {
+  const std::string json = scratchDir() + "/seek.jsonl";
+  GstElement* pipe = launch("filesrc location=" + clipPath() +
+                            " ! decodebin ! videoconvert ! dttgradient ! dttmatch model=" + arrowModel() +
+                            " ! dttnms mode=across-objects ! dttjson location=" + json + " ! fakesink sync=false");
+  ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PAUSED), GST_STATE_CHANGE_FAILURE);
+  ASSERT_EQ(gst_element_get_state(pipe, nullptr, nullptr, 10 * GST_SECOND), GST_STATE_CHANGE_SUCCESS);
+  const gint64 to = gst_util_uint64_scale(9, GST_SECOND, kFps);
+  ASSERT_TRUE(gst_element_seek_simple(pipe, GST_FORMAT_TIME,
+                                      static_cast<GstSeekFlags>(GST_SEEK_FLAG_FLUSH | GST_SEEK_FLAG_ACCURATE), to));
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  EXPECT_EQ(runToEos(pipe), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  const auto lines = readLines(json);
+  ASSERT_FALSE(lines.empty());
+  // After the flush the last frames arrive in order up to the end of the clip.
+  EXPECT_EQ(std::lround(lines.back()["pts"].get<double>() * kFps / GST_SECOND), kClipFrames - 1);
+  int after_seek = 0;
+  for (const auto& l : lines) {
+    checkAgainstTruth(l);
+    if (l["pts"].get<double>() >= to) ++after_seek;
+  }
+  EXPECT_EQ(after_seek, kClipFrames - 9);
+}
+
+TEST(Pipeline, HotSwapWhilePlayingDropsNoFrames) {
+  constexpr int kFrames = 40;
+  GstElement* pipe = launch("appsrc name=src format=time block=true max-bytes=1000000 caps=\"" +
+                            rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width, kSize.height, kFps) +
+                            "\" ! dttgradient ! dttmatch name=m threshold=85 model=" + arrowModel() +
+                            " ! dttnms ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  GstElement* m = byName(pipe, "m");
+  ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  std::atomic<bool> stop{false};
+  std::thread pusher([&]() {
+    for (int i = 0; i < kFrames; ++i) pushBgr(src, makeFrame(kSize, {{40, 60}, {180, 120}}, 300 + i, {0, 1}), i);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+  });
+  // Another thread keeps changing mutable settings while frames flow.
+  std::thread fiddler([&]() {
+    for (int k = 0; !stop; ++k) {
+      g_object_set(m, "threads", 1 + k % 2, "max-detections", k % 2 ? 0 : 5, nullptr);
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    }
+  });
+  std::vector<std::string> seen;
+  int received = 0;
+  while (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    const auto dets = dtt::gst::dttDetections(gst_sample_get_buffer(s));
+    std::string names;
+    for (const auto& d : dets) names += std::string(d.object) + ";";
+    seen.push_back(names);
+    if (++received == 15) g_object_set(m, "model", crossModel().c_str(), nullptr);  // blocks while loading
+    gst_sample_unref(s);
+  }
+  stop = true;
+  pusher.join();
+  fiddler.join();
+  EXPECT_EQ(received, kFrames);
+  guint64 swaps = 0;
+  gchar* model = nullptr;
+  g_object_get(m, "model-swaps", &swaps, "model", &model, nullptr);
+  EXPECT_EQ(swaps, 1u);
+  EXPECT_EQ(std::string(model), crossModel());
+  g_free(model);
+  // Before the swap only the arrow, after it only the cross; every frame has its detection.
+  size_t first_cross = seen.size();
+  for (size_t i = 0; i < seen.size(); ++i)
+    if (seen[i] == "cross;") { first_cross = i; break; }
+  ASSERT_LT(first_cross, seen.size());
+  EXPECT_GE(first_cross, 15u);
+  for (size_t i = 0; i < seen.size(); ++i) EXPECT_EQ(seen[i], i < first_cross ? "arrow;" : "cross;") << i;
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  for (GstElement* e : {src, sink, m, pipe}) gst_object_unref(e);
+}
+
+TEST(Pipeline, TeeWithTwoMatchersSharesOnePyramid) {
+  constexpr int kFrames = 10;
+  GstElement* pipe = launch(
+      "appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width, kSize.height, kFps) +
+      "\" ! dttgradient name=g ! tee name=t "
+      "t. ! queue ! dttmatch name=m1 model=" + arrowModel() + " ! dttnms ! appsink name=s1 sync=false "
+      "t. ! queue ! dttmatch name=m2 model=" + crossModel() + " ! dttnms ! appsink name=s2 sync=false");
+  GstElement* src = byName(pipe, "src");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  for (int i = 0; i < kFrames; ++i) pushBgr(src, makeFrame(kSize, {{40, 60}, {180, 120}}, 400 + i, {0, 1}), i);
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  int counts[2] = {0, 0};
+  const char* names[2] = {"arrow", "cross"};
+  for (int b = 0; b < 2; ++b) {
+    GstElement* sink = byName(pipe, b == 0 ? "s1" : "s2");
+    while (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+      const auto dets = dtt::gst::dttDetections(gst_sample_get_buffer(s));
+      EXPECT_EQ(dets.size(), 1u);
+      for (const auto& d : dets) EXPECT_STREQ(d.object, names[b]);
+      ++counts[b];
+      gst_sample_unref(s);
+    }
+    gst_object_unref(sink);
+  }
+  EXPECT_EQ(counts[0], kFrames);
+  EXPECT_EQ(counts[1], kFrames);
+  GstElement* g = byName(pipe, "g");
+  guint64 computed = 0;
+  g_object_get(g, "pyramids-computed", &computed, nullptr);
+  EXPECT_EQ(computed, static_cast<guint64>(kFrames));
+  for (const char* name : {"m1", "m2"}) {
+    GstElement* m = byName(pipe, name);
+    guint64 own = 0, shared = 0;
+    g_object_get(m, "pyramids-computed", &own, "pyramids-shared", &shared, nullptr);
+    EXPECT_EQ(own, 0u) << name;
+    EXPECT_EQ(shared, static_cast<guint64>(kFrames)) << name;
+    gst_object_unref(m);
+  }
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(g);
+  gst_object_unref(src);
+  gst_object_unref(pipe);
+}
+
+TEST(Pipeline, CorruptModelGivesCleanError) {
+  const std::string bad = scratchDir() + "/garbage.dtt";
+  std::ofstream(bad, std::ios::binary) << std::string(4096, '\x7f');
+  GstElement* pipe = launch("filesrc location=" + clipPath() + " ! decodebin ! videoconvert ! dttgradient ! dttmatch model=" +
+                            bad + " ! fakesink");
+  EXPECT_EQ(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  const std::string err = runToEos(pipe, 10);
+  EXPECT_NE(err.find(bad), std::string::npos) << err;
+  EXPECT_NE(err.find("Could not load model"), std::string::npos) << err;
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+}
+
+TEST(Pipeline, ResolutionChangeMidStream) {
+  const std::string json = scratchDir() + "/resize.jsonl";
+  GstElement* pipe = launch("appsrc name=src format=time caps=\"" +
+                            rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width, kSize.height, kFps) +
+                            "\" ! dttgradient ! dttmatch model=" + arrowModel() +
+                            " ! dttnms mode=across-objects ! dttjson location=" + json + " ! fakesink sync=false");
+  GstElement* src = byName(pipe, "src");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  const cv::Size big(640, 480);
+  for (int i = 0; i < 6; ++i) {
+    if (i == 3) {
+      GstCaps* caps = gst_caps_from_string(rawCaps(GST_VIDEO_FORMAT_BGR, big.width, big.height, kFps).c_str());
+      gst_app_src_set_caps(GST_APP_SRC(src), caps);
+      gst_caps_unref(caps);
+    }
+    pushBgr(src, makeFrame(i < 3 ? kSize : big, {arrowAt(i) * (i < 3 ? 1 : 2)}, 500 + i), i);
+  }
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  EXPECT_EQ(runToEos(pipe), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(src);
+  gst_object_unref(pipe);
+  const auto lines = readLines(json);
+  ASSERT_EQ(lines.size(), 6u);
+  for (int i = 0; i < 6; ++i) {
+    EXPECT_EQ(lines[i]["width"], i < 3 ? 320 : 640);
+    ASSERT_EQ(lines[i]["objects"].size(), 1u) << lines[i].dump();
+    const auto rec = dtt::detectionFromJson(lines[i]["objects"][0]);
+    EXPECT_GE(iou(rec.box, objectBox(0, arrowAt(i) * (i < 3 ? 1 : 2))), 0.8f) << lines[i].dump();
+  }
+}
