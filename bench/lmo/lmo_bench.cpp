@@ -77,9 +77,10 @@ void help() {
       "  --elevation MIN:MAX   (default 0:90)\n"
       "  --inplane MIN:MAX:STEP  (default -30:30:15)\n"
       "  --distances D1,D2,..  mm (default 480,600,750,940,1180,1480)\n"
-      "  --features N          features per template (default 63, linemod's limit)\n"
+      "  --features N          features per template of our engine (default 63; linemod keeps its 63)\n"
       "  --threshold PCT       detection threshold of both engines (default 75)\n"
-      "  --nms IOU             per-object NMS overlap (default 0.4)\n"
+      "  --nms IOU             NMS overlap (default 0.4)\n"
+      "  --nms-mode MODE       per-object | across-objects | largest-wins (default per-object)\n"
       "  --per-object K        detections kept per object and frame (default 5)\n"
       "  --frames N            only the first N frames (default all)\n"
       "  --threads N           the 'all threads' setting (default: all cores)\n"
@@ -154,9 +155,15 @@ nlohmann::json score(const std::string& eval, const fs::path& gt, const fs::path
   while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) text.append(buf, n);
   const int rc = ::pclose(p);
   if (rc != 0) throw std::runtime_error("dtt-eval failed (" + cmd + ")");
-  const size_t start = text.rfind("{\"");
-  if (start == std::string::npos) throw std::runtime_error("dtt-eval printed no summary (" + cmd + ")");
-  return nlohmann::json::parse(text.substr(start));
+  // The summary is the last line that holds a JSON object.
+  while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.pop_back();
+  const size_t nl = text.rfind('\n');
+  const std::string last = nl == std::string::npos ? text : text.substr(nl + 1);
+  try {
+    return nlohmann::json::parse(last);
+  } catch (const std::exception&) {
+    throw std::runtime_error("dtt-eval printed no JSON summary (" + cmd + ")");
+  }
 }
 
 double num(const nlohmann::json& j, const char* k) { return j.contains(k) && j[k].is_number() ? j[k].get<double>() : NAN; }
@@ -174,7 +181,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "per-object", "frames", "threads"},
+                  "nms", "nms-mode", "per-object", "frames", "threads"},
                  {"no-linemod", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -189,7 +196,9 @@ int main(int argc, char** argv) {
     return cli::usageError(kTool, "--inplane must be MIN:MAX:STEP");
   if (args.has("distances") && !parseDistances(args.get("distances"), s.views.distances))
     return cli::usageError(kTool, "--distances must be a comma list of millimetres");
-  s.features.num_features = args.integer("features", 63, 8, 63);
+  s.features.num_features = args.integer("features", s.features.num_features, 8, 8192);
+  if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), s.nms_mode))
+    return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
   s.threshold = static_cast<float>(args.number("threshold", s.threshold, 1, 100));
   s.nms_iou = static_cast<float>(args.number("nms", s.nms_iou, 0, 1));
   s.per_object = args.integer("per-object", s.per_object, 1, 1000);

@@ -52,6 +52,9 @@ DetectionRecord detectionFromJson(const nlohmann::json& j) {
     if (!p.is_object() || !p.contains("R") || !p.contains("t") || !p["R"].is_array() || p["R"].size() != 9 ||
         !p["t"].is_array() || p["t"].size() != 3)
       throw std::runtime_error("detection \"pose\" must be {\"R\": [9 numbers], \"t\": [3 numbers]}");
+    for (int i = 0; i < 12; ++i)
+      if (!(i < 9 ? p["R"][i] : p["t"][i - 9]).is_number())
+        throw std::runtime_error("detection \"pose\" must hold numbers only");
     for (int i = 0; i < 9; ++i) d.pose.R.val[i] = p["R"][i].get<double>();
     for (int i = 0; i < 3; ++i) d.pose.t[i] = p["t"][i].get<double>();
     d.pose.valid = true;

@@ -11,16 +11,20 @@
 namespace dtt {
 namespace {
 
-// Orientation bin (0..7 over 0-180 deg) of a gradient, from tangent comparisons instead of
-// atan2; branch-free so the loops below vectorize.
+// Orientation bin (0..7 over 0-180 deg) of a gradient: bin k holds angles in [22.5k, 22.5(k+1)),
+// as cv::linemod quantizes, so both engines read the same labels. Tangent comparisons instead of
+// atan2, branch-free so the loops below vectorize.
 inline int orientationBin(int dx, int dy) {
-  const int flip = dy < 0;                   // fold to 0-180 deg
+  const int flip = dy < 0 || (dy == 0 && dx < 0);  // fold to [0, 180) deg
   dx = flip ? -dx : dx;
   dy = flip ? -dy : dy;
   const int ax = dx < 0 ? -dx : dx;
-  // Bin of the angle to the x axis within 0-90 deg: thresholds tan 22.5, tan 45, tan 67.5.
-  const int b = (dy * 1000 >= ax * 414) + (dy >= ax) + (dy * 1000 >= ax * 2414);
-  return dx >= 0 ? b : 7 - b;
+  // phi = angle to the x axis in [0, 90]; the thresholds are tan 22.5, tan 45 and tan 67.5.
+  // Right of the y axis the bin is floor(phi / 22.5); left of it, theta = 180 - phi, and a phi
+  // exactly on a boundary belongs to the bin above, hence the strict comparisons.
+  const int ge = (dy * 1000 >= ax * 414) + (dy >= ax) + (dy * 1000 >= ax * 2414);
+  const int gt = (dy * 1000 > ax * 414) + (dy > ax) + (dy * 1000 > ax * 2414);
+  return dx > 0 ? ge : 7 - gt;
 }
 
 // The row loops are compiled for several instruction sets and picked at load time (GCC
@@ -57,10 +61,12 @@ void gradientRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, in
   }
 }
 
+// Only pixels above the weak threshold vote: flat areas have no orientation to give.
 DTT_MULTIVERSION
-void histogramRow(const uint8_t* b, int n, uint32_t* out) {
+void histogramRow(const uint8_t* b, const uint8_t* strong, int n, uint32_t* out) {
   for (int x = 1; x + 1 < n; ++x)
-    out[x] = (1u << (4 * b[x - 1])) + (1u << (4 * b[x])) + (1u << (4 * b[x + 1]));
+    out[x] = ((strong[x - 1] ? 1u : 0u) << (4 * b[x - 1])) + ((strong[x] ? 1u : 0u) << (4 * b[x])) +
+             ((strong[x + 1] ? 1u : 0u) << (4 * b[x + 1]));
 }
 
 // vote_min >= 5: at most one nibble can reach it, and c + 8 - vote_min sets that nibble's bit 3
@@ -145,7 +151,8 @@ void vote(const cv::Mat& bins, const cv::Mat& strong, int vote_min, cv::Mat& qua
   if (w < 3 || h < 3) return;
   std::vector<uint32_t>& hsum = scratch(bins.size()).hsum;
   hsum.resize(static_cast<size_t>(w) * h);
-  for (int y = 0; y < h; ++y) histogramRow(bins.ptr<uint8_t>(y), w, &hsum[static_cast<size_t>(y) * w]);
+  for (int y = 0; y < h; ++y)
+    histogramRow(bins.ptr<uint8_t>(y), strong.ptr<uint8_t>(y), w, &hsum[static_cast<size_t>(y) * w]);
   vote_min = std::clamp(vote_min, 1, 9);
   const uint32_t bias = static_cast<uint32_t>(8 - vote_min) * 0x11111111u;
   for (int y = 1; y + 1 < h; ++y) {

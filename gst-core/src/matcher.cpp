@@ -10,20 +10,26 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <climits>
 #include <stdexcept>
 
 namespace dtt {
 namespace {
 
-// Final candidates kept per template (in raster order), so a very low threshold cannot explode
-// the pixel refinement.
+// Final candidates kept per template (the best grid scores), so a very low threshold cannot
+// explode the pixel refinement.
 constexpr size_t kMaxCandidatesPerTemplate = 256;
+// Points below the threshold a position on the finest T-grid may score and still get a pixel
+// search (the grid misses the best pixel by up to T/2).
+constexpr float kGridMargin = 10.0f;
 
 struct Scratch {
   std::vector<uint16_t> acc;
   std::vector<uint16_t> window;
   std::vector<const uint8_t*> rows;
   std::vector<cv::Point> cells;   // candidate origins of the current level, in its pixels
+  std::vector<int> cell_scores;   // their grid scores (level 0 only)
+  std::vector<int> order;
   std::vector<uint8_t> mark;
   std::vector<Match> out;
 };
@@ -45,10 +51,28 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
   if (x0 > x1 || y0 > y1) return -1;
   const int ww = x1 - x0 + 1, hh = y1 - y0 + 1;
   acc.assign(static_cast<size_t>(ww) * hh, 0);
-  for (const Feature& f : t.features) {
-    const cv::Mat& resp = lev.response[f.label];
-    for (int j = 0; j < hh; ++j)
-      k.accumulate(&acc[static_cast<size_t>(j) * ww], resp.ptr<uint8_t>(y0 + j + f.y) + x0 + f.x, ww);
+  if (ww <= 16) {
+    // Narrow windows: one 16-byte read per feature and row (the maps are padded for it).
+    thread_local std::vector<const uint8_t*> rows;
+    rows.resize(t.features.size());
+    uint16_t line[16];
+    for (size_t i = 0; i < t.features.size(); ++i) {
+      const Feature& f = t.features[i];
+      rows[i] = lev.response[f.label].ptr<uint8_t>(y0 + f.y) + x0 + f.x;
+    }
+    const size_t stride = lev.response[0].step;  // every map of a level has the same layout
+    for (int j = 0; j < hh; ++j) {
+      if (j > 0)
+        for (const uint8_t*& p : rows) p += stride;
+      k.sumRows16(line, rows.data(), rows.size());
+      std::copy(line, line + ww, &acc[static_cast<size_t>(j) * ww]);
+    }
+  } else {
+    for (const Feature& f : t.features) {
+      const cv::Mat& resp = lev.response[f.label];
+      for (int j = 0; j < hh; ++j)
+        k.accumulate(&acc[static_cast<size_t>(j) * ww], resp.ptr<uint8_t>(y0 + j + f.y) + x0 + f.x, ww);
+    }
   }
   const int best = *std::max_element(acc.begin(), acc.end());
   long sx = 0, sy = 0, n = 0;
@@ -89,71 +113,78 @@ Grid gridOf(const TemplateLevel& t, const LevelMaps& lev) {
   return g;
 }
 
-// Coarse to fine: a dense pass on the coarsest grid gives candidates; each finer level is scored
-// on its own grid, but only near the coarser candidates (within the coarser grid's uncertainty)
-// and only on the rows those neighbourhoods touch; a template leaves as soon as a level has
-// no candidate. Survivors of level 0 that are local maxima get a pixel-accurate position.
-void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float threshold,
+// Coarse to fine: a dense pass on the coarsest grid tells whether, and on which rows, the
+// template can reach the gate; each finer level is scored densely on its own grid, but only on
+// the rows the coarser level left open (widened by the coarser grid's uncertainty), and a
+// template leaves as soon as a level has nothing above its gate. The finest grid's local maxima
+// then get a pixel-accurate position.
+void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float threshold, float coarse,
                    const simd::Kernels& k, Scratch& s) {
   const int L = static_cast<int>(pyr.levels.size());
-  {
-    const TemplateLevel& tl = tpl.levels[L - 1];
-    const LevelMaps& top = pyr.levels[L - 1];
-    const Grid g = gridOf(tl, top);
-    if (tl.features.empty() || !g.fits()) return;
-    scoreRows(tl, top, 0, g.gy_max, k, s);
-    const int thr = std::max(1, rawThreshold(threshold, tl.features.size()));
-    s.cells.clear();
-    for (int gy = 0; gy <= g.gy_max; ++gy) {
-      const uint16_t* a = &s.acc[static_cast<size_t>(gy) * top.grid_w];
-      for (int gx = 0; gx <= g.gx_max; ++gx)
-        if (a[gx] >= thr) s.cells.emplace_back(gx * top.T, gy * top.T);
-    }
-  }
-  for (int l = L - 2; l >= 0 && !s.cells.empty(); --l) {
+  // Coarser levels prune with their own gate; the finest grid lets positions within
+  // kGridMargin of the threshold through, since the pixel-accurate position can only score more.
+  auto gate = [&](int level) {
+    return level == 0 ? std::max(0.0f, threshold - kGridMargin) : std::min(threshold, coarse);
+  };
+  s.cells.clear();
+  s.cell_scores.clear();
+  int y_lo = 0, y_hi = -1;  // open rows of the current level, in its pixels
+  for (int l = L - 1; l >= 0; --l) {
     const TemplateLevel& tl = tpl.levels[l];
     const LevelMaps& lev = pyr.levels[l];
     const Grid g = gridOf(tl, lev);
     if (tl.features.empty() || !g.fits()) return;
     const int T = lev.T, gw = lev.grid_w;
-    // Uncertainty of a coarser origin, in this level's pixels: the coarser T, plus half this T.
-    const int rc = (pyr.levels[l + 1].T + T / 2 + T - 1) / T;
-    s.mark.assign(static_cast<size_t>(g.gy_max + 1) * (g.gx_max + 1), 0);
-    int y_lo = g.gy_max, y_hi = 0;
-    for (const cv::Point& c : s.cells) {
-      const int cx = (2 * c.x + T / 2) / T, cy = (2 * c.y + T / 2) / T;
-      const int x0 = std::max(0, cx - rc), x1 = std::min(g.gx_max, cx + rc);
-      const int y0 = std::max(0, cy - rc), y1 = std::min(g.gy_max, cy + rc);
-      for (int y = y0; y <= y1; ++y)
-        for (int x = x0; x <= x1; ++x) s.mark[static_cast<size_t>(y) * (g.gx_max + 1) + x] = 1;
-      if (y0 <= y1) { y_lo = std::min(y_lo, y0); y_hi = std::max(y_hi, y1); }
+    int gy0 = 0, gy1 = g.gy_max;
+    if (l < L - 1) {
+      // Rows of the coarser level map to twice their position here, give or take the coarser T.
+      const int spread = pyr.levels[l + 1].T + T / 2;
+      gy0 = std::max(0, (2 * y_lo - spread) / T);
+      gy1 = std::min(g.gy_max, (2 * y_hi + spread + T - 1) / T);
+      if (gy0 > gy1) return;
     }
-    s.cells.clear();
-    if (y_lo > y_hi) return;
-    scoreRows(tl, lev, y_lo, y_hi, k, s);
-    const int thr = std::max(1, rawThreshold(threshold, tl.features.size()));
-    auto at = [&](int x, int y) { return static_cast<int>(s.acc[static_cast<size_t>(y - y_lo) * gw + x]); };
-    for (int y = y_lo; y <= y_hi; ++y)
+    scoreRows(tl, lev, gy0, gy1, k, s);
+    const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate(l), tl.features.size())));
+    auto at = [&](int x, int y) { return s.acc[static_cast<size_t>(y - gy0) * gw + x]; };
+    y_lo = INT32_MAX;
+    y_hi = -1;
+    for (int y = gy0; y <= gy1; ++y) {
+      const uint16_t* row = &s.acc[static_cast<size_t>(y - gy0) * gw];
       for (int x = 0; x <= g.gx_max; ++x) {
-        if (!s.mark[static_cast<size_t>(y) * (g.gx_max + 1) + x]) continue;
-        const int v = at(x, y);
+        const uint16_t v = row[x];
         if (v < thr) continue;
-        if (l == 0) {
-          // Keep local maxima of the finest grid (ties go to the first position).
-          bool peak = true;
-          for (int dy = -1; dy <= 1 && peak; ++dy)
-            for (int dx = -1; dx <= 1; ++dx) {
-              const int nx = x + dx, ny = y + dy;
-              if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < y_lo || ny > y_hi) continue;
-              const int u = at(nx, ny);
-              if (u > v || (u == v && (ny < y || (ny == y && nx < x)))) { peak = false; break; }
-            }
-          if (!peak) continue;
+        if (l > 0) {
+          y_lo = std::min(y_lo, y * T);
+          y_hi = y * T;
+          break;  // this row is open; the next
         }
+        // Keep local maxima of the finest grid over 5x5 cells (ties go to the first position):
+        // the pixel search covers a cell's neighbours anyway.
+        bool peak = true;
+        for (int dy = -2; dy <= 2 && peak; ++dy)
+          for (int dx = -2; dx <= 2; ++dx) {
+            const int nx = x + dx, ny = y + dy;
+            if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < gy0 || ny > gy1) continue;
+            const uint16_t u = at(nx, ny);
+            if (u > v || (u == v && (ny < y || (ny == y && nx < x)))) { peak = false; break; }
+          }
+        if (!peak) continue;
         s.cells.emplace_back(x * T, y * T);
+        s.cell_scores.push_back(v);
       }
+    }
+    if (l > 0 && y_hi < 0) return;
   }
-  if (s.cells.size() > kMaxCandidatesPerTemplate) s.cells.resize(kMaxCandidatesPerTemplate);
+  if (s.cells.size() > kMaxCandidatesPerTemplate) {
+    // Keep the best-scoring ones.
+    s.order.resize(s.cells.size());
+    for (size_t i = 0; i < s.order.size(); ++i) s.order[i] = static_cast<int>(i);
+    std::nth_element(s.order.begin(), s.order.begin() + kMaxCandidatesPerTemplate, s.order.end(),
+                     [&](int a, int b) { return s.cell_scores[a] > s.cell_scores[b]; });
+    std::vector<cv::Point> best;
+    for (size_t i = 0; i < kMaxCandidatesPerTemplate; ++i) best.push_back(s.cells[s.order[i]]);
+    s.cells.swap(best);
+  }
   const TemplateLevel& t0 = tpl.levels[0];
   const LevelMaps& lev0 = pyr.levels[0];
   for (const cv::Point& c : s.cells) {
@@ -191,6 +222,8 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (!pyr.params.sameMaps(m.params) || pyr.levels.size() != m.params.T.size())
     throw std::invalid_argument("the feature pyramid was built with other parameters than the model's");
   if (!(opt.threshold >= 0 && opt.threshold <= 100)) throw std::invalid_argument("threshold must be 0..100");
+  if (!(opt.coarse_threshold >= 0 && opt.coarse_threshold <= 100))
+    throw std::invalid_argument("coarse threshold must be 0..100");
 
   std::vector<const Template*> todo;
   todo.reserve(m.templates.size());
@@ -204,20 +237,26 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
 
   const simd::Kernels& k = simd::kernels();
   std::vector<Match> all;
+  // Scratch buffers live per thread across calls: fresh ones every frame cost page faults.
+  thread_local Scratch scratch;
   if (opt.threads <= 1) {
-    Scratch s;
-    for (const Template* t : todo) matchTemplate(*t, pyr, opt.threshold, k, s);
-    all = std::move(s.out);
+    scratch.out.clear();
+    for (const Template* t : todo) matchTemplate(*t, pyr, opt.threshold, opt.coarse_threshold, k, scratch);
+    all.swap(scratch.out);
   } else {
-    tbb::enumerable_thread_specific<Scratch> scratch;
+    tbb::enumerable_thread_specific<std::vector<Match>> found;
     tbb::task_arena arena(opt.threads);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, todo.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
-        Scratch& s = scratch.local();
-        for (size_t i = r.begin(); i != r.end(); ++i) matchTemplate(*todo[i], pyr, opt.threshold, k, s);
+        Scratch& s = scratch;
+        s.out.clear();
+        for (size_t i = r.begin(); i != r.end(); ++i)
+          matchTemplate(*todo[i], pyr, opt.threshold, opt.coarse_threshold, k, s);
+        std::vector<Match>& mine = found.local();
+        mine.insert(mine.end(), s.out.begin(), s.out.end());
       });
     });
-    for (Scratch& s : scratch) all.insert(all.end(), s.out.begin(), s.out.end());
+    for (const auto& v : found) all.insert(all.end(), v.begin(), v.end());
   }
   std::sort(all.begin(), all.end(), [](const Match& a, const Match& b) {
     if (a.score != b.score) return a.score > b.score;

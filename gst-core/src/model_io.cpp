@@ -12,6 +12,7 @@
 #include <fstream>
 #include <random>
 #include <sstream>
+#include <sys/stat.h>
 #include <unistd.h>
 
 namespace dtt {
@@ -284,6 +285,9 @@ void saveModel(const Model& model, const std::string& path) {
 }
 
 Model loadModel(const std::string& path) {
+  struct stat st;
+  if (::stat(path.c_str(), &st) != 0) throw ModelError(path + ": cannot open: " + errnoText());
+  if (!S_ISREG(st.st_mode)) throw ModelError(path + ": not a regular file");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ModelError(path + ": cannot open: " + errnoText());
   std::vector<char> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());

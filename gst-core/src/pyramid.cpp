@@ -21,9 +21,16 @@ void computeResponseMaps(const cv::Mat& spread_map, std::array<cv::Mat, kNumOrie
   CV_Assert(spread_map.type() == CV_8U);
   cv::Mat src = spread_map.isContinuous() ? spread_map : spread_map.clone();
   uint8_t* out[kNumOrientations];
+  // Spare rows after the map let window kernels read 16 bytes from any pixel.
+  const int spare = (kResponsePadding + src.cols - 1) / src.cols;
   for (int o = 0; o < kNumOrientations; ++o) {
-    response[o].create(src.size(), CV_8U);
-    out[o] = response[o].ptr<uint8_t>();
+    cv::Mat& storage = response[o];
+    if (storage.rows != src.rows || storage.cols != src.cols || storage.type() != CV_8U || !storage.u ||
+        storage.u->size < static_cast<size_t>(src.rows + spare) * src.cols) {
+      cv::Mat padded(src.rows + spare, src.cols, CV_8U, cv::Scalar(0));
+      storage = padded.rowRange(0, src.rows);
+    }
+    out[o] = storage.ptr<uint8_t>();
   }
   simd::kernels().responses(src.ptr<uint8_t>(), src.total(), out);
 }

@@ -61,11 +61,12 @@ std::vector<Feature> selectFeatures(const cv::Mat& quantized, const cv::Mat& mag
     x0 = std::min(x0, c.x); y0 = std::min(y0, c.y);
     x1 = std::max(x1, c.x); y1 = std::max(y1, c.y);
   }
-  per_cell = std::max(1, per_cell);
+  per_cell = std::clamp(per_cell, 1, num_features);
   // Grow the cell until the strongest distinct orientations per cell fit in num_features.
   const double area = static_cast<double>(x1 - x0 + 1) * (y1 - y0 + 1);
   int cell = std::max(1, static_cast<int>(std::sqrt(area * per_cell / num_features) * 0.5));
   std::vector<uint8_t> taken, count;
+  const int extent = std::max(x1 - x0, y1 - y0) + 1;
   for (;; cell = std::max(cell + 1, static_cast<int>(cell * 1.1))) {
     const int cw = (x1 - x0) / cell + 1, ch = (y1 - y0) / cell + 1;
     taken.assign(static_cast<size_t>(cw) * ch * kNumOrientations, 0);
@@ -79,6 +80,10 @@ std::vector<Feature> selectFeatures(const cv::Mat& quantized, const cv::Mat& mag
       out.push_back({static_cast<int16_t>(c.x), static_cast<int16_t>(c.y), c.label});
     }
     if (static_cast<int>(out.size()) <= num_features) break;
+    if (cell >= extent) {  // one cell holds everything: keep the strongest (out is sorted)
+      out.resize(num_features);
+      break;
+    }
   }
   return out;
 }
@@ -251,17 +256,20 @@ cv::Mat autoMask(const cv::Mat& input) {
     std::nth_element(dev.begin(), dev.begin() + dev.size() * 9 / 10, dev.end());
     spreadv = std::max(spreadv, dev[dev.size() * 9 / 10]);
   }
-  const float thr = std::max(25.0f, 2.5f * spreadv);
-  cv::Mat blurred;
-  cv::GaussianBlur(image, blurred, cv::Size(5, 5), 0);
-  cv::Mat fg(image.size(), CV_8U);
+  // Distance to the background colour; the cut sits halfway between background and object
+  // (Otsu), but never inside the background's own noise.
+  cv::Mat dist(image.size(), CV_8U);
   for (int y = 0; y < image.rows; ++y)
     for (int x = 0; x < image.cols; ++x) {
-      const cv::Vec3b p = blurred.at<cv::Vec3b>(y, x);
+      const cv::Vec3b p = image.at<cv::Vec3b>(y, x);
       float d = 0;
       for (int c = 0; c < 3; ++c) d = std::max(d, std::fabs(p[c] - bg[c]));
-      fg.at<uint8_t>(y, x) = d > thr ? 255 : 0;
+      dist.at<uint8_t>(y, x) = cv::saturate_cast<uint8_t>(d);
     }
+  cv::Mat fg;
+  const double otsu = cv::threshold(dist, fg, 0, 255, cv::THRESH_BINARY | cv::THRESH_OTSU);
+  const double thr = std::max({otsu, 2.5 * spreadv, 12.0});
+  cv::threshold(dist, fg, thr, 255, cv::THRESH_BINARY);
   const cv::Mat k = cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(5, 5));
   cv::morphologyEx(fg, fg, cv::MORPH_CLOSE, k);
   cv::morphologyEx(fg, fg, cv::MORPH_OPEN, k);
@@ -336,7 +344,8 @@ TrainStats trainFromImage(Model& model, int object_id, const cv::Mat& image_in, 
       } else {
         bool similar = false;
         for (const Kept& k : kept) {
-          if (angleDiff(k.rot, r) > 3 * opt.rotations.step + 1e-3f) continue;
+          // Neighbours within a fixed angle, so the kept count depends on the views, not the step.
+          if (angleDiff(k.rot, r) > std::max(3 * opt.rotations.step, 10.0f) + 1e-3f) continue;
           if (std::fabs(std::log(k.scale / s)) > 1.5f * std::fabs(log_step) + 1e-4f) continue;
           const Template& kt = model.templates[k.id];
           const cv::Point2f at = cv::Point2f(v->origin0) + v->anchor - k.anchor;

@@ -131,8 +131,11 @@ TEST(Gradient, VoteRemovesAnIsolatedNoisyPixel) {
   EXPECT_GT(cv::countNonZero(q), 0);
 }
 
+// Bins follow cv::linemod (bin k holds [22.5k, 22.5(k+1)) deg), so an axis-aligned edge sits
+// on a bin boundary and noise splits its votes between two neighbouring bins; an edge in the
+// middle of a bin must survive the vote.
 TEST(Gradient, VoteKeepsAStraightEdgeWithSomeNoise) {
-  cv::Mat img = edgeImage(0);
+  cv::Mat img = edgeImage(11.25);
   cv::RNG rng(3);
   cv::Mat noise(img.size(), CV_16S);
   rng.fill(noise, cv::RNG::NORMAL, 0, 3);
@@ -143,7 +146,14 @@ TEST(Gradient, VoteKeepsAStraightEdgeWithSomeNoise) {
   cv::Mat q;
   dtt::quantizedOrientations(noisy, 0, 10.0f, 5, q);
   int on_edge = 0;
-  for (int y = 2; y < kSide - 2; ++y) on_edge += q.at<uint8_t>(y, kSide / 2) == 1;
+  for (int y = 2; y < kSide - 2; ++y) {
+    // The edge line crosses row y at x = c - (y - c) tan(11.25 deg).
+    const double c = (kSide - 1) * 0.5;
+    const int x = static_cast<int>(std::lround(c - (y - c) * std::tan(11.25 * CV_PI / 180)));
+    bool hit = false;
+    for (int dx = -1; dx <= 1; ++dx) hit |= q.at<uint8_t>(y, x + dx) == 1;
+    on_edge += hit;
+  }
   EXPECT_GE(on_edge, (kSide - 4) * 9 / 10);
 }
 

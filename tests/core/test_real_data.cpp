@@ -118,6 +118,10 @@ class Case5 : public ::testing::Test {
     if (rgba_.empty() || rgba_.channels() != 4) return;
     cv::Mat alpha;
     cv::extractChannel(rgba_, alpha, 3);
+    // This file's alpha is opaque everywhere, so it says nothing about the pin: segment it.
+    double amin = 0, amax = 0;
+    cv::minMaxLoc(alpha, &amin, &amax);
+    if (amin == amax) alpha = dtt::autoMask(rgba_);
     model_ = std::make_shared<dtt::Model>();
     const int obj = model_->addObject("pin", dir + "/train.png");
     dtt::TrainOptions opt;

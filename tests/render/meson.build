@@ -12,4 +12,11 @@ if is_variable('dttrender_dep')
       dependencies : [dttrender_dep, json_dep, gtest_dep])
     test(name, exe, env : test_env, suite : 'render', timeout : 120)
   endforeach
+  if tool_targets.has_key('dtt-train') and tool_targets.has_key('dtt-detect')
+    exe = executable('render-tools', 'test_tools_mesh.cpp',
+      cpp_args : test_data_args,
+      dependencies : [dttrender_dep, json_dep, gtest_dep])
+    test('render-tools', exe, env : test_env, suite : 'render', timeout : 120,
+      depends : [tool_targets['dtt-train'], tool_targets['dtt-detect']])
+  endif
 endif

@@ -28,7 +28,8 @@ void help() {
       "Input:\n"
       "  --image IMG           training image (8-bit grey, colour, or colour with alpha)\n"
       "  --mask MASK           object mask, same size (non-zero = object)\n"
-      "  --auto-mask           segment the object from a uniform background (or use IMG's alpha)\n"
+      "  --auto-mask           segment the object from a uniform background (or use IMG's alpha\n"
+      "                        channel when it is not the same everywhere)\n"
       "  --box X,Y,W,H         the object's box: alone, the box is the mask; with --auto-mask, the\n"
       "                        segmentation runs inside the box only\n"
       "  --name NAME           object name\n"
@@ -247,10 +248,16 @@ int main(int argc, char** argv) {
       mask = cv::Mat::zeros(image.size(), CV_8U);
       if (!args.has("auto-mask")) {
         mask(roi).setTo(255);
-      } else if (image.channels() == 4) {
-        cv::Mat alpha;
-        cv::extractChannel(image(roi), alpha, 3);
-        mask(roi).setTo(255, alpha > 127);
+      } else if (image.channels() == 4 && [&] {
+                   // An alpha that is the same everywhere says nothing about the object.
+                   cv::Mat alpha;
+                   cv::extractChannel(image(roi), alpha, 3);
+                   double lo = 0, hi = 0;
+                   cv::minMaxLoc(alpha, &lo, &hi);
+                   if (lo == hi) return false;
+                   mask(roi).setTo(255, alpha > 127);
+                   return true;
+                 }()) {
       } else {
         autoMask(image(roi)).copyTo(mask(roi));
       }

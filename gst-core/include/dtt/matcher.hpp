@@ -11,7 +11,10 @@
 namespace dtt {
 
 struct MatchOptions {
-  float threshold = 80.0f;        // percent; a match must reach it at every level
+  float threshold = 80.0f;        // percent, on the full-resolution score
+  // Gate on the coarser levels (the lower of this and `threshold`). It does not follow
+  // `threshold`, so raising the threshold only drops matches whose final score is below it.
+  float coarse_threshold = 60.0f;
   int max_detections = 0;         // keep the best N after matching (0 = all)
   int threads = 1;                // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all)

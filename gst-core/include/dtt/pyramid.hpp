@@ -11,13 +11,17 @@
 
 namespace dtt {
 
+// Bytes readable past the end of every response map (see computeResponseMaps).
+constexpr int kResponsePadding = 32;
+
 // Everything one pyramid level of one frame provides to the matcher.
 struct LevelMaps {
   int T = 1;
   cv::Size size;                          // image size at this level
   cv::Mat quantized;                      // CV_8U orientation bitmask
   cv::Mat spread;                         // CV_8U bitmask OR-ed over TxT
-  std::array<cv::Mat, kNumOrientations> response;  // CV_8U, one per orientation, `size`
+  // CV_8U, one per orientation, `size`, continuous, with kResponsePadding readable bytes after.
+  std::array<cv::Mat, kNumOrientations> response;
   // Linearized memories: per orientation a CV_8U matrix with T*T
   // rows (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra row is zero padding.
   std::array<cv::Mat, kNumOrientations> linear;

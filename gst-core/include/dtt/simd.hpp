@@ -14,6 +14,8 @@ struct Kernels {
   // dst[i] = sum over r < nsrc of src[r][i], for i < n. Sums up to 63 rows in 8 bits in
   // registers (63 * 4 <= 255), then widens to 16 bits: the hot loop of template matching.
   void (*sumRows)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
+  // dst[i] = sum over r < nsrc of src[r][i] for i < 16; reads exactly 16 bytes from each row.
+  void (*sumRows16)(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };

@@ -11,6 +11,8 @@ void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
 void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
 void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
+void sumRows16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
+void sumRows16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
 constexpr size_t kChunkRows = 63;
 void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);

@@ -42,6 +42,8 @@ void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t
   }
 }
 
+void sumRows16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc) { sumRowsScalar(dst, src, nsrc, 16); }
+
 // The reference path evaluates the definition directly, not the tables the SIMD paths use.
 void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   for (int o = 0; o < 8; ++o)

@@ -48,6 +48,19 @@ void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n)
   }
 }
 
+void sumRows16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc) {
+  __m128i lo = _mm_setzero_si128(), hi = lo;
+  for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+    const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+    __m128i a = _mm_setzero_si128();
+    for (size_t r = r0; r < r1; ++r) a = _mm_add_epi8(a, _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r])));
+    lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
+    hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
+  }
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), lo);
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8), hi);
+}
+
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   const ResponseLut& lut = responseLut();
   const __m128i low_mask = _mm_set1_epi8(0x0f);
