@@ -99,6 +99,15 @@ void scoreRows(const TemplateLevel& t, const LevelMaps& lev, int gy0, int gy1, c
   k.sumRows(s.acc.data(), s.rows.data(), s.rows.size(), n);
 }
 
+// Largest of n values; compiled for several instruction sets (the scan of the finest grid is
+// otherwise a scalar loop over every position of every template).
+__attribute__((target_clones("avx2", "sse4.1", "default")))
+uint16_t maxOf(const uint16_t* v, int n) {
+  uint16_t m = 0;
+  for (int i = 0; i < n; ++i) m = v[i] > m ? v[i] : m;
+  return m;
+}
+
 struct Grid {
   int gx_max = -1, gy_max = -1;  // last origins where the template fits
   bool fits() const { return gx_max >= 0 && gy_max >= 0; }
@@ -148,9 +157,14 @@ void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float thresho
     auto at = [&](int x, int y) { return s.acc[static_cast<size_t>(y - gy0) * gw + x]; };
     y_lo = INT32_MAX;
     y_hi = -1;
+    constexpr int kBlock = 32;
     for (int y = gy0; y <= gy1; ++y) {
       const uint16_t* row = &s.acc[static_cast<size_t>(y - gy0) * gw];
       for (int x = 0; x <= g.gx_max; ++x) {
+        if (x % kBlock == 0 && maxOf(row + x, std::min(kBlock, g.gx_max + 1 - x)) < thr) {
+          x += kBlock - 1;  // nothing in this block reaches the gate
+          continue;
+        }
         const uint16_t v = row[x];
         if (v < thr) continue;
         if (l > 0) {
@@ -189,7 +203,8 @@ void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float thresho
   const LevelMaps& lev0 = pyr.levels[0];
   for (const cv::Point& c : s.cells) {
     int bx = c.x, by = c.y;
-    const int raw = scoreWindow(t0, lev0, c.x, c.y, lev0.T / 2 + 1, k, s.window, bx, by);
+    // The finest grid is T apart, so the best pixel is within T/2 of a grid position.
+    const int raw = scoreWindow(t0, lev0, c.x, c.y, std::max(1, lev0.T / 2), k, s.window, bx, by);
     if (raw < rawThreshold(threshold, t0.features.size())) continue;
     Match m;
     m.x = bx;

@@ -109,10 +109,17 @@ PyramidBuilder::PyramidBuilder(Params params) : params_(std::move(params)) {
 }
 
 std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image, PyramidTimings* timings) {
-  // use_count 1 means only this builder still holds the last pyramid, so it can be refilled.
-  if (!last_ || last_.use_count() != 1) last_ = std::make_shared<FeaturePyramid>();
-  fillPyramid(image, params_, *last_, timings);
-  return last_;
+  // use_count 1 means only this builder still holds a pyramid, so it can be refilled.
+  constexpr size_t kPoolSize = 4;
+  std::shared_ptr<FeaturePyramid> pyr;
+  for (const auto& p : pool_)
+    if (p.use_count() == 1) { pyr = p; break; }
+  if (!pyr) {
+    pyr = std::make_shared<FeaturePyramid>();
+    if (pool_.size() < kPoolSize) pool_.push_back(pyr);
+  }
+  fillPyramid(image, params_, *pyr, timings);
+  return pyr;
 }
 
 }  // namespace dtt

@@ -33,6 +33,7 @@ struct DttGradientImpl {
   std::string model_path;  // when set, the params come from this model at start
   bool debug_view = false;
   std::atomic<guint64> computed{0};
+  std::unique_ptr<dtt::PyramidBuilder> builder;  // streaming thread only; reuses frame buffers
 };
 
 struct GstDttGradient {
@@ -181,7 +182,10 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
         return GST_FLOW_ERROR;
       }
       try {
-        pyramid = dtt::buildPyramid(dttAnalysisImage(frame), params);
+        if (!impl->builder || !impl->builder->params().sameMaps(params) ||
+            impl->builder->params().strong_threshold != params.strong_threshold)
+          impl->builder = std::make_unique<dtt::PyramidBuilder>(params);
+        pyramid = impl->builder->build(dttAnalysisImage(frame));
       } catch (...) {
         gst_video_frame_unmap(&frame);
         throw;

@@ -57,6 +57,7 @@ struct DttMatchImpl {
   std::atomic<guint64> own_pyramids{0};
   std::atomic<guint64> shared_pyramids{0};
   std::atomic<guint64> swaps{0};
+  std::unique_ptr<dtt::PyramidBuilder> builder;  // streaming thread only; reuses frame buffers
 };
 
 struct GstDttMatch {
@@ -276,7 +277,9 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
         return GST_FLOW_ERROR;
       }
       try {
-        pyramid = dtt::buildPyramid(dttAnalysisImage(vf), l.model->params);
+        if (!impl->builder || !impl->builder->params().sameMaps(l.model->params))
+          impl->builder = std::make_unique<dtt::PyramidBuilder>(l.model->params);
+        pyramid = impl->builder->build(dttAnalysisImage(vf));
       } catch (...) {
         gst_video_frame_unmap(&vf);
         throw;

@@ -50,8 +50,10 @@ struct PyramidTimings {
 std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
                                                    PyramidTimings* timings = nullptr);
 
-// Builds pyramids frame after frame, reusing the buffers of the last pyramid once nobody holds
-// it any more (fresh buffers every frame cost page faults that outweigh the arithmetic).
+// Builds pyramids frame after frame, reusing the buffers of earlier pyramids once nobody holds
+// them any more (fresh buffers every frame cost page faults that outweigh the arithmetic). It
+// keeps a few, so frames in flight in a pipeline's queues do not defeat the reuse. One builder
+// per thread: build() is not reentrant.
 class PyramidBuilder {
  public:
   explicit PyramidBuilder(Params params = Params());
@@ -60,7 +62,7 @@ class PyramidBuilder {
 
  private:
   Params params_;
-  std::shared_ptr<FeaturePyramid> last_;
+  std::vector<std::shared_ptr<FeaturePyramid>> pool_;
 };
 
 // Response maps of one level from its quantized bitmask (exposed for tests and training).
