@@ -74,6 +74,8 @@ int main(int argc, char** argv) {
   std::string data, json_out;
   std::vector<int> counts = {1000, 3000, 10000, 30000};
   float threshold = 80;
+  float coarse = dtt::MatchOptions().coarse_threshold;
+  int blur = -1;  // our blur kernel; default: the engine's
   int test_every = 10;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -84,10 +86,13 @@ int main(int argc, char** argv) {
     if (a == "--data") data = next();
     else if (a == "--counts") counts = parseCounts(next());
     else if (a == "--threshold") threshold = std::stof(next());
+    else if (a == "--coarse-threshold") coarse = std::stof(next());
+    else if (a == "--blur") blur = std::stoi(next());
     else if (a == "--test-every") test_every = std::stoi(next());
     else if (a == "--json") json_out = next();
     else if (a == "--help" || a == "-h") {
       std::printf("Usage: bench-linemod [--data DIR] [--counts 1000,3000,10000,30000] [--threshold PCT]\n"
+                  "                     [--coarse-threshold PCT] [--blur K]\n"
                   "                     [--test-every K] [--json FILE]\n"
                   "Times gst-dtt and cv::linemod with the same templates on an LM-O frame (one thread),\n"
                   "and their recall on every K-th frame (held out from template cutting).\n");
@@ -112,6 +117,7 @@ int main(int argc, char** argv) {
   // Templates from the pool frames' well-visible instances, rotated in-plane until there are enough.
   dtt::Model model;
   model.params.T = {5, 8};  // cv::linemod's getDefaultLINE pyramid
+  if (blur >= 0) model.params.blur_ksize = blur;
   int instances = 0;
   for (const auto& f : pool)
     for (const auto& g : f.gt) instances += g.visib_fract >= 0.5 && g.box.width >= 16 && g.box.height >= 16;
@@ -141,7 +147,7 @@ int main(int argc, char** argv) {
   std::vector<cv::Mat> test_images;
   for (const auto& f : test) test_images.push_back(cv::imread(f.path, cv::IMREAD_COLOR));
 
-  nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"simd", dtt::simd::name(dtt::simd::active())},
+  nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"coarse_threshold", coarse}, {"blur", model.params.blur_ksize}, {"simd", dtt::simd::name(dtt::simd::active())},
                            {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
 
   // Preprocessing alone: our pyramid against cv::linemod's match with no templates.
@@ -193,6 +199,7 @@ int main(int argc, char** argv) {
     const int repeat = n <= 3000 ? 7 : 3;
     dtt::MatchOptions o1;
     o1.threshold = threshold;
+    o1.coarse_threshold = coarse;
     dtt::MatchOptions o2 = o1;
     o2.threads = 2;
     const double ours1 = timeMedian(repeat, [&] { matcher.match(*builder.build(timing_frame), o1); });

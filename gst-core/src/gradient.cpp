@@ -85,7 +85,7 @@ void voteRow(const uint32_t* r0, const uint32_t* r1, const uint32_t* r2, const u
 // Per-thread scratch buffers: reusing them avoids fresh page faults on every frame, which cost
 // more than the arithmetic on virtual machines.
 struct Scratch {
-  cv::Mat blurred, dx, dy, mag2, bins, strong, horiz;
+  cv::Mat blurred, dx, dy, mag2, bins, strong, voters, horiz;
   std::vector<cv::Mat> dx_planes, dy_planes;
   std::vector<uint32_t> hsum;
 };
@@ -144,7 +144,7 @@ void binsAndMagnitude(const cv::Mat& src, cv::Mat& mag2, cv::Mat& bins) {
 
 // 3x3 majority vote with nibble-packed histograms: bin b adds 1 << 4b, so the sum of the 9
 // neighbours holds one count (at most 9) per orientation in each nibble.
-void vote(const cv::Mat& bins, const cv::Mat& strong, int vote_min, cv::Mat& quantized) {
+void vote(const cv::Mat& bins, const cv::Mat& voters, const cv::Mat& strong, int vote_min, cv::Mat& quantized) {
   const int w = bins.cols, h = bins.rows;
   quantized.create(bins.size(), CV_8U);
   quantized.setTo(0);
@@ -152,7 +152,7 @@ void vote(const cv::Mat& bins, const cv::Mat& strong, int vote_min, cv::Mat& qua
   std::vector<uint32_t>& hsum = scratch(bins.size()).hsum;
   hsum.resize(static_cast<size_t>(w) * h);
   for (int y = 0; y < h; ++y)
-    histogramRow(bins.ptr<uint8_t>(y), strong.ptr<uint8_t>(y), w, &hsum[static_cast<size_t>(y) * w]);
+    histogramRow(bins.ptr<uint8_t>(y), voters.ptr<uint8_t>(y), w, &hsum[static_cast<size_t>(y) * w]);
   vote_min = std::clamp(vote_min, 1, 9);
   const uint32_t bias = static_cast<uint32_t>(8 - vote_min) * 0x11111111u;
   for (int y = 1; y + 1 < h; ++y) {
@@ -192,7 +192,8 @@ void quantize(const cv::Mat& magnitude, const cv::Mat& bins, float weak_threshol
               cv::Mat& quantized) {
   CV_Assert(magnitude.type() == CV_32F && bins.type() == CV_8U && magnitude.size() == bins.size());
   cv::Mat strong = magnitude > weak_threshold;
-  vote(bins, strong, vote_min, quantized);
+  cv::Mat voters = magnitude > 0;
+  vote(bins, voters, strong, vote_min, quantized);
 }
 
 void quantizedOrientations(const cv::Mat& image, int blur_ksize, float weak_threshold,
@@ -204,7 +205,9 @@ void quantizedOrientations(const cv::Mat& image, int blur_ksize, float weak_thre
   const double t2 = static_cast<double>(weak_threshold) * weak_threshold;
   cv::Mat& strong = sc.strong;
   cv::compare(mag2, t2, strong, cv::CMP_GT);
-  vote(bins, strong, vote_min, quantized);
+  cv::Mat& voters = sc.voters;
+  cv::compare(mag2, 0, voters, cv::CMP_GT);
+  vote(bins, voters, strong, vote_min, quantized);
   if (magnitude) {
     mag2.convertTo(*magnitude, CV_32F);
     cv::sqrt(*magnitude, *magnitude);

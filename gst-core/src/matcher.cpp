@@ -22,6 +22,8 @@ constexpr size_t kMaxCandidatesPerTemplate = 256;
 // Points below the threshold a position on the finest T-grid may score and still get a pixel
 // search (the grid misses the best pixel by up to T/2).
 constexpr float kGridMargin = 10.0f;
+// Half-size of the neighbourhood on the finest grid over which a candidate must be the maximum.
+constexpr int kPeak = 1;
 
 struct Scratch {
   std::vector<uint16_t> acc;
@@ -75,12 +77,19 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
     }
   }
   const int best = *std::max_element(acc.begin(), acc.end());
+  // The spread maps make plateaus of equal scores: take the tied position nearest their centre.
   long sx = 0, sy = 0, n = 0;
   for (int j = 0; j < hh; ++j)
     for (int i = 0; i < ww; ++i)
       if (acc[static_cast<size_t>(j) * ww + i] == best) { sx += i; sy += j; ++n; }
-  bx = x0 + static_cast<int>(std::lround(static_cast<double>(sx) / n));
-  by = y0 + static_cast<int>(std::lround(static_cast<double>(sy) / n));
+  const double mx = static_cast<double>(sx) / n, my = static_cast<double>(sy) / n;
+  double nearest = 1e30;
+  for (int j = 0; j < hh; ++j)
+    for (int i = 0; i < ww; ++i) {
+      if (acc[static_cast<size_t>(j) * ww + i] != best) continue;
+      const double d = (i - mx) * (i - mx) + (j - my) * (j - my);
+      if (d < nearest) { nearest = d; bx = x0 + i; by = y0 + j; }
+    }
   return best;
 }
 
@@ -133,7 +142,7 @@ void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float thresho
   // Coarser levels prune with their own gate; the finest grid lets positions within
   // kGridMargin of the threshold through, since the pixel-accurate position can only score more.
   auto gate = [&](int level) {
-    return level == 0 ? std::max(0.0f, threshold - kGridMargin) : std::min(threshold, coarse);
+    return level == 0 ? std::max(0.0f, threshold - kGridMargin) : coarse;
   };
   s.cells.clear();
   s.cell_scores.clear();
@@ -172,11 +181,10 @@ void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float thresho
           y_hi = y * T;
           break;  // this row is open; the next
         }
-        // Keep local maxima of the finest grid over 5x5 cells (ties go to the first position):
-        // the pixel search covers a cell's neighbours anyway.
+        // Keep local maxima of the finest grid (ties go to the first position).
         bool peak = true;
-        for (int dy = -2; dy <= 2 && peak; ++dy)
-          for (int dx = -2; dx <= 2; ++dx) {
+        for (int dy = -kPeak; dy <= kPeak && peak; ++dy)
+          for (int dx = -kPeak; dx <= kPeak; ++dx) {
             const int nx = x + dx, ny = y + dy;
             if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < gy0 || ny > gy1) continue;
             const uint16_t u = at(nx, ny);

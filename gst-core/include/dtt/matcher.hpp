@@ -12,8 +12,9 @@ namespace dtt {
 
 struct MatchOptions {
   float threshold = 80.0f;        // percent, on the full-resolution score
-  // Gate on the coarser levels (the lower of this and `threshold`). It does not follow
-  // `threshold`, so raising the threshold only drops matches whose final score is below it.
+  // Gate on the coarser levels: a speed/recall knob of its own. It does not follow `threshold`,
+  // so raising the threshold only drops matches whose final score is below it; lower it with
+  // the threshold to find weaker matches.
   float coarse_threshold = 60.0f;
   int max_detections = 0;         // keep the best N after matching (0 = all)
   int threads = 1;                // worker threads (1 = the single-threaded reference)
