@@ -47,6 +47,7 @@ struct Settings {
   int frames = 0;              // 0 = all
   int threads = 0;             // "all threads" (0 = hardware)
   bool linemod = true;
+  int linemod_timing_frames = 10;
 };
 
 struct Frame {
@@ -76,7 +77,7 @@ void help() {
       "  --subdivisions N      view sphere icosahedron subdivisions (default 2)\n"
       "  --elevation MIN:MAX   (default 0:90)\n"
       "  --inplane MIN:MAX:STEP  (default -30:30:15)\n"
-      "  --distances D1,D2,..  mm (default 480,600,750,940,1180,1480)\n"
+      "  --distances D1,D2,..  mm (default 560,740,980,1300: 480-1500 mm within +-15%% scale)\n"
       "  --features N          features per template of our engine (default 63; linemod keeps its 63)\n"
       "  --threshold PCT       detection threshold of both engines (default 75)\n"
       "  --nms IOU             NMS overlap (default 0.4)\n"
@@ -84,6 +85,8 @@ void help() {
       "  --per-object K        detections kept per object and frame (default 5)\n"
       "  --frames N            only the first N frames (default all)\n"
       "  --threads N           the 'all threads' setting (default: all cores)\n"
+      "  --linemod-timing-frames N  frames of linemod's all-threads timing pass (default 10; it is\n"
+      "                        single-threaded, this pass only shows it)\n"
       "  --no-linemod          skip cv::linemod\n");
 }
 
@@ -181,14 +184,14 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads"},
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames"},
                  {"no-linemod", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   Settings s;
   s.views.subdivisions = args.integer("subdivisions", 2, 0, 5);
   s.views.inplane = {-30, 30, 15};
-  s.views.distances = {480, 600, 750, 940, 1180, 1480};
+  s.views.distances = {560, 740, 980, 1300};
   if (args.has("elevation") &&
       std::sscanf(args.get("elevation").c_str(), "%f:%f", &s.views.elevation_min, &s.views.elevation_max) != 2)
     return cli::usageError(kTool, "--elevation must be MIN:MAX");
@@ -205,6 +208,7 @@ int main(int argc, char** argv) {
   s.frames = args.integer("frames", 0, 0, 1000000);
   s.threads = args.integer("threads", static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 256);
   s.linemod = !args.has("no-linemod");
+  s.linemod_timing_frames = args.integer("linemod-timing-frames", s.linemod_timing_frames, 1, 1000000);
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (const std::string e = s.views.validate(); !e.empty()) return cli::usageError(kTool, e);
 
@@ -288,14 +292,16 @@ int main(int argc, char** argv) {
         cv::setNumThreads(threads);
         double total = 0;
         std::vector<std::vector<Match>> dets;
-        for (const Frame& f : frames) {
+        const size_t n = threads == 1 ? frames.size() : std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames));
+        for (size_t i = 0; i < n; ++i) {
           const auto t0 = Clock::now();
-          dets.push_back(postprocess(lm.match(f.image, s.threshold), s));
+          dets.push_back(postprocess(lm.match(frames[i].image, s.threshold), s));
           total += msSince(t0);
         }
-        (threads == 1 ? theirs.ms_1 : theirs.ms_all) = total / frames.size();
+        (threads == 1 ? theirs.ms_1 : theirs.ms_all) = total / n;
         if (threads == 1) theirs.detections = std::move(dets);
-        std::fprintf(stderr, "%s: cv::linemod, %d thread(s): %.1f ms per frame\n", kTool, threads, total / frames.size());
+        std::fprintf(stderr, "%s: cv::linemod, %d thread(s): %.1f ms per frame over %zu frames\n", kTool, threads,
+                     total / n, n);
       }
       writeDetections(out / "linemod" / "detections.jsonl", frames, theirs, lm.model());
     }
@@ -326,6 +332,8 @@ int main(int argc, char** argv) {
       e["ms_per_frame_1_thread"] = r->ms_1;
       e["ms_per_frame_all_threads"] = r->ms_all;
       e["threads_all"] = s.threads;
+      e["frames_timed_all_threads"] =
+          r == &theirs ? std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames)) : frames.size();
       e["metrics"] = score(eval, scene, dir / "detections.jsonl", dir / "eval", 0);
       e["metrics_visib50"] = score(eval, scene, dir / "detections.jsonl", dir / "eval-visib50", 0.5);
       summary["engines"][r->name] = e;

@@ -48,11 +48,25 @@ Pose estimatePose(const Model& model, const Match& m, const Camera* camera) {
   const Template& t = model.templates[m.template_id];
   const Camera& cam = camera ? *camera : model.camera;
   if (!t.pose.valid || !cam.valid || cam.fx <= 0 || cam.fy <= 0) return p;
-  const double z = t.pose.t[2];
+  // The template saw the object along the ray through its own translation; the match sees it
+  // along the ray through the anchor. Turn the template's pose from the one ray onto the other
+  // (for off-centre matches this is the viewing-angle correction) and keep its distance.
   const double u = m.x + t.anchor.x, v = m.y + t.anchor.y;
+  const cv::Vec3d to = cv::normalize(cv::Vec3d((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0));
+  const double dist = cv::norm(t.pose.t);
+  if (!(dist > 0)) return p;
+  const cv::Vec3d from = t.pose.t / dist;
+  const cv::Vec3d axis = from.cross(to);
+  const double s = cv::norm(axis), c = from.dot(to);
+  cv::Matx33d turn = cv::Matx33d::eye();
+  if (s > 1e-12) {
+    const cv::Vec3d k = axis / s;
+    const cv::Matx33d K(0, -k[2], k[1], k[2], 0, -k[0], -k[1], k[0], 0);
+    turn = cv::Matx33d::eye() + s * K + (1 - c) * K * K;  // Rodrigues
+  }
   p.valid = true;
-  p.R = t.pose.R;
-  p.t = cv::Vec3d((u - cam.cx) / cam.fx * z, (v - cam.cy) / cam.fy * z, z);
+  p.R = turn * t.pose.R;
+  p.t = to * dist;
   return p;
 }
 

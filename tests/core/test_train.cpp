@@ -254,19 +254,28 @@ TEST(EstimatePose, TranslationFollowsTheAnchorThroughTheCamera) {
   match.template_id = 0;
   match.x = 100;
   match.y = 50;
-  // The anchor lands at (120, 80): X = (120-320)/500*500 = -200, Y = (80-240)/400*500 = -200.
+  // The anchor lands at (120, 80), on the ray ((120-320)/500, (80-240)/400, 1) = (-0.4, -0.4, 1).
+  // The object keeps the template's distance along that ray, and its pose turns by the rotation
+  // that takes the template's own ray onto it.
   const dtt::Pose p = dtt::estimatePose(m, match);
   ASSERT_TRUE(p.valid);
-  EXPECT_NEAR(p.t[0], -200, 1e-9);
-  EXPECT_NEAR(p.t[1], -200, 1e-9);
-  EXPECT_NEAR(p.t[2], 500, 1e-9);
-  EXPECT_EQ(p.R, t.pose.R);
+  const double dist = cv::norm(t.pose.t);
+  const cv::Vec3d to = cv::normalize(cv::Vec3d(-0.4, -0.4, 1)), from = t.pose.t / dist;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(p.t[i], to[i] * dist, 1e-9);
+  const cv::Matx33d turn = p.R * t.pose.R.t();
+  const cv::Vec3d turned = turn * from;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(turned[i], to[i], 1e-9);
+  EXPECT_NEAR(cv::determinant(turn), 1.0, 1e-9);
+  // The turn is about the axis across both rays: that axis stays put.
+  const cv::Vec3d across = cv::normalize(from.cross(to)), kept = turn * across;
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(kept[i], across[i], 1e-9);
   // Another camera given explicitly wins over the model's.
   const dtt::Camera other{true, 1000, 1000, 120, 80, 0, 0};
   const dtt::Pose q = dtt::estimatePose(m, match, &other);
   ASSERT_TRUE(q.valid);
   EXPECT_NEAR(q.t[0], 0, 1e-9);
   EXPECT_NEAR(q.t[1], 0, 1e-9);
+  EXPECT_NEAR(q.t[2], dist, 1e-9);
   // The match at the template's own origin gives back the template's translation when the
   // camera puts it there: anchor (20, 30) at origin (0, 0) -> u = 20.
   const dtt::Camera centred{true, 500, 500, 20 - 10.0 / 500 * 500, 30 + 5.0 / 500 * 500, 0, 0};
@@ -275,6 +284,8 @@ TEST(EstimatePose, TranslationFollowsTheAnchorThroughTheCamera) {
   const dtt::Pose r = dtt::estimatePose(m, match, &centred);
   EXPECT_NEAR(r.t[0], 10, 1e-9);
   EXPECT_NEAR(r.t[1], -5, 1e-9);
+  EXPECT_NEAR(r.t[2], 500, 1e-9);
+  for (int i = 0; i < 9; ++i) EXPECT_NEAR(r.R.val[i], t.pose.R.val[i], 1e-9);
   // No pose, no camera, or a bad template id: invalid.
   m.templates[0].pose.valid = false;
   EXPECT_FALSE(dtt::estimatePose(m, match).valid);

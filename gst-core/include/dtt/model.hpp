@@ -25,9 +25,10 @@ struct Model {
   int templateCount(int object_id) const;
 };
 
-// Coarse 6D pose of a match: the rotation of its template; the translation from the template's
-// depth and where the template's anchor lands in the image, through `camera` (the model's
-// camera when null). Invalid when the template has no pose or no camera is known.
+// Coarse 6D pose of a match: the template's pose turned from the ray the template saw the object
+// along onto the ray through where the template's anchor lands in the image (through `camera`,
+// the model's camera when null), at the template's distance. Invalid when the template has no
+// pose or no camera is known.
 Pose estimatePose(const Model& model, const Match& match, const Camera* camera = nullptr);
 
 // Thrown by loadModel/saveModel; what() names the file and says what is wrong.
