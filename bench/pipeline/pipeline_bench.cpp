@@ -1,6 +1,6 @@
 // Pipeline throughput on VGA frames (the 31 real 640x480 frames of sbm/case5, with the pin
 // learnt from its train.png):
-//   1. the engine called directly (buildPyramid + match + nms), one thread;
+//   1. the engine called directly (PyramidBuilder + match + nms), one thread;
 //   2. appsrc ! dttgradient ! dttmatch ! dttnms ! fakesink on the same frames: the plugin's overhead;
 //   3. the same with a queue between dttgradient and dttmatch (two streaming threads);
 //   4. filesrc of an MJPEG/AVI clip ! decodebin ! videoconvert ! the same elements, against
@@ -153,9 +153,10 @@ int main(int argc, char** argv) {
     detections = 0;
     Timing t;
     const double t0 = now(), c0 = cpuNow();
+    dtt::PyramidBuilder builder(shared->params);  // what the elements use too
     for (int p = 0; p < passes; ++p)
       for (const cv::Mat& f : frames) {
-        auto pyr = dtt::buildPyramid(f, shared->params);
+        auto pyr = builder.build(f);
         detections += dtt::nms(matcher.match(*pyr, mo), 0.5f, dtt::NmsMode::PerObject).size();
       }
     t.wall = now() - t0;

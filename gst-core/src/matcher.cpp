@@ -24,14 +24,18 @@ constexpr size_t kMaxCandidatesPerTemplate = 256;
 constexpr float kGridMargin = 10.0f;
 // Half-size of the neighbourhood on the finest grid over which a candidate must be the maximum.
 constexpr int kPeak = 1;
+// Templates matched together, and finest-grid rows per block: a block of the linearized
+// memories (8 orientations x T*T rows x 16 grid rows) stays in L2 across the group.
+constexpr size_t kGroupSize = 16;
+constexpr int kRowBlock = 16;
 
 struct Scratch {
   std::vector<uint16_t> acc;
   std::vector<uint16_t> window;
   std::vector<const uint8_t*> rows;
-  std::vector<cv::Point> cells;   // candidate origins of the current level, in its pixels
-  std::vector<int> cell_scores;   // their grid scores (level 0 only)
-  std::vector<int> order;
+  std::vector<std::pair<int, int>> ranges;  // open finest-grid rows per template of a group
+  std::vector<std::vector<std::pair<cv::Point, int>>> group_cells;  // candidates and grid scores
+  int open_lo = 0, open_hi = -1;  // open rows of the template being scored
   std::vector<uint8_t> mark;
   std::vector<Match> out;
 };
@@ -131,27 +135,25 @@ Grid gridOf(const TemplateLevel& t, const LevelMaps& lev) {
   return g;
 }
 
-// Coarse to fine: a dense pass on the coarsest grid tells whether, and on which rows, the
-// template can reach the gate; each finer level is scored densely on its own grid, but only on
-// the rows the coarser level left open (widened by the coarser grid's uncertainty), and a
-// template leaves as soon as a level has nothing above its gate. The finest grid's local maxima
-// then get a pixel-accurate position.
-void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float threshold, float coarse,
-                   const simd::Kernels& k, Scratch& s) {
+// Coarser levels prune with their own gate; the finest grid lets positions within kGridMargin
+// of the threshold through, since the pixel-accurate position can only score more.
+float gateOf(int level, float threshold, float coarse) {
+  return level == 0 ? std::max(0.0f, threshold - kGridMargin) : coarse;
+}
+
+// Coarse to fine, part 1: a dense pass on the coarsest grid tells whether, and on which rows,
+// the template can reach the gate; each finer level down to level 1 is scored densely on the
+// rows the coarser level left open (widened by the coarser grid's uncertainty). Returns the open
+// rows of the finest grid, or false when the template leaves early.
+bool openRows(const Template& tpl, const FeaturePyramid& pyr, float coarse, const simd::Kernels& k, Scratch& s,
+              int& gy0_out, int& gy1_out) {
   const int L = static_cast<int>(pyr.levels.size());
-  // Coarser levels prune with their own gate; the finest grid lets positions within
-  // kGridMargin of the threshold through, since the pixel-accurate position can only score more.
-  auto gate = [&](int level) {
-    return level == 0 ? std::max(0.0f, threshold - kGridMargin) : coarse;
-  };
-  s.cells.clear();
-  s.cell_scores.clear();
   int y_lo = 0, y_hi = -1;  // open rows of the current level, in its pixels
   for (int l = L - 1; l >= 0; --l) {
     const TemplateLevel& tl = tpl.levels[l];
     const LevelMaps& lev = pyr.levels[l];
     const Grid g = gridOf(tl, lev);
-    if (tl.features.empty() || !g.fits()) return;
+    if (tl.features.empty() || !g.fits()) return false;
     const int T = lev.T, gw = lev.grid_w;
     int gy0 = 0, gy1 = g.gy_max;
     if (l < L - 1) {
@@ -159,57 +161,74 @@ void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float thresho
       const int spread = pyr.levels[l + 1].T + T / 2;
       gy0 = std::max(0, (2 * y_lo - spread) / T);
       gy1 = std::min(g.gy_max, (2 * y_hi + spread + T - 1) / T);
-      if (gy0 > gy1) return;
+      if (gy0 > gy1) return false;
+    }
+    if (l == 0) {
+      gy0_out = gy0;
+      gy1_out = gy1;
+      return true;
     }
     scoreRows(tl, lev, gy0, gy1, k, s);
-    const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate(l), tl.features.size())));
-    auto at = [&](int x, int y) { return s.acc[static_cast<size_t>(y - gy0) * gw + x]; };
+    const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(coarse, tl.features.size())));
     y_lo = INT32_MAX;
     y_hi = -1;
-    constexpr int kBlock = 32;
-    for (int y = gy0; y <= gy1; ++y) {
-      const uint16_t* row = &s.acc[static_cast<size_t>(y - gy0) * gw];
-      for (int x = 0; x <= g.gx_max; ++x) {
-        if (x % kBlock == 0 && maxOf(row + x, std::min(kBlock, g.gx_max + 1 - x)) < thr) {
-          x += kBlock - 1;  // nothing in this block reaches the gate
-          continue;
-        }
-        const uint16_t v = row[x];
-        if (v < thr) continue;
-        if (l > 0) {
-          y_lo = std::min(y_lo, y * T);
-          y_hi = y * T;
-          break;  // this row is open; the next
-        }
-        // Keep local maxima of the finest grid (ties go to the first position).
-        bool peak = true;
-        for (int dy = -kPeak; dy <= kPeak && peak; ++dy)
-          for (int dx = -kPeak; dx <= kPeak; ++dx) {
-            const int nx = x + dx, ny = y + dy;
-            if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < gy0 || ny > gy1) continue;
-            const uint16_t u = at(nx, ny);
-            if (u > v || (u == v && (ny < y || (ny == y && nx < x)))) { peak = false; break; }
-          }
-        if (!peak) continue;
-        s.cells.emplace_back(x * T, y * T);
-        s.cell_scores.push_back(v);
+    for (int y = gy0; y <= gy1; ++y)
+      if (maxOf(&s.acc[static_cast<size_t>(y - gy0) * gw], g.gx_max + 1) >= thr) {
+        y_lo = std::min(y_lo, y * T);
+        y_hi = y * T;
       }
-    }
-    if (l > 0 && y_hi < 0) return;
+    if (y_hi < 0) return false;
   }
-  if (s.cells.size() > kMaxCandidatesPerTemplate) {
-    // Keep the best-scoring ones.
-    s.order.resize(s.cells.size());
-    for (size_t i = 0; i < s.order.size(); ++i) s.order[i] = static_cast<int>(i);
-    std::nth_element(s.order.begin(), s.order.begin() + kMaxCandidatesPerTemplate, s.order.end(),
-                     [&](int a, int b) { return s.cell_scores[a] > s.cell_scores[b]; });
-    std::vector<cv::Point> best;
-    for (size_t i = 0; i < kMaxCandidatesPerTemplate; ++i) best.push_back(s.cells[s.order[i]]);
-    s.cells.swap(best);
+  return false;
+}
+
+// Part 2: the finest grid on rows gy0..gy1 of one row block, scored densely; its local maxima
+// above the gate are appended to `cells` (neighbours come from one extra row on each side).
+void finestCandidates(const Template& tpl, const LevelMaps& lev, int gy0, int gy1, int gate_raw,
+                      const simd::Kernels& k, Scratch& s, std::vector<std::pair<cv::Point, int>>& cells) {
+  const TemplateLevel& tl = tpl.levels[0];
+  const Grid g = gridOf(tl, lev);
+  const int T = lev.T, gw = lev.grid_w;
+  const int ry0 = std::max(0, gy0 - kPeak), ry1 = std::min(g.gy_max, gy1 + kPeak);
+  scoreRows(tl, lev, ry0, ry1, k, s);
+  const uint16_t thr = static_cast<uint16_t>(std::max(1, gate_raw));
+  auto at = [&](int x, int y) { return s.acc[static_cast<size_t>(y - ry0) * gw + x]; };
+  constexpr int kBlock = 32;
+  for (int y = gy0; y <= gy1; ++y) {
+    const uint16_t* row = &s.acc[static_cast<size_t>(y - ry0) * gw];
+    for (int x = 0; x <= g.gx_max; ++x) {
+      if (x % kBlock == 0 && maxOf(row + x, std::min(kBlock, g.gx_max + 1 - x)) < thr) {
+        x += kBlock - 1;  // nothing in this block reaches the gate
+        continue;
+      }
+      const uint16_t v = row[x];
+      if (v < thr) continue;
+      // Keep local maxima of the finest grid (ties go to the first position).
+      bool peak = true;
+      for (int dy = -kPeak; dy <= kPeak && peak; ++dy)
+        for (int dx = -kPeak; dx <= kPeak; ++dx) {
+          const int nx = x + dx, ny = y + dy;
+          if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < s.open_lo || ny > s.open_hi || ny < ry0 || ny > ry1)
+            continue;
+          const uint16_t u = at(nx, ny);
+          if (u > v || (u == v && (ny < y || (ny == y && nx < x)))) { peak = false; break; }
+        }
+      if (peak) cells.emplace_back(cv::Point(x * T, y * T), v);
+    }
+  }
+}
+
+// Part 3: the best candidates of a template get a pixel-accurate position and the final score.
+void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::vector<std::pair<cv::Point, int>>& cells,
+            const simd::Kernels& k, Scratch& s) {
+  if (cells.size() > kMaxCandidatesPerTemplate) {
+    std::nth_element(cells.begin(), cells.begin() + kMaxCandidatesPerTemplate, cells.end(),
+                     [](const auto& a, const auto& b) { return a.second > b.second; });
+    cells.resize(kMaxCandidatesPerTemplate);
   }
   const TemplateLevel& t0 = tpl.levels[0];
-  const LevelMaps& lev0 = pyr.levels[0];
-  for (const cv::Point& c : s.cells) {
+  for (const auto& cell : cells) {
+    const cv::Point c = cell.first;
     int bx = c.x, by = c.y;
     // The finest grid is T apart, so the best pixel is within T/2 of a grid position.
     const int raw = scoreWindow(t0, lev0, c.x, c.y, std::max(1, lev0.T / 2), k, s.window, bx, by);
@@ -223,6 +242,40 @@ void matchTemplate(const Template& tpl, const FeaturePyramid& pyr, float thresho
     m.box = cv::Rect(bx + tpl.box.x, by + tpl.box.y, tpl.box.width, tpl.box.height);
     s.out.push_back(m);
   }
+}
+
+// A group of templates shares each row block of the finest level's linearized memories, so the
+// dense pass reads them from cache instead of streaming the whole level once per template.
+void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid& pyr, float threshold, float coarse,
+                const simd::Kernels& k, Scratch& s) {
+  const LevelMaps& lev0 = pyr.levels[0];
+  const size_t n = group.size();
+  s.ranges.assign(n, {0, -1});
+  int lo = INT32_MAX, hi = -1;
+  for (size_t i = 0; i < n; ++i) {
+    int a = 0, b = -1;
+    if (openRows(*group[i], pyr, coarse, k, s, a, b)) {
+      s.ranges[i] = {a, b};
+      lo = std::min(lo, a);
+      hi = std::max(hi, b);
+    }
+  }
+  s.group_cells.resize(n);
+  for (auto& c : s.group_cells) c.clear();
+  for (int r0 = lo; r0 <= hi; r0 += kRowBlock) {
+    const int r1 = std::min(hi, r0 + kRowBlock - 1);
+    for (size_t i = 0; i < n; ++i) {
+      const int a = std::max(r0, s.ranges[i].first), b = std::min(r1, s.ranges[i].second);
+      if (a > b) continue;
+      s.open_lo = s.ranges[i].first;
+      s.open_hi = s.ranges[i].second;
+      const TemplateLevel& t0 = group[i]->levels[0];
+      finestCandidates(*group[i], lev0, a, b, rawThreshold(gateOf(0, threshold, coarse), t0.features.size()), k, s,
+                       s.group_cells[i]);
+    }
+  }
+  for (size_t i = 0; i < n; ++i)
+    if (!s.group_cells[i].empty()) refine(*group[i], lev0, threshold, s.group_cells[i], k, s);
 }
 
 }  // namespace
@@ -262,19 +315,24 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   std::vector<Match> all;
   // Scratch buffers live per thread across calls: fresh ones every frame cost page faults.
   thread_local Scratch scratch;
+  const size_t groups = (todo.size() + kGroupSize - 1) / kGroupSize;
+  auto runGroup = [&](size_t gi, Scratch& s) {
+    const std::vector<const Template*> group(todo.begin() + gi * kGroupSize,
+                                             todo.begin() + std::min(todo.size(), (gi + 1) * kGroupSize));
+    matchGroup(group, pyr, opt.threshold, opt.coarse_threshold, k, s);
+  };
   if (opt.threads <= 1) {
     scratch.out.clear();
-    for (const Template* t : todo) matchTemplate(*t, pyr, opt.threshold, opt.coarse_threshold, k, scratch);
+    for (size_t gi = 0; gi < groups; ++gi) runGroup(gi, scratch);
     all.swap(scratch.out);
   } else {
     tbb::enumerable_thread_specific<std::vector<Match>> found;
     tbb::task_arena arena(opt.threads);
     arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, todo.size(), 16), [&](const tbb::blocked_range<size_t>& r) {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
         Scratch& s = scratch;
         s.out.clear();
-        for (size_t i = r.begin(); i != r.end(); ++i)
-          matchTemplate(*todo[i], pyr, opt.threshold, opt.coarse_threshold, k, s);
+        for (size_t gi = r.begin(); gi != r.end(); ++gi) runGroup(gi, s);
         std::vector<Match>& mine = found.local();
         mine.insert(mine.end(), s.out.begin(), s.out.end());
       });
