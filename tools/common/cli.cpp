@@ -52,6 +52,16 @@ const std::vector<std::string>& Args::all(const std::string& f) const {
   return it == values_.end() ? none : it->second;
 }
 
+namespace {
+
+std::string compact(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
+}  // namespace
+
 double Args::number(const std::string& f, double def, double lo, double hi) {
   if (!has(f)) return def;
   const std::string s = get(f);
@@ -60,7 +70,7 @@ double Args::number(const std::string& f, double def, double lo, double hi) {
     const double v = std::stod(s, &used);
     if (used != s.size() || !std::isfinite(v)) throw 0;
     if (v < lo || v > hi) {
-      error_ = "--" + f + " must be in " + std::to_string(lo) + ".." + std::to_string(hi) + " (got " + s + ")";
+      error_ = "--" + f + " must be in " + compact(lo) + ".." + compact(hi) + " (got " + s + ")";
       return def;
     }
     return v;

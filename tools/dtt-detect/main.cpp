@@ -10,6 +10,7 @@
 #include "dtt/camera_io.hpp"
 #endif
 
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -88,6 +89,8 @@ bool writeAtomically(const std::string& path, const cv::Mat& img) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Our own messages name the file and the problem; OpenCV\'s warnings would only repeat them.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",

@@ -8,6 +8,7 @@
 #include "dtt/mesh_train.hpp"
 #endif
 
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
@@ -173,6 +174,8 @@ int trainMesh(dtt::cli::Args& args) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // Our own messages name the file and the problem; OpenCV\'s warnings would only repeat them.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"image", "mask", "box", "name", "rotations", "scales", "features", "output", "min-difference",
