@@ -82,6 +82,14 @@ bool parsePyramid(const std::string& s, std::vector<int>& T) {
 }
 
 
+// Saves the model (atomically) and says so; both training paths end here.
+int writeModel(const dtt::Model& model, const std::string& output) {
+  dtt::saveModel(model, output);
+  std::fprintf(stderr, "%s: wrote %s (%zu objects, %zu templates)\n", kTool, output.c_str(), model.objects.size(),
+               model.templates.size());
+  return dtt::cli::kOk;
+}
+
 // Parameters of a new model from the flags (shared by the image and the mesh paths).
 bool modelParams(dtt::cli::Args& args, dtt::Params& params, std::string& err) {
   if (args.has("pyramid") && !parsePyramid(args.get("pyramid"), params.T)) {
@@ -160,10 +168,7 @@ int trainMesh(dtt::cli::Args& args) {
       std::fprintf(stderr, "%s: no template could be learnt from %s\n", kTool, mesh_path.c_str());
       return cli::kFailure;
     }
-    saveModel(model, output);
-    std::fprintf(stderr, "%s: wrote %s (%zu objects, %zu templates)\n", kTool, output.c_str(), model.objects.size(),
-                 model.templates.size());
-    return cli::kOk;
+    return writeModel(model, output);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
     return cli::kFailure;
@@ -292,10 +297,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: no template could be learnt (too few strong gradients in the object)\n", kTool);
       return cli::kFailure;
     }
-    saveModel(model, output);
-    std::fprintf(stderr, "%s: wrote %s (%zu objects, %zu templates)\n", kTool, output.c_str(), model.objects.size(),
-                 model.templates.size());
-    return cli::kOk;
+    return writeModel(model, output);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
     return cli::kFailure;
