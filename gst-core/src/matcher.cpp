@@ -36,7 +36,6 @@ struct Scratch {
   std::vector<std::pair<int, int>> ranges;  // open finest-grid rows per template of a group
   std::vector<std::vector<std::pair<cv::Point, int>>> group_cells;  // candidates and grid scores
   int open_lo = 0, open_hi = -1;  // open rows of the template being scored
-  std::vector<uint8_t> mark;
   std::vector<Match> out;
 };
 

@@ -182,8 +182,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
         return GST_FLOW_ERROR;
       }
       try {
-        if (!impl->builder || !impl->builder->params().sameMaps(params) ||
-            impl->builder->params().strong_threshold != params.strong_threshold)
+        if (!impl->builder || !impl->builder->params().sameMaps(params))
           impl->builder = std::make_unique<dtt::PyramidBuilder>(params);
         pyramid = impl->builder->build(dttAnalysisImage(frame));
       } catch (...) {
