@@ -74,7 +74,8 @@ int main(int argc, char** argv) {
   std::string data, json_out;
   std::vector<int> counts = {1000, 3000, 10000, 30000};
   float threshold = 80;
-  float coarse = dtt::MatchOptions().coarse_threshold;
+  float coarse = -1;  // automatic
+  float margin = dtt::MatchOptions().grid_margin;
   int blur = -1;  // our blur kernel; default: the engine's
   int test_every = 10;
   for (int i = 1; i < argc; ++i) {
@@ -87,12 +88,13 @@ int main(int argc, char** argv) {
     else if (a == "--counts") counts = parseCounts(next());
     else if (a == "--threshold") threshold = std::stof(next());
     else if (a == "--coarse-threshold") coarse = std::stof(next());
+    else if (a == "--grid-margin") margin = std::stof(next());
     else if (a == "--blur") blur = std::stoi(next());
     else if (a == "--test-every") test_every = std::stoi(next());
     else if (a == "--json") json_out = next();
     else if (a == "--help" || a == "-h") {
       std::printf("Usage: bench-linemod [--data DIR] [--counts 1000,3000,10000,30000] [--threshold PCT]\n"
-                  "                     [--coarse-threshold PCT] [--blur K]\n"
+                  "                     [--coarse-threshold PCT (default: automatic)] [--grid-margin PTS] [--blur K]\n"
                   "                     [--test-every K] [--json FILE]\n"
                   "Times gst-dtt and cv::linemod with the same templates on an LM-O frame (one thread),\n"
                   "and their recall on every K-th frame (held out from template cutting).\n");
@@ -147,7 +149,7 @@ int main(int argc, char** argv) {
   std::vector<cv::Mat> test_images;
   for (const auto& f : test) test_images.push_back(cv::imread(f.path, cv::IMREAD_COLOR));
 
-  nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"coarse_threshold", coarse}, {"blur", model.params.blur_ksize}, {"simd", dtt::simd::name(dtt::simd::active())},
+  nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"coarse_threshold", coarse}, {"grid_margin", margin}, {"blur", model.params.blur_ksize}, {"simd", dtt::simd::name(dtt::simd::active())},
                            {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
 
   // Preprocessing alone: our pyramid against cv::linemod's match with no templates.
@@ -173,9 +175,9 @@ int main(int argc, char** argv) {
     report["preprocessing_ms_by_simd"] = per_level;
   }
 
-  std::printf("\n| templates | gst-dtt 1 thread ms | gst-dtt 2 threads ms | cv::linemod ms | speed-up (1 thread) |"
+  std::printf("\n| templates | gst-dtt 1 thread ms | of which matching | gst-dtt 2 threads ms | cv::linemod ms | speed-up (1 thread) |"
               " recall gst-dtt | recall linemod | detections/frame gst-dtt | linemod |\n");
-  std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+  std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
   for (int n : counts) {
     if (n > static_cast<int>(order.size())) n = static_cast<int>(order.size());
     auto sub = std::make_shared<dtt::Model>();
@@ -200,9 +202,12 @@ int main(int argc, char** argv) {
     dtt::MatchOptions o1;
     o1.threshold = threshold;
     o1.coarse_threshold = coarse;
+    o1.grid_margin = margin;
     dtt::MatchOptions o2 = o1;
     o2.threads = 2;
     const double ours1 = timeMedian(repeat, [&] { matcher.match(*builder.build(timing_frame), o1); });
+    const auto pyr_timing = builder.build(timing_frame);
+    const double match1 = timeMedian(repeat, [&] { matcher.match(*pyr_timing, o1); });
     const double ours2 = timeMedian(repeat, [&] { matcher.match(*builder.build(timing_frame), o2); });
     std::vector<cv::linemod::Match> lm_matches;
     const double theirs = timeMedian(repeat, [&] { lm->match({timing_frame}, threshold, lm_matches); });
@@ -224,10 +229,10 @@ int main(int argc, char** argv) {
       score(test[k], d_lm, fl);
     }
     const double ro = fo.total ? double(fo.hits) / fo.total : 0, rl = fl.total ? double(fl.hits) / fl.total : 0;
-    std::printf("| %d | %.1f | %.1f | %.1f | %.1fx | %.3f | %.3f | %.0f | %.0f |\n", n, ours1, ours2, theirs,
+    std::printf("| %d | %.1f | %.1f | %.1f | %.1f | %.1fx | %.3f | %.3f | %.0f | %.0f |\n", n, ours1, match1, ours2, theirs,
                 theirs / ours1, ro, rl, double(fo.detections) / test.size(), double(fl.detections) / test.size());
     std::fflush(stdout);
-    report["rows"].push_back({{"templates", n}, {"gst-dtt_ms_1thread", ours1}, {"gst-dtt_ms_2threads", ours2},
+    report["rows"].push_back({{"templates", n}, {"gst-dtt_ms_1thread", ours1}, {"gst-dtt_matching_ms_1thread", match1}, {"gst-dtt_ms_2threads", ours2},
                               {"linemod_ms", theirs}, {"speedup_1thread", theirs / ours1}, {"recall_gst-dtt", ro},
                               {"recall_linemod", rl}, {"instances", fo.total},
                               {"detections_per_frame_gst-dtt", double(fo.detections) / test.size()},

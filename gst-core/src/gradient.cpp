@@ -11,20 +11,23 @@
 namespace dtt {
 namespace {
 
-// Orientation bin (0..7 over 0-180 deg) of a gradient: bin k holds angles in [22.5k, 22.5(k+1)),
-// as cv::linemod quantizes, so both engines read the same labels. Tangent comparisons instead of
-// atan2, branch-free so the loops below vectorize.
+// Orientation bin (0..7 over 0-180 deg) of a gradient: bin k holds the angles within 11.25 deg
+// of 22.5k, as cv::linemod rounds (its 16 buckets over 360 deg, folded to 8). Axis-aligned
+// gradients, the commonest on man-made objects, then sit in the middle of a bin, so noise does not
+// split them between two. Tangent comparisons instead of atan2, branch-free so the loops below
+// vectorize.
 inline int orientationBin(int dx, int dy) {
   const int flip = dy < 0 || (dy == 0 && dx < 0);  // fold to [0, 180) deg
   dx = flip ? -dx : dx;
   dy = flip ? -dy : dy;
   const int ax = dx < 0 ? -dx : dx;
-  // phi = angle to the x axis in [0, 90]; the thresholds are tan 22.5, tan 45 and tan 67.5.
-  // Right of the y axis the bin is floor(phi / 22.5); left of it, theta = 180 - phi, and a phi
-  // exactly on a boundary belongs to the bin above, hence the strict comparisons.
-  const int ge = (dy * 1000 >= ax * 414) + (dy >= ax) + (dy * 1000 >= ax * 2414);
-  const int gt = (dy * 1000 > ax * 414) + (dy > ax) + (dy * 1000 > ax * 2414);
-  return dx > 0 ? ge : 7 - gt;
+  // phi = angle to the x axis in [0, 90]; the thresholds are tan 11.25, 33.75, 56.25 and 78.75
+  // (times 10^4). Right of the y axis the bin is the number of thresholds phi reaches; left of
+  // it, theta = 180 - phi counts down from bin 8 = 0.
+  const int y = dy * 10000;
+  const int ge = (y >= ax * 1989) + (y >= ax * 6682) + (y >= ax * 14966) + (y >= ax * 50273);
+  const int gt = (y > ax * 1989) + (y > ax * 6682) + (y > ax * 14966) + (y > ax * 50273);
+  return dx >= 0 ? ge : (8 - gt) & 7;
 }
 
 // The row loops are compiled for several instruction sets and picked at load time (GCC

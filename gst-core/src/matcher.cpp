@@ -19,23 +19,26 @@ namespace {
 // Final candidates kept per template (the best grid scores), so a very low threshold cannot
 // explode the pixel refinement.
 constexpr size_t kMaxCandidatesPerTemplate = 256;
-// Points below the threshold a position on the finest T-grid may score and still get a pixel
-// search (the grid misses the best pixel by up to T/2).
-constexpr float kGridMargin = 10.0f;
 // Half-size of the neighbourhood on the finest grid over which a candidate must be the maximum.
 constexpr int kPeak = 1;
-// Templates matched together, and finest-grid rows per block: a block of the linearized
-// memories (8 orientations x T*T rows x 16 grid rows) stays in L2 across the group.
+// Templates per parallel task.
 constexpr size_t kGroupSize = 16;
-constexpr int kRowBlock = 16;
+
+struct Span {
+  int y, x0, x1;  // grid row and its columns x0..x1
+};
 
 struct Scratch {
-  std::vector<uint16_t> acc;
   std::vector<uint16_t> window;
-  std::vector<const uint8_t*> rows;
-  std::vector<std::pair<int, int>> ranges;  // open finest-grid rows per template of a group
-  std::vector<std::vector<std::pair<cv::Point, int>>> group_cells;  // candidates and grid scores
-  int open_lo = 0, open_hi = -1;  // open rows of the template being scored
+  std::vector<const uint8_t*> base;
+  // Grid of the level being searched: `mark[i] == gen` when cell i is to be (or was) scored;
+  // `score` holds the raw scores of the scored cells. Stamps save clearing the grid per template.
+  std::vector<uint8_t> mark;
+  std::vector<uint16_t> score;
+  uint8_t gen = 0;
+  std::vector<Span> spans;
+  std::vector<int> row_lo, row_hi;  // marked columns per row of the grid being searched
+  std::vector<std::pair<cv::Point, int>> cells;  // candidate grid cells and their raw scores
   std::vector<Match> out;
 };
 
@@ -56,28 +59,19 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
   if (x0 > x1 || y0 > y1) return -1;
   const int ww = x1 - x0 + 1, hh = y1 - y0 + 1;
   acc.assign(static_cast<size_t>(ww) * hh, 0);
-  if (ww <= 16) {
-    // Narrow windows: one 16-byte read per feature and row (the maps are padded for it).
-    thread_local std::vector<const uint8_t*> rows;
-    rows.resize(t.features.size());
-    uint16_t line[16];
-    for (size_t i = 0; i < t.features.size(); ++i) {
-      const Feature& f = t.features[i];
-      rows[i] = lev.response[f.label].ptr<uint8_t>(y0 + f.y) + x0 + f.x;
-    }
-    const size_t stride = lev.response[0].step;  // every map of a level has the same layout
-    for (int j = 0; j < hh; ++j) {
-      if (j > 0)
-        for (const uint8_t*& p : rows) p += stride;
-      k.sumRows16(line, rows.data(), rows.size());
-      std::copy(line, line + ww, &acc[static_cast<size_t>(j) * ww]);
-    }
-  } else {
-    for (const Feature& f : t.features) {
-      const cv::Mat& resp = lev.response[f.label];
-      for (int j = 0; j < hh; ++j)
-        k.accumulate(&acc[static_cast<size_t>(j) * ww], resp.ptr<uint8_t>(y0 + j + f.y) + x0 + f.x, ww);
-    }
+  // One padded span sum per window row, straight from the response maps (padded for it).
+  thread_local std::vector<const uint8_t*> rows;
+  thread_local std::vector<uint16_t> line;
+  rows.resize(t.features.size());
+  line.resize(simd::roundUp16(static_cast<size_t>(ww)));
+  for (size_t i = 0; i < t.features.size(); ++i) {
+    const Feature& f = t.features[i];
+    rows[i] = lev.response[f.label].ptr<uint8_t>(y0 + f.y) + x0 + f.x;
+  }
+  const size_t stride = lev.response[0].step;  // every map of a level has the same layout
+  for (int j = 0; j < hh; ++j) {
+    k.sumRowsPadded(line.data(), rows.data(), rows.size(), j * stride, static_cast<size_t>(ww));
+    std::copy(line.begin(), line.begin() + ww, &acc[static_cast<size_t>(j) * ww]);
   }
   const int best = *std::max_element(acc.begin(), acc.end());
   // The spread maps make plateaus of equal scores: take the tied position nearest their centre.
@@ -96,23 +90,8 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
   return best;
 }
 
-// Scores of `t` on the T-grid of `lev`, for grid rows gy0..gy1 (all columns), with the
-// linearized memories: entry (gy - gy0) * grid_w + gx is the raw score at origin (gx*T, gy*T).
-// Columns past the last valid one hold garbage from the next row (they would wrap) and must
-// be ignored by the caller.
-void scoreRows(const TemplateLevel& t, const LevelMaps& lev, int gy0, int gy1, const simd::Kernels& k,
-               Scratch& s) {
-  const int T = lev.T, gw = lev.grid_w;
-  s.rows.clear();
-  for (const Feature& f : t.features)
-    s.rows.push_back(lev.linearRow(f.label, f.x % T, f.y % T) + (f.y / T + gy0) * gw + f.x / T);
-  const size_t n = static_cast<size_t>(gy1 - gy0 + 1) * gw;
-  s.acc.resize(n);
-  k.sumRows(s.acc.data(), s.rows.data(), s.rows.size(), n);
-}
-
-// Largest of n values; compiled for several instruction sets (the scan of the finest grid is
-// otherwise a scalar loop over every position of every template).
+// Largest of n values; compiled for several instruction sets (the coarsest grid is scanned
+// whole for every template).
 __attribute__((target_clones("avx2", "sse4.1", "default")))
 uint16_t maxOf(const uint16_t* v, int n) {
   uint16_t m = 0;
@@ -134,90 +113,141 @@ Grid gridOf(const TemplateLevel& t, const LevelMaps& lev) {
   return g;
 }
 
-// Coarser levels prune with their own gate; the finest grid lets positions within kGridMargin
-// of the threshold through, since the pixel-accurate position can only score more.
-float gateOf(int level, float threshold, float coarse) {
-  return level == 0 ? std::max(0.0f, threshold - kGridMargin) : coarse;
+// Starts a fresh marking of a grid of `cells` cells.
+void newMarks(Scratch& s, size_t cells) {
+  if (s.mark.size() < cells) {
+    s.mark.assign(cells, 0);
+    s.gen = 0;
+  }
+  if (s.score.size() < cells + 16) s.score.resize(cells + 16);  // span sums write up to 15 past
+  if (++s.gen == 0) {
+    std::fill(s.mark.begin(), s.mark.end(), 0);
+    s.gen = 1;
+  }
 }
 
-// Coarse to fine, part 1: a dense pass on the coarsest grid tells whether, and on which rows,
-// the template can reach the gate; each finer level down to level 1 is scored densely on the
-// rows the coarser level left open (widened by the coarser grid's uncertainty). Returns the open
-// rows of the finest grid, or false when the template leaves early.
-bool openRows(const Template& tpl, const FeaturePyramid& pyr, float coarse, const simd::Kernels& k, Scratch& s,
-              int& gy0_out, int& gy1_out) {
+// Scores the spans of `t` with the linearized memories: cell (x, y) gets the raw score of the
+// template's origin at (x*T, y*T) of the level.
+void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
+  const int T = lev.T, gw = lev.grid_w;
+  const size_t n = t.features.size();
+  s.base.resize(n);
+  for (size_t i = 0; i < n; ++i) {
+    const Feature& f = t.features[i];
+    s.base[i] = lev.linearRow(f.label, f.x % T, f.y % T) + (f.y / T) * gw + f.x / T;
+  }
+  for (const Span& sp : s.spans) {
+    const size_t off = static_cast<size_t>(sp.y) * gw + sp.x0;
+    k.sumRowsPadded(&s.score[off], s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
+  }
+}
+
+// Runs of marked cells, row by row, as spans (only within each row's marked extent).
+void collectSpans(int gy0, int gy1, int gw, Scratch& s) {
+  s.spans.clear();
+  for (int y = gy0; y <= gy1; ++y) {
+    const uint8_t* m = &s.mark[static_cast<size_t>(y) * gw];
+    const int hi = s.row_hi[y];
+    for (int x = s.row_lo[y]; x <= hi; ++x) {
+      if (m[x] != s.gen) continue;
+      const int x0 = x;
+      while (x + 1 <= hi && m[x + 1] == s.gen) ++x;
+      s.spans.push_back({y, x0, x});
+    }
+  }
+}
+
+// Coarse to fine. The coarsest grid is scored whole; every cell there that reaches the coarse
+// gate opens a window on the next finer grid, as wide as the coarser grid's uncertainty, and only
+// the union of those windows is scored there, down to level 0. Windows from neighbouring
+// candidates merge, so a level where nothing prunes costs one dense pass, not one per candidate.
+// Level 0 keeps its local maxima within `margin` of the threshold.
+void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float threshold, float coarse, float margin,
+                    const simd::Kernels& k, Scratch& s) {
   const int L = static_cast<int>(pyr.levels.size());
-  int y_lo = 0, y_hi = -1;  // open rows of the current level, in its pixels
+  s.cells.clear();
   for (int l = L - 1; l >= 0; --l) {
     const TemplateLevel& tl = tpl.levels[l];
     const LevelMaps& lev = pyr.levels[l];
     const Grid g = gridOf(tl, lev);
-    if (tl.features.empty() || !g.fits()) return false;
+    if (tl.features.empty() || !g.fits()) {
+      s.cells.clear();
+      return;
+    }
     const int T = lev.T, gw = lev.grid_w;
+    newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
+    s.row_lo.assign(lev.grid_h, INT32_MAX);
+    s.row_hi.assign(lev.grid_h, -1);
     int gy0 = 0, gy1 = g.gy_max;
-    if (l < L - 1) {
-      // Rows of the coarser level map to twice their position here, give or take the coarser T.
-      const int spread = pyr.levels[l + 1].T + T / 2;
-      gy0 = std::max(0, (2 * y_lo - spread) / T);
-      gy1 = std::min(g.gy_max, (2 * y_hi + spread + T - 1) / T);
-      if (gy0 > gy1) return false;
-    }
-    if (l == 0) {
-      gy0_out = gy0;
-      gy1_out = gy1;
-      return true;
-    }
-    scoreRows(tl, lev, gy0, gy1, k, s);
-    const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(coarse, tl.features.size())));
-    y_lo = INT32_MAX;
-    y_hi = -1;
-    for (int y = gy0; y <= gy1; ++y)
-      if (maxOf(&s.acc[static_cast<size_t>(y - gy0) * gw], g.gx_max + 1) >= thr) {
-        y_lo = std::min(y_lo, y * T);
-        y_hi = y * T;
+    if (l == L - 1) {
+      for (int y = 0; y <= g.gy_max; ++y) {
+        std::fill_n(&s.mark[static_cast<size_t>(y) * gw], g.gx_max + 1, s.gen);
+        s.row_lo[y] = 0;
+        s.row_hi[y] = g.gx_max;
       }
-    if (y_hi < 0) return false;
-  }
-  return false;
-}
-
-// Part 2: the finest grid on rows gy0..gy1 of one row block, scored densely; its local maxima
-// above the gate are appended to `cells` (neighbours come from one extra row on each side).
-void finestCandidates(const Template& tpl, const LevelMaps& lev, int gy0, int gy1, int gate_raw,
-                      const simd::Kernels& k, Scratch& s, std::vector<std::pair<cv::Point, int>>& cells) {
-  const TemplateLevel& tl = tpl.levels[0];
-  const Grid g = gridOf(tl, lev);
-  const int T = lev.T, gw = lev.grid_w;
-  const int ry0 = std::max(0, gy0 - kPeak), ry1 = std::min(g.gy_max, gy1 + kPeak);
-  scoreRows(tl, lev, ry0, ry1, k, s);
-  const uint16_t thr = static_cast<uint16_t>(std::max(1, gate_raw));
-  auto at = [&](int x, int y) { return s.acc[static_cast<size_t>(y - ry0) * gw + x]; };
-  constexpr int kBlock = 32;
-  for (int y = gy0; y <= gy1; ++y) {
-    const uint16_t* row = &s.acc[static_cast<size_t>(y - ry0) * gw];
-    for (int x = 0; x <= g.gx_max; ++x) {
-      if (x % kBlock == 0 && maxOf(row + x, std::min(kBlock, g.gx_max + 1 - x)) < thr) {
-        x += kBlock - 1;  // nothing in this block reaches the gate
-        continue;
-      }
-      const uint16_t v = row[x];
-      if (v < thr) continue;
-      // Keep local maxima of the finest grid (ties go to the first position).
-      bool peak = true;
-      for (int dy = -kPeak; dy <= kPeak && peak; ++dy)
-        for (int dx = -kPeak; dx <= kPeak; ++dx) {
-          const int nx = x + dx, ny = y + dy;
-          if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < s.open_lo || ny > s.open_hi || ny < ry0 || ny > ry1)
-            continue;
-          const uint16_t u = at(nx, ny);
-          if (u > v || (u == v && (ny < y || (ny == y && nx < x)))) { peak = false; break; }
+    } else {
+      // A coarser cell at c (its pixels) holds the best position within T1/2 of it, that is
+      // within T1 + 1 of 2c here; the nearest cell of this grid is within T/2 more.
+      // The coarser grid's last cell may lie up to a coarse cell short of the last position
+      // here, so windows from it run to this grid's end.
+      const int T1 = pyr.levels[l + 1].T, rad = T1 + 1 + T / 2;
+      const Grid g1 = gridOf(tpl.levels[l + 1], pyr.levels[l + 1]);
+      gy0 = INT32_MAX;
+      gy1 = -1;
+      for (const auto& c : s.cells) {
+        const int px = 2 * c.first.x, py = 2 * c.first.y;
+        const int x0 = std::max(0, (px - rad) / T), y0 = std::max(0, (py - rad) / T);
+        const int x1 = c.first.x / T1 == g1.gx_max ? g.gx_max : std::min(g.gx_max, (px + rad + T - 1) / T);
+        const int y1 = c.first.y / T1 == g1.gy_max ? g.gy_max : std::min(g.gy_max, (py + rad + T - 1) / T);
+        if (x0 > x1 || y0 > y1) continue;
+        for (int y = y0; y <= y1; ++y) {
+          std::fill_n(&s.mark[static_cast<size_t>(y) * gw + x0], x1 - x0 + 1, s.gen);
+          s.row_lo[y] = std::min(s.row_lo[y], x0);
+          s.row_hi[y] = std::max(s.row_hi[y], x1);
         }
-      if (peak) cells.emplace_back(cv::Point(x * T, y * T), v);
+        gy0 = std::min(gy0, y0);
+        gy1 = std::max(gy1, y1);
+      }
+      s.cells.clear();
+      if (gy1 < 0) return;
     }
+    collectSpans(gy0, gy1, gw, s);
+    scoreSpans(tl, lev, k, s);
+    const float gate = l == 0 ? std::max(0.0f, threshold - margin) : coarse;
+    const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate, tl.features.size())));
+    auto scored = [&](int x, int y) {
+      return x >= 0 && x <= g.gx_max && y >= 0 && y <= g.gy_max && s.mark[static_cast<size_t>(y) * gw + x] == s.gen;
+    };
+    for (const Span& sp : s.spans) {
+      const uint16_t* row = &s.score[static_cast<size_t>(sp.y) * gw];
+      constexpr int kBlock = 32;
+      for (int x = sp.x0; x <= sp.x1; ++x) {
+        if ((x - sp.x0) % kBlock == 0 && maxOf(row + x, std::min(kBlock, sp.x1 + 1 - x)) < thr) {
+          x += kBlock - 1;  // nothing in this block reaches the gate
+          continue;
+        }
+        const uint16_t v = row[x];
+        if (v < thr) continue;
+        if (l == 0) {
+          // Keep local maxima among the scored cells (ties go to the first position).
+          bool peak = true;
+          for (int dy = -kPeak; dy <= kPeak && peak; ++dy)
+            for (int dx = -kPeak; dx <= kPeak; ++dx) {
+              const int nx = x + dx, ny = sp.y + dy;
+              if ((!dx && !dy) || !scored(nx, ny)) continue;
+              const uint16_t u = s.score[static_cast<size_t>(ny) * gw + nx];
+              if (u > v || (u == v && (ny < sp.y || (ny == sp.y && nx < x)))) { peak = false; break; }
+            }
+          if (!peak) continue;
+        }
+        s.cells.emplace_back(cv::Point(x * T, sp.y * T), v);
+      }
+    }
+    if (s.cells.empty()) return;
   }
 }
 
-// Part 3: the best candidates of a template get a pixel-accurate position and the final score.
+// The best candidates of a template get a pixel-accurate position and the final score.
 void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::vector<std::pair<cv::Point, int>>& cells,
             const simd::Kernels& k, Scratch& s) {
   if (cells.size() > kMaxCandidatesPerTemplate) {
@@ -243,38 +273,12 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
   }
 }
 
-// A group of templates shares each row block of the finest level's linearized memories, so the
-// dense pass reads them from cache instead of streaming the whole level once per template.
-void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid& pyr, float threshold, float coarse,
+void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
                 const simd::Kernels& k, Scratch& s) {
-  const LevelMaps& lev0 = pyr.levels[0];
-  const size_t n = group.size();
-  s.ranges.assign(n, {0, -1});
-  int lo = INT32_MAX, hi = -1;
-  for (size_t i = 0; i < n; ++i) {
-    int a = 0, b = -1;
-    if (openRows(*group[i], pyr, coarse, k, s, a, b)) {
-      s.ranges[i] = {a, b};
-      lo = std::min(lo, a);
-      hi = std::max(hi, b);
-    }
+  for (const Template* t : group) {
+    gridCandidates(*t, pyr, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    if (!s.cells.empty()) refine(*t, pyr.levels[0], opt.threshold, s.cells, k, s);
   }
-  s.group_cells.resize(n);
-  for (auto& c : s.group_cells) c.clear();
-  for (int r0 = lo; r0 <= hi; r0 += kRowBlock) {
-    const int r1 = std::min(hi, r0 + kRowBlock - 1);
-    for (size_t i = 0; i < n; ++i) {
-      const int a = std::max(r0, s.ranges[i].first), b = std::min(r1, s.ranges[i].second);
-      if (a > b) continue;
-      s.open_lo = s.ranges[i].first;
-      s.open_hi = s.ranges[i].second;
-      const TemplateLevel& t0 = group[i]->levels[0];
-      finestCandidates(*group[i], lev0, a, b, rawThreshold(gateOf(0, threshold, coarse), t0.features.size()), k, s,
-                       s.group_cells[i]);
-    }
-  }
-  for (size_t i = 0; i < n; ++i)
-    if (!s.group_cells[i].empty()) refine(*group[i], lev0, threshold, s.group_cells[i], k, s);
 }
 
 }  // namespace
@@ -297,8 +301,9 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (!pyr.params.sameMaps(m.params) || pyr.levels.size() != m.params.T.size())
     throw std::invalid_argument("the feature pyramid was built with other parameters than the model's");
   if (!(opt.threshold >= 0 && opt.threshold <= 100)) throw std::invalid_argument("threshold must be 0..100");
-  if (!(opt.coarse_threshold >= 0 && opt.coarse_threshold <= 100))
-    throw std::invalid_argument("coarse threshold must be 0..100");
+  if (!(opt.coarse_threshold <= 100))  // NaN fails too
+    throw std::invalid_argument("coarse threshold must be 0..100, or negative for automatic");
+  if (!(opt.grid_margin >= 0 && opt.grid_margin <= 100)) throw std::invalid_argument("grid margin must be 0..100");
 
   std::vector<const Template*> todo;
   todo.reserve(m.templates.size());
@@ -318,7 +323,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   auto runGroup = [&](size_t gi, Scratch& s) {
     const std::vector<const Template*> group(todo.begin() + gi * kGroupSize,
                                              todo.begin() + std::min(todo.size(), (gi + 1) * kGroupSize));
-    matchGroup(group, pyr, opt.threshold, opt.coarse_threshold, k, s);
+    matchGroup(group, pyr, opt, k, s);
   };
   if (opt.threads <= 1) {
     scratch.out.clear();

@@ -42,7 +42,13 @@ void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, Lev
   const int stride = level.grid_w * (level.grid_h + 1);  // one zero row past the end
   for (int o = 0; o < kNumOrientations; ++o) {
     cv::Mat& lin = level.linear[o];
-    lin.create(T * T, stride, CV_8U);
+    // Span sums read up to 16 bytes past a row's last position, so the block gets spare bytes.
+    const size_t bytes = static_cast<size_t>(T) * T * stride;
+    if (lin.rows != T * T || lin.cols != stride || lin.type() != CV_8U || !lin.isContinuous() ||
+        static_cast<size_t>(lin.datalimit - lin.data) < bytes + kResponsePadding) {
+      cv::Mat block(1, static_cast<int>(bytes) + kResponsePadding, CV_8U, cv::Scalar(0));
+      lin = block.colRange(0, static_cast<int>(bytes)).reshape(1, T * T);
+    }
     lin.setTo(0);
     for (int dy = 0; dy < T; ++dy)
       for (int dx = 0; dx < T; ++dx) {

@@ -47,10 +47,11 @@ void setActive(Level level) {
 
 const Kernels& kernels(Level level) {
   static const Kernels scalar{detail::accumulateScalar, detail::sumRowsScalar, detail::sumRows16Scalar,
-                              detail::responsesScalar};
-  static const Kernels sse{detail::accumulateSSE, detail::sumRowsSSE, detail::sumRows16SSE, detail::responsesSSE};
+                              detail::sumRowsPaddedScalar, detail::responsesScalar};
+  static const Kernels sse{detail::accumulateSSE, detail::sumRowsSSE, detail::sumRows16SSE,
+                           detail::sumRowsPaddedSSE, detail::responsesSSE};
   static const Kernels avx2{detail::accumulateAVX2, detail::sumRowsAVX2, detail::sumRows16SSE,
-                            detail::responsesAVX2};
+                            detail::sumRowsPaddedAVX2, detail::responsesAVX2};
   switch (std::min(level, detected())) {
     case Level::AVX2: return avx2;
     case Level::SSE: return sse;

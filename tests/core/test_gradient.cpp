@@ -131,30 +131,39 @@ TEST(Gradient, VoteRemovesAnIsolatedNoisyPixel) {
   EXPECT_GT(cv::countNonZero(q), 0);
 }
 
-// Bins follow cv::linemod (bin k holds [22.5k, 22.5(k+1)) deg), so an axis-aligned edge sits
-// on a bin boundary and noise splits its votes between two neighbouring bins; an edge in the
-// middle of a bin must survive the vote.
-TEST(Gradient, VoteKeepsAStraightEdgeWithSomeNoise) {
-  cv::Mat img = edgeImage(11.25);
-  cv::RNG rng(3);
-  cv::Mat noise(img.size(), CV_16S);
-  rng.fill(noise, cv::RNG::NORMAL, 0, 3);
-  cv::Mat noisy;
-  img.convertTo(noisy, CV_16S);
-  noisy += noise;
-  noisy.convertTo(noisy, CV_8U);
-  cv::Mat q;
-  dtt::quantizedOrientations(noisy, 0, 10.0f, 5, q);
-  int on_edge = 0;
-  for (int y = 2; y < kSide - 2; ++y) {
-    // The edge line crosses row y at x = c - (y - c) tan(11.25 deg).
-    const double c = (kSide - 1) * 0.5;
-    const int x = static_cast<int>(std::lround(c - (y - c) * std::tan(11.25 * CV_PI / 180)));
-    bool hit = false;
-    for (int dx = -1; dx <= 1; ++dx) hit |= q.at<uint8_t>(y, x + dx) == 1;
-    on_edge += hit;
-  }
-  EXPECT_GE(on_edge, (kSide - 4) * 9 / 10);
+// Bins follow cv::linemod (bin k holds the angles within 11.25 deg of 22.5k), so an axis-aligned
+// edge sits in the middle of a bin and noise must not split its votes; an edge on a bin boundary
+// (11.25 deg) is where the vote may fail, so the test also checks that the bins really moved.
+TEST(Gradient, VoteKeepsAnAxisAlignedEdgeWithSomeNoise) {
+  auto onEdge = [](double deg) {
+    cv::Mat img = edgeImage(deg);
+    cv::RNG rng(3);
+    cv::Mat noise(img.size(), CV_16S);
+    rng.fill(noise, cv::RNG::NORMAL, 0, 3);
+    cv::Mat noisy;
+    img.convertTo(noisy, CV_16S);
+    noisy += noise;
+    noisy.convertTo(noisy, CV_8U);
+    cv::Mat q;
+    dtt::quantizedOrientations(noisy, 0, 10.0f, 5, q);
+    int hits = 0;
+    for (int y = 2; y < kSide - 2; ++y) {
+      // The edge line crosses row y at x = c - (y - c) tan(deg).
+      const double c = (kSide - 1) * 0.5;
+      const int x = static_cast<int>(std::lround(c - (y - c) * std::tan(deg * CV_PI / 180)));
+      bool hit = false;
+      for (int dx = -1; dx <= 1; ++dx) hit |= q.at<uint8_t>(y, x + dx) != 0;
+      hits += hit;
+    }
+    return hits;
+  };
+  EXPECT_GE(onEdge(0), (kSide - 4) * 9 / 10);
+  EXPECT_GE(onEdge(22.5), (kSide - 4) * 9 / 10);
+  EXPECT_EQ(centreBin(edgeImage(0)), 0);
+  EXPECT_EQ(centreBin(edgeImage(90)), 4);
+  EXPECT_EQ(centreBin(edgeImage(22.5)), 1);
+  EXPECT_EQ(centreBin(edgeImage(5)), 0);
+  EXPECT_EQ(centreBin(edgeImage(175)), 0) << "bin 0 wraps round 180 deg";
 }
 
 TEST(Gradient, WeakThresholdDropsLowContrastEdges) {

@@ -107,6 +107,9 @@ int borderSweep(const std::shared_ptr<dtt::Model>& model,
   dtt::Matcher matcher(model);
   dtt::MatchOptions opt;
   opt.threshold = 70;
+  // The geometry is under test, not the coarse gate: blur and pyrDown weaken the coarse score
+  // within a few pixels of the border, which the automatic gate (85 here) does not forgive.
+  opt.coarse_threshold = 60;
   const cv::Size size(643, 329);
   int missed = 0;
   for (int gap = 4; gap < 20; ++gap) {

@@ -177,8 +177,11 @@ TEST_F(Case5, PinIsFoundInMostFrames) {
   EXPECT_GE(found, 24);
 }
 
-// The threshold is on the final (level 0) score: raising it may only drop matches whose final
-// score is below it. A match that scores >= 80 when searched at 60 must also come back at 80.
+// With the coarse gate held fixed, the threshold acts on the final (level 0) score: raising it
+// only drops detections whose final score is below it. Every detection (after NMS) that scores
+// >= 80 when searched at 60 must come back, at the same place, when searched at 80. (Single
+// positions may move: the finest grid's gate follows the threshold, so a pixel reached only
+// from a grid position far below 80 is not refined; a neighbour of it is.)
 TEST_F(Case5, ThresholdActsOnTheFinalScoreOnly) {
   dtt::Matcher matcher(model_);
   int lost = 0, checked = 0;
@@ -189,13 +192,14 @@ TEST_F(Case5, ThresholdActsOnTheFinalScoreOnly) {
     dtt::MatchOptions lo, hi;
     lo.threshold = 60;
     hi.threshold = 80;
-    const auto low = matcher.match(*pyr, lo), high = matcher.match(*pyr, hi);
+    lo.coarse_threshold = hi.coarse_threshold = 80;
+    const auto low = dtt::nms(matcher.match(*pyr, lo), 0.3f, dtt::NmsMode::PerObject);
+    const auto high = matcher.match(*pyr, hi);
     for (const auto& m : low) {
       if (m.score < 80) continue;
       ++checked;
       bool kept = false;
-      for (const auto& h : high)
-        kept |= h.template_id == m.template_id && std::abs(h.x - m.x) <= 2 && std::abs(h.y - m.y) <= 2;
+      for (const auto& h : high) kept |= dtt::iou(h.box, m.box) >= 0.7f;
       if (!kept) {
         if (++lost <= 5)
           ADD_FAILURE() << fs::path(f).filename().string() << ": template " << m.template_id << " scores " << m.score
@@ -203,8 +207,9 @@ TEST_F(Case5, ThresholdActsOnTheFinalScoreOnly) {
       }
     }
   }
-  std::printf("case5: %d of %d matches scoring >= 80 are lost when the threshold is 80 instead of 60\n", lost,
+  std::printf("case5: %d of %d detections scoring >= 80 are lost when the threshold is 80 instead of 60\n", lost,
               checked);
+  EXPECT_GT(checked, 20);
   EXPECT_EQ(lost, 0);
 }
 

@@ -7,6 +7,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <random>
 #include <vector>
 
@@ -35,21 +37,23 @@ TEST(Simd, ReportsDetectedLevel) {
 }
 
 // simd.hpp: 4 when the label's bit is set, 3 when a circular neighbour's is (cv::linemod's scale).
-constexpr int kNeighbourResponse = 3;
-
 TEST(Simd, ResponseOfMatchesDefinition) {
   for (int label = 0; label < 8; ++label)
     for (int mask = 0; mask < 256; ++mask) {
+      // Largest |cos| of the angle between `label` and a set orientation, on a 0-4 scale, rounded down.
       int expected = 0;
-      if (mask & (1 << label)) expected = 4;
-      else if (mask & ((1 << ((label + 1) % 8)) | (1 << ((label + 7) % 8)))) expected = kNeighbourResponse;
+      for (int o = 0; o < 8; ++o)
+        if (mask & (1 << o))
+          expected = std::max(expected, static_cast<int>(std::floor(4 * std::fabs(std::cos((o - label) * CV_PI / 8)) + 1e-9)));
       ASSERT_EQ(dtt::simd::responseOf(label, static_cast<uint8_t>(mask)), expected)
           << "label " << label << " mask " << mask;
     }
-  // Circular neighbours: orientation 0 and 7 are adjacent (0 and 180 deg are one orientation).
-  EXPECT_EQ(dtt::simd::responseOf(0, 1u << 7), kNeighbourResponse);
-  EXPECT_EQ(dtt::simd::responseOf(7, 1u << 0), kNeighbourResponse);
-  EXPECT_EQ(dtt::simd::responseOf(3, 1u << 5), 0);
+  // Circular: orientation 0 and 7 are adjacent (0 and 180 deg are one orientation).
+  EXPECT_EQ(dtt::simd::responseOf(0, 1u << 7), 3);
+  EXPECT_EQ(dtt::simd::responseOf(7, 1u << 0), 3);
+  EXPECT_EQ(dtt::simd::responseOf(3, 1u << 5), 2);
+  EXPECT_EQ(dtt::simd::responseOf(1, 1u << 5), 0) << "perpendicular";
+  EXPECT_EQ(dtt::simd::responseOf(2, (1u << 6) | (1u << 3)), 3) << "the best set orientation counts";
 }
 
 TEST(Simd, ResponsesEqualScalarForAllLengthsAndOffsets) {
@@ -142,6 +146,35 @@ TEST(Simd, SumRowsEqualsScalarForManyRowCountsAndLengths) {
         for (size_t i = 0; i < std::min<size_t>(n, 8); ++i) ASSERT_EQ(a[1 + i], 4 * rows) << "scalar reference";
         ASSERT_EQ(b[0], 0xBEEF) << "wrote before dst";
         ASSERT_EQ(b[n + 1], 0xBEEF) << "wrote past n";
+      }
+    }
+  }
+}
+
+// sumRowsPadded computes round_up(n, 16) sums from rows readable that far, and writes no further.
+TEST(Simd, SumRowsPaddedEqualsScalarUpToTheNextMultipleOf16) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> resp(0, 4);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  for (Level lev : simdLevels()) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t rows : {0, 1, 3, 63, 64, 130}) {
+      for (size_t n : {1, 5, 15, 16, 17, 33, 48, 64, 65, 100, 127, 128, 129, 200, 257}) {
+        const size_t m = (n + 15) / 16 * 16, off = (rows + n) % 5;
+        std::vector<std::vector<uint8_t>> data(rows, std::vector<uint8_t>(m + off));
+        std::vector<const uint8_t*> ptrs;
+        for (auto& r : data) {
+          for (auto& v : r) v = static_cast<uint8_t>(resp(rng));
+          ptrs.push_back(r.data() + off);
+        }
+        std::vector<uint16_t> a(m + 2, 0xBEEF), b(m + 2, 0xBEEF);
+        ref.sumRows(a.data() + 1, ptrs.data(), rows, m);
+        // The offset is applied to every row: pass the rows one position early.
+        std::vector<const uint8_t*> early;
+        for (auto& r : data) early.push_back(r.data() + off - 1);
+        if (off == 0) early = ptrs;
+        k.sumRowsPadded(b.data() + 1, early.data(), rows, off == 0 ? 0 : 1, n);
+        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
       }
     }
   }

@@ -1,5 +1,5 @@
 // Template matching over a FeaturePyramid: full search on the coarsest level with linearized
-// memories, then refinement level by level down to full resolution.
+// memories, then windows around its candidates level by level down to full resolution.
 #pragma once
 
 #include "dtt/model.hpp"
@@ -12,13 +12,20 @@ namespace dtt {
 
 struct MatchOptions {
   float threshold = 80.0f;        // percent, on the full-resolution score
-  // Gate on the coarser levels: a speed/recall knob of its own. It does not follow `threshold`,
-  // so raising the threshold only drops matches whose final score is below it; lower it with
-  // the threshold to find weaker matches.
-  float coarse_threshold = 60.0f;
+  // Gate on the coarser levels, in percent; negative = automatic, 50 + threshold / 2 (90 for a
+  // threshold of 80). Coarse scores run higher than fine ones (a coarse cell covers twice the
+  // distance), and random clutter scores about 50 % there, so the automatic gate scales between
+  // the two as cv::linemod's does. Lower it to trade speed for recall.
+  float coarse_threshold = -1.0f;
+  // Points below the threshold a position on the finest grid may score and still get its pixel
+  // search (the grid misses the best pixel by up to T/2). 10 loses no detection on the tests'
+  // real data; smaller is faster (2 halves the refinement work on LM-O clutter).
+  float grid_margin = 10.0f;
   int max_detections = 0;         // keep the best N after matching (0 = all)
   int threads = 1;                // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all)
+
+  float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }
 };
 
 struct MatchTimings {

@@ -22,8 +22,9 @@ struct LevelMaps {
   cv::Mat spread;                         // CV_8U bitmask OR-ed over TxT
   // CV_8U, one per orientation, `size`, continuous, with kResponsePadding readable bytes after.
   std::array<cv::Mat, kNumOrientations> response;
-  // Linearized memories: per orientation a CV_8U matrix with T*T
-  // rows (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra row is zero padding.
+  // Linearized memories: per orientation a continuous CV_8U matrix with T*T rows
+  // (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra grid row is zero padding, and
+  // kResponsePadding bytes after the matrix are readable.
   std::array<cv::Mat, kNumOrientations> linear;
   int grid_w = 0;                         // ceil(width / T)
   int grid_h = 0;                         // ceil(height / T)

@@ -6,6 +6,9 @@
 
 namespace dtt::simd {
 
+// Entries sumRowsPadded reads and writes for n positions.
+constexpr size_t roundUp16(size_t n) { return (n + 15) & ~static_cast<size_t>(15); }
+
 enum class Level { Scalar = 0, SSE = 1, AVX2 = 2 };
 
 struct Kernels {
@@ -16,6 +19,10 @@ struct Kernels {
   void (*sumRows)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
   // dst[i] = sum over r < nsrc of src[r][i] for i < 16; reads exactly 16 bytes from each row.
   void (*sumRows16)(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
+  // sumRows from src[r] + offset, rounded up: reads and writes round_up(n, 16) positions, so
+  // short spans need no scalar tail and no pointer array of their own. The caller makes that
+  // many bytes readable and that many entries writable.
+  void (*sumRowsPadded)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };
@@ -28,8 +35,10 @@ inline const Kernels& kernels() { return kernels(active()); }
 const char* name(Level level);
 
 // Response of orientation `label` to a spread bitmask (reference definition, used by all paths):
-// 4 when the bit of `label` is set, 3 when a neighbouring orientation (circular, 22.5 deg away:
-// |cos| 0.92) is set, else 0. The same scale as cv::linemod, so scores compare one to one.
+// the best over the set orientations of 4 - their circular distance in bins, i.e. 4, 3, 2, 1, 0
+// for 0, 22.5, 45, 67.5 and 90 deg apart (|cos| of the angle, 1 .92 .71 .38 0, on a 0-4 scale),
+// LINE-2D's similarity. cv::linemod (OpenCV 4.6) uses the same table, so scores compare one to
+// one.
 uint8_t responseOf(int label, uint8_t mask);
 
 }  // namespace dtt::simd

@@ -4,7 +4,11 @@
 #include <cstddef>
 #include <cstdint>
 
+#include "dtt/simd.hpp"
+
 namespace dtt::simd::detail {
+
+using dtt::simd::roundUp16;
 
 void accumulateScalar(uint16_t* dst, const uint8_t* src, size_t n);
 void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]);
@@ -13,6 +17,9 @@ void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n)
 void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
 void sumRows16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
 void sumRows16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
+void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
+void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
+void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
 constexpr size_t kChunkRows = 63;
 void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);

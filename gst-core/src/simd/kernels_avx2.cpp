@@ -60,6 +60,31 @@ void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n
   }
 }
 
+void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
+  const size_t m = roundUp16(n);
+  size_t i = 0;
+  for (; i + 32 <= m; i += 32) {
+    __m256i lo = _mm256_setzero_si256(), hi = lo;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      // Two accumulators halve the add chain of one register.
+      __m256i a = _mm256_setzero_si256(), b = a;
+      size_t r = r0;
+      for (; r + 2 <= r1; r += 2) {
+        a = _mm256_add_epi8(a, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src[r] + offset + i)));
+        b = _mm256_add_epi8(b, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src[r + 1] + offset + i)));
+      }
+      if (r < r1) a = _mm256_add_epi8(a, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src[r] + offset + i)));
+      a = _mm256_add_epi8(a, b);  // at most 63 rows of 4: no 8-bit overflow
+      lo = _mm256_adds_epu16(lo, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a)));
+      hi = _mm256_adds_epu16(hi, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a, 1)));
+    }
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i), lo);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 16), hi);
+  }
+  if (i < m) sumRowsPaddedSSE(dst + i, src, nsrc, offset + i, m - i);
+}
+
 void responsesAVX2(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   const ResponseLut& lut = responseLut();
   const __m256i low_mask = _mm256_set1_epi8(0x0f);

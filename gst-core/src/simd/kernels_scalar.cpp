@@ -2,14 +2,28 @@
 #include "kernels.hpp"
 
 #include <algorithm>
+#include <array>
+#include <cstdlib>
 
 namespace dtt::simd {
 
 uint8_t responseOf(int label, uint8_t mask) {
-  if (mask & (1u << label)) return 4;
-  const int prev = (label + 7) % 8, next = (label + 1) % 8;
-  if (mask & ((1u << prev) | (1u << next))) return 3;
-  return 0;
+  // The best over the set orientations of 4 - circular distance in bins; tabulated once.
+  static const auto table = [] {
+    std::array<std::array<uint8_t, 256>, 8> t{};
+    for (int l = 0; l < 8; ++l)
+      for (int m = 0; m < 256; ++m) {
+        int best = 0;
+        for (int o = 0; o < 8; ++o) {
+          if (!(m & (1 << o))) continue;
+          const int d = std::abs(o - l);
+          best = std::max(best, 4 - std::min(d, 8 - d));
+        }
+        t[l][m] = static_cast<uint8_t>(best);
+      }
+    return t;
+  }();
+  return table[label & 7][mask];
 }
 
 namespace detail {
@@ -43,6 +57,14 @@ void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t
 }
 
 void sumRows16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc) { sumRowsScalar(dst, src, nsrc, 16); }
+
+void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
+  for (size_t i = 0; i < roundUp16(n); ++i) {
+    unsigned v = 0;
+    for (size_t r = 0; r < nsrc; ++r) v += src[r][offset + i];
+    dst[i] = static_cast<uint16_t>(std::min(v, 65535u));
+  }
+}
 
 // The reference path evaluates the definition directly, not the tables the SIMD paths use.
 void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]) {

@@ -61,6 +61,28 @@ void sumRows16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc) {
   _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8), hi);
 }
 
+void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
+  const size_t m = roundUp16(n);
+  for (size_t i = 0; i < m; i += 16) {
+    __m128i lo = _mm_setzero_si128(), hi = lo;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m128i a = _mm_setzero_si128(), b = a;
+      size_t r = r0;
+      for (; r + 2 <= r1; r += 2) {
+        a = _mm_add_epi8(a, _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r] + offset + i)));
+        b = _mm_add_epi8(b, _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r + 1] + offset + i)));
+      }
+      if (r < r1) a = _mm_add_epi8(a, _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r] + offset + i)));
+      a = _mm_add_epi8(a, b);  // at most 63 rows of 4: no 8-bit overflow
+      lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
+      hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
+    }
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i), lo);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i + 8), hi);
+  }
+}
+
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   const ResponseLut& lut = responseLut();
   const __m128i low_mask = _mm_set1_epi8(0x0f);
