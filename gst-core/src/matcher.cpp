@@ -2,6 +2,9 @@
 
 #include "dtt/simd.hpp"
 
+#ifdef __SSE2__
+#include <emmintrin.h>
+#endif
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -20,9 +23,13 @@ namespace {
 // explode the pixel refinement.
 constexpr size_t kMaxCandidatesPerTemplate = 256;
 // Half-size of the neighbourhood on the finest grid over which a candidate must be the maximum.
-constexpr int kPeak = 1;
+// (2 cells: two peaks of one template closer than that are one object.)
+constexpr int kPeak = 2;
 // Templates per parallel task.
 constexpr size_t kGroupSize = 16;
+
+// Spare cells before and after the scratch grids.
+constexpr size_t kScratchPad = 16;
 
 struct Span {
   int y, x0, x1;  // grid row and its columns x0..x1
@@ -36,6 +43,9 @@ struct Scratch {
   std::vector<uint8_t> mark;
   std::vector<uint16_t> score;
   uint8_t gen = 0;
+  // Cell i is at [kScratchPad + i] of both: neighbourhood reads may run a little before or after.
+  uint8_t* markAt(size_t i) { return &mark[kScratchPad + i]; }
+  uint16_t* scoreAt(size_t i) { return &score[kScratchPad + i]; }
   std::vector<Span> spans;
   std::vector<int> row_lo, row_hi;  // marked columns per row of the grid being searched
   std::vector<std::pair<cv::Point, int>> cells;  // candidate grid cells and their raw scores
@@ -58,20 +68,22 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
   const int y0 = std::max(0, cy - r), y1 = std::min(lev.size.height - t.height, cy + r);
   if (x0 > x1 || y0 > y1) return -1;
   const int ww = x1 - x0 + 1, hh = y1 - y0 + 1;
-  acc.assign(static_cast<size_t>(ww) * hh, 0);
-  // One padded span sum per window row, straight from the response maps (padded for it).
+  acc.resize(static_cast<size_t>(ww) * hh);
+  // Window sums straight from the response maps (padded for it), 16 columns at a time.
   thread_local std::vector<const uint8_t*> rows;
-  thread_local std::vector<uint16_t> line;
+  thread_local std::vector<uint16_t> block;
   rows.resize(t.features.size());
-  line.resize(simd::roundUp16(static_cast<size_t>(ww)));
-  for (size_t i = 0; i < t.features.size(); ++i) {
-    const Feature& f = t.features[i];
-    rows[i] = lev.response[f.label].ptr<uint8_t>(y0 + f.y) + x0 + f.x;
-  }
+  block.resize(16 * static_cast<size_t>(hh));
   const size_t stride = lev.response[0].step;  // every map of a level has the same layout
-  for (int j = 0; j < hh; ++j) {
-    k.sumRowsPadded(line.data(), rows.data(), rows.size(), j * stride, static_cast<size_t>(ww));
-    std::copy(line.begin(), line.begin() + ww, &acc[static_cast<size_t>(j) * ww]);
+  for (int c0 = 0; c0 < ww; c0 += 16) {
+    for (size_t i = 0; i < t.features.size(); ++i) {
+      const Feature& f = t.features[i];
+      rows[i] = lev.response[f.label].ptr<uint8_t>(y0 + f.y) + x0 + c0 + f.x;
+    }
+    k.sumWindow16(block.data(), rows.data(), rows.size(), stride, static_cast<size_t>(hh));
+    const int cw = std::min(16, ww - c0);
+    for (int j = 0; j < hh; ++j)
+      std::copy_n(&block[16 * static_cast<size_t>(j)], cw, &acc[static_cast<size_t>(j) * ww + c0]);
   }
   const int best = *std::max_element(acc.begin(), acc.end());
   // The spread maps make plateaus of equal scores: take the tied position nearest their centre.
@@ -115,11 +127,12 @@ Grid gridOf(const TemplateLevel& t, const LevelMaps& lev) {
 
 // Starts a fresh marking of a grid of `cells` cells.
 void newMarks(Scratch& s, size_t cells) {
-  if (s.mark.size() < cells) {
-    s.mark.assign(cells, 0);
+  const size_t need = cells + 2 * kScratchPad;  // span sums write up to 15 past the grid
+  if (s.mark.size() < need) {
+    s.mark.assign(need, 0);
     s.gen = 0;
   }
-  if (s.score.size() < cells + 16) s.score.resize(cells + 16);  // span sums write up to 15 past
+  if (s.score.size() < need) s.score.resize(need);
   if (++s.gen == 0) {
     std::fill(s.mark.begin(), s.mark.end(), 0);
     s.gen = 1;
@@ -138,7 +151,7 @@ void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernel
   }
   for (const Span& sp : s.spans) {
     const size_t off = static_cast<size_t>(sp.y) * gw + sp.x0;
-    k.sumRowsPadded(&s.score[off], s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
+    k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
   }
 }
 
@@ -146,7 +159,7 @@ void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernel
 void collectSpans(int gy0, int gy1, int gw, Scratch& s) {
   s.spans.clear();
   for (int y = gy0; y <= gy1; ++y) {
-    const uint8_t* m = &s.mark[static_cast<size_t>(y) * gw];
+    const uint8_t* m = s.markAt(static_cast<size_t>(y) * gw);
     const int hi = s.row_hi[y];
     for (int x = s.row_lo[y]; x <= hi; ++x) {
       if (m[x] != s.gen) continue;
@@ -155,6 +168,56 @@ void collectSpans(int gy0, int gy1, int gw, Scratch& s) {
       s.spans.push_back({y, x0, x});
     }
   }
+}
+
+// Whether cell (x, y), scoring v, beats every scored cell within kPeak of it; ties go to the
+// earlier cell in raster order. Branch-free per neighbourhood row: on clutter most cells of a
+// window reach the gate, and a branch per neighbour mispredicts half the time.
+bool isPeak(Scratch& s, int gw, const Grid& g, bool dense, int x, int y, uint16_t v) {
+  static_assert(kPeak == 2, "one 8-lane row covers the 5 neighbours");
+#ifdef __SSE2__
+  const __m128i dx = _mm_setr_epi16(-2, -1, 0, 1, 2, 3, 4, 5);
+  const __m128i nx = _mm_add_epi16(dx, _mm_set1_epi16(static_cast<short>(x)));
+  // Lanes that are neighbours inside the grid; the others can never suppress.
+  const __m128i inside = _mm_andnot_si128(
+      _mm_or_si128(_mm_cmplt_epi16(nx, _mm_setzero_si128()),
+                   _mm_or_si128(_mm_cmpgt_epi16(nx, _mm_set1_epi16(static_cast<short>(g.gx_max))),
+                                _mm_cmpgt_epi16(dx, _mm_set1_epi16(kPeak)))),
+      _mm_set1_epi16(-1));
+  const __m128i before = _mm_cmplt_epi16(dx, _mm_setzero_si128());
+  const __m128i self = _mm_cmpeq_epi16(dx, _mm_setzero_si128());
+  const __m128i vv = _mm_set1_epi16(static_cast<short>(v)), v1 = _mm_set1_epi16(static_cast<short>(v - 1));
+  const __m128i gen = _mm_set1_epi8(static_cast<char>(s.gen));
+  __m128i beaten = _mm_setzero_si128();
+  for (int d = -kPeak; d <= kPeak; ++d) {
+    const int ny = y + d;
+    if (ny < 0 || ny > g.gy_max) continue;
+    // A neighbour wins with a larger score, or an equal one earlier in raster order: u > limit.
+    __m128i limit = d < 0 ? v1 : d > 0 ? vv : _mm_or_si128(_mm_and_si128(before, v1), _mm_andnot_si128(before, vv));
+    __m128i valid = inside;
+    if (d == 0) valid = _mm_andnot_si128(self, valid);
+    const size_t at = static_cast<size_t>(ny) * gw + x;  // lanes start 2 before: buffers are padded
+    if (!dense) {
+      const __m128i m = _mm_cmpeq_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(s.markAt(at - 2))), gen);
+      valid = _mm_and_si128(valid, _mm_unpacklo_epi8(m, m));
+    }
+    const __m128i u = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.scoreAt(at - 2)));
+    limit = _mm_or_si128(limit, _mm_andnot_si128(valid, _mm_set1_epi16(-1)));  // invalid: 0xffff
+    beaten = _mm_or_si128(beaten, _mm_subs_epu16(u, limit));
+  }
+  return _mm_movemask_epi8(_mm_cmpeq_epi16(beaten, _mm_setzero_si128())) == 0xffff;
+#else
+  for (int dy = -kPeak; dy <= kPeak; ++dy)
+    for (int dx = -kPeak; dx <= kPeak; ++dx) {
+      const int nx = x + dx, ny = y + dy;
+      if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < 0 || ny > g.gy_max) continue;
+      const size_t at = static_cast<size_t>(ny) * gw + nx;
+      if (!dense && *s.markAt(at) != s.gen) continue;
+      const uint16_t u = *s.scoreAt(at);
+      if (u > v || (u == v && (dy < 0 || (dy == 0 && dx < 0)))) return false;
+    }
+  return true;
+#endif
 }
 
 // Coarse to fine. The coarsest grid is scored whole; every cell there that reaches the coarse
@@ -178,13 +241,12 @@ void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float thresh
     newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
     s.row_lo.assign(lev.grid_h, INT32_MAX);
     s.row_hi.assign(lev.grid_h, -1);
+    const bool dense = l == L - 1;
     int gy0 = 0, gy1 = g.gy_max;
-    if (l == L - 1) {
-      for (int y = 0; y <= g.gy_max; ++y) {
-        std::fill_n(&s.mark[static_cast<size_t>(y) * gw], g.gx_max + 1, s.gen);
-        s.row_lo[y] = 0;
-        s.row_hi[y] = g.gx_max;
-      }
+    if (dense) {
+      // Rows are contiguous in the linearized memories: one span over all of them (the cells past
+      // gx_max are scored too, cheaper than a short span per row, and skipped below).
+      s.spans.assign(1, Span{0, 0, (g.gy_max + 1) * gw - 1});
     } else {
       // A coarser cell at c (its pixels) holds the best position within T1/2 of it, that is
       // within T1 + 1 of 2c here; the nearest cell of this grid is within T/2 more.
@@ -201,7 +263,7 @@ void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float thresh
         const int y1 = c.first.y / T1 == g1.gy_max ? g.gy_max : std::min(g.gy_max, (py + rad + T - 1) / T);
         if (x0 > x1 || y0 > y1) continue;
         for (int y = y0; y <= y1; ++y) {
-          std::fill_n(&s.mark[static_cast<size_t>(y) * gw + x0], x1 - x0 + 1, s.gen);
+          std::fill_n(s.markAt(static_cast<size_t>(y) * gw + x0), x1 - x0 + 1, s.gen);
           s.row_lo[y] = std::min(s.row_lo[y], x0);
           s.row_hi[y] = std::max(s.row_hi[y], x1);
         }
@@ -210,16 +272,17 @@ void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float thresh
       }
       s.cells.clear();
       if (gy1 < 0) return;
+      collectSpans(gy0, gy1, gw, s);
     }
-    collectSpans(gy0, gy1, gw, s);
     scoreSpans(tl, lev, k, s);
+    if (dense) {  // scan the dense span row by row, within the template's fit
+      s.spans.clear();
+      for (int y = 0; y <= g.gy_max; ++y) s.spans.push_back({y, 0, g.gx_max});
+    }
     const float gate = l == 0 ? std::max(0.0f, threshold - margin) : coarse;
     const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate, tl.features.size())));
-    auto scored = [&](int x, int y) {
-      return x >= 0 && x <= g.gx_max && y >= 0 && y <= g.gy_max && s.mark[static_cast<size_t>(y) * gw + x] == s.gen;
-    };
     for (const Span& sp : s.spans) {
-      const uint16_t* row = &s.score[static_cast<size_t>(sp.y) * gw];
+      const uint16_t* row = s.scoreAt(static_cast<size_t>(sp.y) * gw);
       constexpr int kBlock = 32;
       for (int x = sp.x0; x <= sp.x1; ++x) {
         if ((x - sp.x0) % kBlock == 0 && maxOf(row + x, std::min(kBlock, sp.x1 + 1 - x)) < thr) {
@@ -230,15 +293,7 @@ void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float thresh
         if (v < thr) continue;
         if (l == 0) {
           // Keep local maxima among the scored cells (ties go to the first position).
-          bool peak = true;
-          for (int dy = -kPeak; dy <= kPeak && peak; ++dy)
-            for (int dx = -kPeak; dx <= kPeak; ++dx) {
-              const int nx = x + dx, ny = sp.y + dy;
-              if ((!dx && !dy) || !scored(nx, ny)) continue;
-              const uint16_t u = s.score[static_cast<size_t>(ny) * gw + nx];
-              if (u > v || (u == v && (ny < sp.y || (ny == sp.y && nx < x)))) { peak = false; break; }
-            }
-          if (!peak) continue;
+          if (!isPeak(s, gw, g, dense, x, sp.y, v)) continue;
         }
         s.cells.emplace_back(cv::Point(x * T, sp.y * T), v);
       }

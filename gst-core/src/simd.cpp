@@ -46,11 +46,11 @@ void setActive(Level level) {
 }
 
 const Kernels& kernels(Level level) {
-  static const Kernels scalar{detail::accumulateScalar, detail::sumRowsScalar, detail::sumRows16Scalar,
+  static const Kernels scalar{detail::accumulateScalar, detail::sumRowsScalar, detail::sumWindow16Scalar,
                               detail::sumRowsPaddedScalar, detail::responsesScalar};
-  static const Kernels sse{detail::accumulateSSE, detail::sumRowsSSE, detail::sumRows16SSE,
+  static const Kernels sse{detail::accumulateSSE, detail::sumRowsSSE, detail::sumWindow16SSE,
                            detail::sumRowsPaddedSSE, detail::responsesSSE};
-  static const Kernels avx2{detail::accumulateAVX2, detail::sumRowsAVX2, detail::sumRows16SSE,
+  static const Kernels avx2{detail::accumulateAVX2, detail::sumRowsAVX2, detail::sumWindow16SSE,
                             detail::sumRowsPaddedAVX2, detail::responsesAVX2};
   switch (std::min(level, detected())) {
     case Level::AVX2: return avx2;

@@ -180,6 +180,35 @@ TEST(Simd, SumRowsPaddedEqualsScalarUpToTheNextMultipleOf16) {
   }
 }
 
+// sumWindow16 sums a window of 16-wide rows `stride` apart, reading 16 bytes of each.
+TEST(Simd, SumWindow16EqualsScalarForAnyRowCount) {
+  std::mt19937 rng(13);
+  std::uniform_int_distribution<int> resp(0, 4);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  for (Level lev : simdLevels()) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
+      for (size_t rows : {1, 2, 3, 4, 5, 7, 8, 9, 17}) {
+        const size_t stride = 37 + rows % 3;  // not a multiple of 16
+        std::vector<std::vector<uint8_t>> data(feats, std::vector<uint8_t>(stride * rows + 16));
+        std::vector<const uint8_t*> ptrs;
+        for (auto& r : data) {
+          for (auto& v : r) v = static_cast<uint8_t>(resp(rng));
+          ptrs.push_back(r.data());
+        }
+        // The worst case for the 8-bit chunks: every feature at the maximum in the first row.
+        for (auto& r : data) std::fill_n(r.begin(), 16, uint8_t{4});
+        std::vector<uint16_t> a(16 * rows + 2, 0xBEEF), b(16 * rows + 2, 0xBEEF);
+        ref.sumWindow16(a.data() + 1, ptrs.data(), feats, stride, rows);
+        k.sumWindow16(b.data() + 1, ptrs.data(), feats, stride, rows);
+        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " features=" << feats << " rows=" << rows;
+        for (size_t i = 0; i < 16; ++i) ASSERT_EQ(a[1 + i], 4 * feats) << "scalar reference";
+        ASSERT_EQ(b.back(), 0xBEEF) << "wrote past the window";
+      }
+    }
+  }
+}
+
 void expectSameMaps(const dtt::FeaturePyramid& a, const dtt::FeaturePyramid& b, const char* what) {
   ASSERT_EQ(a.levels.size(), b.levels.size());
   for (size_t l = 0; l < a.levels.size(); ++l)

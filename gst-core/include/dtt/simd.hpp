@@ -17,8 +17,9 @@ struct Kernels {
   // dst[i] = sum over r < nsrc of src[r][i], for i < n. Sums up to 63 rows in 8 bits in
   // registers (63 * 4 <= 255), then widens to 16 bits: the hot loop of template matching.
   void (*sumRows)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
-  // dst[i] = sum over r < nsrc of src[r][i] for i < 16; reads exactly 16 bytes from each row.
-  void (*sumRows16)(uint16_t* dst, const uint8_t* const* src, size_t nsrc);
+  // dst[j*16 + i] = sum over r < nsrc of src[r][j*stride + i], for i < 16 and j < rows: a window
+  // of 16-wide rows in one pass, so every row pointer is read once (the pixel search).
+  void (*sumWindow16)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows);
   // sumRows from src[r] + offset, rounded up: reads and writes round_up(n, 16) positions, so
   // short spans need no scalar tail and no pointer array of their own. The caller makes that
   // many bytes readable and that many entries writable.

@@ -63,6 +63,38 @@ void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
   const size_t m = roundUp16(n);
   size_t i = 0;
+  // 64 positions at a time: one pointer load feeds two row loads (the coarse pass is one long span).
+  for (; i + 64 <= m; i += 64) {
+    __m256i w0 = _mm256_setzero_si256(), w1 = w0, w2 = w0, w3 = w0;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m256i a0 = _mm256_setzero_si256(), a1 = a0, b0 = a0, b1 = a0;
+      size_t r = r0;
+      for (; r + 2 <= r1; r += 2) {
+        const uint8_t* p = src[r] + offset + i;
+        const uint8_t* q = src[r + 1] + offset + i;
+        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
+        b0 = _mm256_add_epi8(b0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q)));
+        b1 = _mm256_add_epi8(b1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q + 32)));
+      }
+      if (r < r1) {
+        const uint8_t* p = src[r] + offset + i;
+        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
+      }
+      a0 = _mm256_add_epi8(a0, b0);  // at most 63 rows of 4: no 8-bit overflow
+      a1 = _mm256_add_epi8(a1, b1);
+      w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a0)));
+      w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a0, 1)));
+      w2 = _mm256_adds_epu16(w2, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a1)));
+      w3 = _mm256_adds_epu16(w3, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a1, 1)));
+    }
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i), w0);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 16), w1);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 32), w2);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 48), w3);
+  }
   for (; i + 32 <= m; i += 32) {
     __m256i lo = _mm256_setzero_si256(), hi = lo;
     for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
@@ -75,7 +107,7 @@ void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, si
         b = _mm256_add_epi8(b, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src[r + 1] + offset + i)));
       }
       if (r < r1) a = _mm256_add_epi8(a, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(src[r] + offset + i)));
-      a = _mm256_add_epi8(a, b);  // at most 63 rows of 4: no 8-bit overflow
+      a = _mm256_add_epi8(a, b);
       lo = _mm256_adds_epu16(lo, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a)));
       hi = _mm256_adds_epu16(hi, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a, 1)));
     }

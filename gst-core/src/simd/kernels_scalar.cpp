@@ -56,7 +56,14 @@ void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t
   }
 }
 
-void sumRows16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc) { sumRowsScalar(dst, src, nsrc, 16); }
+void sumWindow16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows) {
+  for (size_t j = 0; j < rows; ++j)
+    for (size_t i = 0; i < 16; ++i) {
+      unsigned v = 0;
+      for (size_t r = 0; r < nsrc; ++r) v += src[r][j * stride + i];
+      dst[j * 16 + i] = static_cast<uint16_t>(std::min(v, 65535u));
+    }
+}
 
 void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
   for (size_t i = 0; i < roundUp16(n); ++i) {

@@ -48,17 +48,44 @@ void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n)
   }
 }
 
-void sumRows16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc) {
-  __m128i lo = _mm_setzero_si128(), hi = lo;
+namespace {
+
+// NJ window rows (up to 4) at once: one pointer load feeds NJ row loads.
+template <int NJ>
+void windowRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t base) {
+  __m128i lo[NJ], hi[NJ];
+  for (int j = 0; j < NJ; ++j) lo[j] = hi[j] = _mm_setzero_si128();
   for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
     const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
-    __m128i a = _mm_setzero_si128();
-    for (size_t r = r0; r < r1; ++r) a = _mm_add_epi8(a, _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r])));
-    lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
-    hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
+    __m128i a[NJ];
+    for (int j = 0; j < NJ; ++j) a[j] = _mm_setzero_si128();
+    for (size_t r = r0; r < r1; ++r) {
+      const uint8_t* p = src[r] + base;
+      for (int j = 0; j < NJ; ++j)
+        a[j] = _mm_add_epi8(a[j], _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + j * stride)));
+    }
+    for (int j = 0; j < NJ; ++j) {  // at most 63 rows of 4: no 8-bit overflow
+      lo[j] = _mm_adds_epu16(lo[j], _mm_cvtepu8_epi16(a[j]));
+      hi[j] = _mm_adds_epu16(hi[j], _mm_cvtepu8_epi16(_mm_srli_si128(a[j], 8)));
+    }
   }
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), lo);
-  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8), hi);
+  for (int j = 0; j < NJ; ++j) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 16 * j), lo[j]);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 16 * j + 8), hi[j]);
+  }
+}
+
+}  // namespace
+
+void sumWindow16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows) {
+  size_t j = 0;
+  for (; j + 4 <= rows; j += 4) windowRowsSSE<4>(dst + 16 * j, src, nsrc, stride, j * stride);
+  switch (rows - j) {
+    case 3: windowRowsSSE<3>(dst + 16 * j, src, nsrc, stride, j * stride); break;
+    case 2: windowRowsSSE<2>(dst + 16 * j, src, nsrc, stride, j * stride); break;
+    case 1: windowRowsSSE<1>(dst + 16 * j, src, nsrc, stride, j * stride); break;
+    default: break;
+  }
 }
 
 void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
