@@ -48,6 +48,7 @@ struct Settings {
   int threads = 0;             // "all threads" (0 = hardware)
   bool linemod = true;
   int linemod_timing_frames = 10;
+  float color_check = 0;       // our engine's colour check: minimum agreement (0 = off)
 };
 
 struct Frame {
@@ -87,6 +88,8 @@ void help() {
       "  --threads N           the 'all threads' setting (default: all cores)\n"
       "  --linemod-timing-frames N  frames of linemod's all-threads timing pass (default 10; it is\n"
       "                        single-threaded, this pass only shows it)\n"
+      "  --color-check MIN     our engine's colour check: drop matches whose colour agrees at\n"
+      "                        fewer than MIN (0..1) of the template's samples (default 0 = off)\n"
       "  --no-linemod          skip cv::linemod\n");
 }
 
@@ -184,7 +187,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames"},
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check"},
                  {"no-linemod", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -208,6 +211,7 @@ int main(int argc, char** argv) {
   s.frames = args.integer("frames", 0, 0, 1000000);
   s.threads = args.integer("threads", static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 256);
   s.linemod = !args.has("no-linemod");
+  s.color_check = static_cast<float>(args.number("color-check", s.color_check, 0, 1));
   s.linemod_timing_frames = args.integer("linemod-timing-frames", s.linemod_timing_frames, 1, 1000000);
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (const std::string e = s.views.validate(); !e.empty()) return cli::usageError(kTool, e);
@@ -267,9 +271,11 @@ int main(int argc, char** argv) {
     {
       const Matcher matcher(model);
       PyramidBuilder builder(model->params);
+      builder.setColorMaps(s.color_check > 0);
       for (int threads : {1, s.threads}) {
         MatchOptions opt;
         opt.threshold = s.threshold;
+        opt.color_check = s.color_check;
         opt.threads = threads;
         double total = 0;
         std::vector<std::vector<Match>> dets;
@@ -318,6 +324,7 @@ int main(int argc, char** argv) {
                            {"views_per_object", sampleViews(s.views).size()},
                            {"features", s.features.num_features},
                            {"threshold", s.threshold},
+                           {"color_check", s.color_check},
                            {"nms", {{"mode", nmsModeName(s.nms_mode)}, {"iou", s.nms_iou}}},
                            {"per_object", s.per_object},
                            {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},

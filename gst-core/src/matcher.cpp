@@ -1,5 +1,6 @@
 #include "dtt/matcher.hpp"
 
+#include "dtt/color.hpp"
 #include "dtt/simd.hpp"
 
 #ifdef __SSE2__
@@ -26,7 +27,7 @@ constexpr size_t kMaxCandidatesPerTemplate = 256;
 // (2 cells: two peaks of one template closer than that are one object.)
 constexpr int kPeak = 2;
 // Templates per parallel task.
-constexpr size_t kGroupSize = 16;
+constexpr size_t kGroupSize = 64;
 
 // Spare cells before and after the scratch grids.
 constexpr size_t kScratchPad = 16;
@@ -49,6 +50,8 @@ struct Scratch {
   std::vector<Span> spans;
   std::vector<int> row_lo, row_hi;  // marked columns per row of the grid being searched
   std::vector<std::pair<cv::Point, int>> cells;  // candidate grid cells and their raw scores
+  std::vector<std::pair<cv::Point, int>> coarse;  // a group's coarsest-level candidates, template after template
+  std::vector<size_t> coarse_end;                 // where each template's end in `coarse`
   std::vector<Match> out;
 };
 
@@ -224,18 +227,19 @@ bool isPeak(Scratch& s, int gw, const Grid& g, bool dense, int x, int y, uint16_
 // gate opens a window on the next finer grid, as wide as the coarser grid's uncertainty, and only
 // the union of those windows is scored there, down to level 0. Windows from neighbouring
 // candidates merge, so a level where nothing prunes costs one dense pass, not one per candidate.
-// Level 0 keeps its local maxima within `margin` of the threshold.
-void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float threshold, float coarse, float margin,
-                    const simd::Kernels& k, Scratch& s) {
+// Level 0 keeps its local maxima within `margin` of the threshold. One level per call: `s.cells`
+// holds the coarser level's candidates on entry (none for the coarsest) and this level's on exit;
+// false when none are left.
+bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float threshold, float coarse, float margin,
+               const simd::Kernels& k, Scratch& s) {
   const int L = static_cast<int>(pyr.levels.size());
-  s.cells.clear();
-  for (int l = L - 1; l >= 0; --l) {
+  {
     const TemplateLevel& tl = tpl.levels[l];
     const LevelMaps& lev = pyr.levels[l];
     const Grid g = gridOf(tl, lev);
     if (tl.features.empty() || !g.fits()) {
       s.cells.clear();
-      return;
+      return false;
     }
     const int T = lev.T, gw = lev.grid_w;
     newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
@@ -271,35 +275,43 @@ void gridCandidates(const Template& tpl, const FeaturePyramid& pyr, float thresh
         gy1 = std::max(gy1, y1);
       }
       s.cells.clear();
-      if (gy1 < 0) return;
+      if (gy1 < 0) return false;
       collectSpans(gy0, gy1, gw, s);
     }
     scoreSpans(tl, lev, k, s);
-    if (dense) {  // scan the dense span row by row, within the template's fit
-      s.spans.clear();
-      for (int y = 0; y <= g.gy_max; ++y) s.spans.push_back({y, 0, g.gx_max});
-    }
     const float gate = l == 0 ? std::max(0.0f, threshold - margin) : coarse;
     const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate, tl.features.size())));
-    for (const Span& sp : s.spans) {
-      const uint16_t* row = s.scoreAt(static_cast<size_t>(sp.y) * gw);
-      constexpr int kBlock = 32;
-      for (int x = sp.x0; x <= sp.x1; ++x) {
-        if ((x - sp.x0) % kBlock == 0 && maxOf(row + x, std::min(kBlock, sp.x1 + 1 - x)) < thr) {
-          x += kBlock - 1;  // nothing in this block reaches the gate
-          continue;
+    auto consider = [&](int x, int y, uint16_t v) {
+      // On level 0 keep the local maxima among the scored cells (ties go to the first position).
+      if (l == 0 && !isPeak(s, gw, g, dense, x, y, v)) return;
+      s.cells.emplace_back(cv::Point(x * T, y * T), v);
+    };
+    constexpr int kBlock = 64;  // cells skipped at once when none reaches the gate
+    if (dense) {
+      // The dense block in one sweep, rows run together; cells past gx_max are not positions.
+      const uint16_t* all = s.scoreAt(0);
+      const int n = (g.gy_max + 1) * gw;
+      for (int b = 0; b < n; b += kBlock) {
+        const int e = std::min(n, b + kBlock);
+        if (maxOf(all + b, e - b) < thr) continue;
+        for (int i = b; i < e; ++i) {
+          const int y = i / gw, x = i - y * gw;
+          if (all[i] >= thr && x <= g.gx_max) consider(x, y, all[i]);
         }
-        const uint16_t v = row[x];
-        if (v < thr) continue;
-        if (l == 0) {
-          // Keep local maxima among the scored cells (ties go to the first position).
-          if (!isPeak(s, gw, g, dense, x, sp.y, v)) continue;
+      }
+    } else {
+      for (const Span& sp : s.spans) {
+        const uint16_t* row = s.scoreAt(static_cast<size_t>(sp.y) * gw);
+        for (int b = sp.x0; b <= sp.x1; b += kBlock) {
+          const int e = std::min(sp.x1 + 1, b + kBlock);
+          if (maxOf(row + b, e - b) < thr) continue;
+          for (int x = b; x < e; ++x)
+            if (row[x] >= thr) consider(x, sp.y, row[x]);
         }
-        s.cells.emplace_back(cv::Point(x * T, sp.y * T), v);
       }
     }
-    if (s.cells.empty()) return;
   }
+  return !s.cells.empty();
 }
 
 // The best candidates of a template get a pixel-accurate position and the final score.
@@ -330,8 +342,32 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
 
 void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
                 const simd::Kernels& k, Scratch& s) {
+  const int top = static_cast<int>(pyr.levels.size()) - 1;
+  // The coarsest level of the whole group first: its memories then stay in cache from template to
+  // template instead of being evicted by the finer levels' windows in between.
+  s.coarse.clear();
+  s.coarse_end.clear();
   for (const Template* t : group) {
-    gridCandidates(*t, pyr, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    s.cells.clear();
+    levelPass(*t, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    s.coarse.insert(s.coarse.end(), s.cells.begin(), s.cells.end());
+    s.coarse_end.push_back(s.coarse.size());
+  }
+  size_t begin = 0;
+  for (size_t i = 0; i < group.size(); ++i) {
+    const Template* t = group[i];
+    s.cells.assign(s.coarse.begin() + begin, s.coarse.begin() + s.coarse_end[i]);
+    begin = s.coarse_end[i];
+    bool any = !s.cells.empty();
+    for (int l = top - 1; any && l >= 0; --l)
+      any = levelPass(*t, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    if (!any) continue;
+    if (opt.color_check > 0 && !t->colors.empty())  // cheap, and it spares most pixel searches on clutter
+      s.cells.erase(std::remove_if(s.cells.begin(), s.cells.end(),
+                                   [&](const auto& c) {
+                                     return colorAgreement(*t, pyr.color_map, c.first.x, c.first.y) < opt.color_check;
+                                   }),
+                    s.cells.end());
     if (!s.cells.empty()) refine(*t, pyr.levels[0], opt.threshold, s.cells, k, s);
   }
 }
@@ -359,6 +395,9 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (!(opt.coarse_threshold <= 100))  // NaN fails too
     throw std::invalid_argument("coarse threshold must be 0..100, or negative for automatic");
   if (!(opt.grid_margin >= 0 && opt.grid_margin <= 100)) throw std::invalid_argument("grid margin must be 0..100");
+  if (!(opt.color_check >= 0 && opt.color_check <= 1)) throw std::invalid_argument("colour check must be 0..1");
+  if (opt.color_check > 0 && (pyr.color_map.type() != CV_8U || pyr.color_map.size() != pyr.size()))
+    throw std::invalid_argument("the colour check needs a pyramid built with its colour map from a colour frame");
 
   std::vector<const Template*> todo;
   todo.reserve(m.templates.size());

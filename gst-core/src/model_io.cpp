@@ -5,6 +5,7 @@
 
 #include <zlib.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -29,6 +30,8 @@ constexpr uint32_t kParams = fourcc("PARM");
 constexpr uint32_t kObjects = fourcc("OBJS");
 constexpr uint32_t kTemplates = fourcc("TMPL");
 constexpr uint32_t kCamera = fourcc("CAMR");
+constexpr uint32_t kColors = fourcc("COLR");  // colour-check samples (optional)
+constexpr uint32_t kMaxColorSamples = 4096;
 
 class Writer {
  public:
@@ -146,6 +149,27 @@ std::vector<char> serialize(const Model& m) {
   }
   w.endChunk(c);
 
+  const bool any_colors =
+      std::any_of(m.templates.begin(), m.templates.end(), [](const Template& t) { return !t.colors.empty(); });
+  if (any_colors) {
+    c = w.beginChunk(kColors, 1);
+    uint32_t with = 0;
+    for (const Template& t : m.templates) with += t.colors.empty() ? 0 : 1;
+    w.put<uint32_t>(with);
+    for (size_t i = 0; i < m.templates.size(); ++i) {
+      const auto& cs = m.templates[i].colors;
+      if (cs.empty()) continue;
+      w.put<uint32_t>(static_cast<uint32_t>(i));
+      w.put<uint32_t>(static_cast<uint32_t>(cs.size()));
+      for (const ColorSample& s : cs) {
+        w.put<int16_t>(s.x);
+        w.put<int16_t>(s.y);
+        w.put<uint8_t>(s.color);
+      }
+    }
+    w.endChunk(c);
+  }
+
   if (m.camera.valid) {
     c = w.beginChunk(kCamera, 1);
     w.put<double>(m.camera.fx);
@@ -229,6 +253,25 @@ void parseTemplates(Reader& r, Model& m) {
         if (f.label >= kNumOrientations || f.x < 0 || f.y < 0 || f.x >= l.width || f.y >= l.height)
           r.fail("template " + std::to_string(i) + " has a feature out of range");
       }
+    }
+  }
+}
+
+void parseColors(Reader& r, Model& m) {
+  const uint32_t with = r.get<uint32_t>();
+  if (with > m.templates.size()) r.fail("more templates with colours than templates");
+  for (uint32_t k = 0; k < with; ++k) {
+    const uint32_t i = r.get<uint32_t>(), n = r.get<uint32_t>();
+    if (i >= m.templates.size()) r.fail("colour samples for template " + std::to_string(i) + ", which does not exist");
+    if (n == 0 || n > kMaxColorSamples) r.fail("template " + std::to_string(i) + " has " + std::to_string(n) + " colour samples");
+    r.need(static_cast<size_t>(n) * 5);
+    auto& cs = m.templates[i].colors;
+    cs.resize(n);
+    for (ColorSample& s : cs) {
+      s.x = r.get<int16_t>();
+      s.y = r.get<int16_t>();
+      s.color = r.get<uint8_t>();
+      if (s.color == 0 || (s.color & (s.color - 1))) r.fail("template " + std::to_string(i) + " has a bad colour class");
     }
   }
 }
@@ -342,6 +385,10 @@ Model loadModel(const std::string& path) {
       Reader r(body, size, path, "templates");
       parseTemplates(r, m);
       have_templates = true;
+    } else if (tag == kColors) {
+      if (!have_templates) chunks.fail("colour samples come before the templates");
+      Reader r(body, size, path, "colour samples");
+      parseColors(r, m);
     } else if (tag == kCamera) {
       Reader r(body, size, path, "camera");
       m.camera.fx = r.get<double>();

@@ -1,5 +1,6 @@
 #include "dtt/pyramid.hpp"
 
+#include "dtt/color.hpp"
 #include "dtt/gradient.hpp"
 #include "dtt/simd.hpp"
 
@@ -66,7 +67,8 @@ void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, Lev
 
 namespace {
 
-void fillPyramid(const cv::Mat& image, const Params& params, FeaturePyramid& pyr, PyramidTimings* timings) {
+void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, FeaturePyramid& pyr,
+                 PyramidTimings* timings) {
   const std::string err = params.validate();
   if (!err.empty()) throw std::invalid_argument(err);
   if (image.empty() || image.cols < 1 || image.rows < 1) throw std::invalid_argument("empty image");
@@ -97,15 +99,21 @@ void fillPyramid(const cv::Mat& image, const Params& params, FeaturePyramid& pyr
     linearize(lev.response, lev.T, lev);
     t.response_ms += msSince(t0);
   }
+  pyr.color_map.release();
+  if (color_map && image.channels() == 3) {
+    const auto t0 = std::chrono::steady_clock::now();
+    pyr.color_map = colorMap(image);
+    t.color_ms = msSince(t0);
+  }
   if (timings) *timings = t;
 }
 
 }  // namespace
 
 std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
-                                                   PyramidTimings* timings) {
+                                                   PyramidTimings* timings, bool color_map) {
   auto pyr = std::make_shared<FeaturePyramid>();
-  fillPyramid(image, params, *pyr, timings);
+  fillPyramid(image, params, color_map, *pyr, timings);
   return pyr;
 }
 
@@ -124,7 +132,7 @@ std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image
     pyr = std::make_shared<FeaturePyramid>();
     if (pool_.size() < kPoolSize) pool_.push_back(pyr);
   }
-  fillPyramid(image, params_, *pyr, timings);
+  fillPyramid(image, params_, color_maps_, *pyr, timings);
   return pyr;
 }
 

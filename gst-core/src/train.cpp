@@ -1,5 +1,7 @@
 #include "dtt/train.hpp"
 
+#include "dtt/color.hpp"
+
 #include "dtt/gradient.hpp"
 #include "dtt/matcher.hpp"
 #include "dtt/pyramid.hpp"
@@ -155,6 +157,7 @@ std::optional<View> makeView(const cv::Mat& image, const cv::Mat& mask, const Pa
     }
   }
   t.box = cv::Rect(bbox.x - cx0 - ox, bbox.y - cy0 - oy, bbox.width, bbox.height);
+  t.colors = sampleColors(img, msk, cv::Point(ox, oy));
   v.origin0 = cv::Point(ox, oy);
   v.anchor = cv::Point2f(anchor.x - cx0 - ox, anchor.y - cy0 - oy);
   return v;

@@ -20,6 +20,7 @@
 #include "video_mat.hpp"
 
 #include "dtt/gst/detections.hpp"
+#include "dtt/color.hpp"
 #include "dtt/matcher.hpp"
 
 #include <gst/video/gstvideofilter.h>
@@ -43,6 +44,7 @@ struct DttMatchImpl {
   // Settings, under the object lock.
   std::string model_path;
   float threshold = 80.0f;
+  float color_check = 0.0f;
   int max_detections = 0;
   guint interval = 1;
   int threads = 1;
@@ -53,6 +55,7 @@ struct DttMatchImpl {
   // Streaming thread only.
   guint64 frame = 0;
   bool warned_own_maps = false;
+  bool warned_no_color = false;
   // Statistics.
   std::atomic<guint64> own_pyramids{0};
   std::atomic<guint64> shared_pyramids{0};
@@ -74,7 +77,7 @@ G_DEFINE_TYPE(GstDttMatch, gst_dtt_match, GST_TYPE_VIDEO_FILTER)
 GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_get_type())
 
 enum {
-  PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
+  PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
   PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS
 };
 
@@ -151,6 +154,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     GST_OBJECT_LOCK(object);
     switch (id) {
       case PROP_THRESHOLD: impl->threshold = g_value_get_float(value); break;
+      case PROP_COLOR_CHECK: impl->color_check = g_value_get_float(value); break;
       case PROP_MAX_DETECTIONS: impl->max_detections = g_value_get_int(value); break;
       case PROP_INTERVAL: impl->interval = g_value_get_uint(value); break;
       case PROP_THREADS: impl->threads = g_value_get_int(value); break;
@@ -183,6 +187,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
   switch (id) {
     case PROP_MODEL: g_value_set_string(value, impl->model_path.empty() ? nullptr : impl->model_path.c_str()); break;
     case PROP_THRESHOLD: g_value_set_float(value, impl->threshold); break;
+    case PROP_COLOR_CHECK: g_value_set_float(value, impl->color_check); break;
     case PROP_MAX_DETECTIONS: g_value_set_int(value, impl->max_detections); break;
     case PROP_INTERVAL: g_value_set_uint(value, impl->interval); break;
     case PROP_THREADS: g_value_set_int(value, impl->threads); break;
@@ -229,6 +234,7 @@ gboolean start(GstBaseTransform* trans) {
     GST_OBJECT_UNLOCK(trans);
     impl->frame = 0;
     impl->warned_own_maps = false;
+    impl->warned_no_color = false;
     impl->own_pyramids = 0;
     impl->shared_pyramids = 0;
     return TRUE;
@@ -253,6 +259,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     const Loaded l = impl->loaded;
     dtt::MatchOptions opt;
     opt.threshold = impl->threshold;
+    opt.color_check = impl->color_check;
     opt.max_detections = impl->max_detections;
     opt.threads = impl->threads;
     opt.objects = impl->object_ids;
@@ -286,6 +293,36 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
       }
       gst_video_frame_unmap(&vf);
       ++impl->own_pyramids;
+    }
+    if (opt.color_check > 0) {
+      // The colour map joins a shallow copy of the pyramid (shared maps, no pixel copies).
+      GstVideoFrame vf;
+      if (!gst_video_frame_map(&vf, &filter->in_info, buf, GST_MAP_READ)) {
+        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
+        return GST_FLOW_ERROR;
+      }
+      cv::Mat bgr;
+      try {
+        bgr = dttColorImage(vf);
+        if (!bgr.empty()) {
+          auto with_color = std::make_shared<dtt::FeaturePyramid>(*pyramid);
+          with_color->color_map = dtt::colorMap(bgr);
+          pyramid = with_color;
+        }
+      } catch (...) {
+        gst_video_frame_unmap(&vf);
+        throw;
+      }
+      gst_video_frame_unmap(&vf);
+      if (bgr.empty()) {
+        if (!impl->warned_no_color) {
+          impl->warned_no_color = true;
+          GST_ELEMENT_WARNING(trans, STREAM, FORMAT, ("color-check is set but %s frames carry no usable colour: "
+                              "matching without the check.", gst_video_format_to_string(GST_VIDEO_INFO_FORMAT(&filter->in_info))),
+                              (nullptr));
+        }
+        opt.color_check = 0;
+      }
     }
     const std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
     for (const dtt::Match& m : matches) {
@@ -321,8 +358,14 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                           "new file in the caller's thread and swaps it in without dropping frames",
                           nullptr, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_THRESHOLD,
-      g_param_spec_float("threshold", "Threshold", "Minimum similarity in percent at every pyramid level", 0.0f, 100.0f,
-                         80.0f, DTT_PARAM_PLAYING));
+      g_param_spec_float("threshold", "Threshold", "Minimum score of a detection, in percent (full resolution)", 0.0f,
+                         100.0f, 80.0f, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_COLOR_CHECK,
+      g_param_spec_float("color-check", "Colour check",
+                         "Drop candidates whose colours agree with the template's colour samples at fewer than this "
+                         "fraction of them (0 = off; needs colour frames and a model learnt from colour images or "
+                         "meshes)",
+                         0.0f, 1.0f, 0.0f, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_MAX_DETECTIONS,
       g_param_spec_int("max-detections", "Max detections", "Keep the best N detections per frame (0 = all)", 0,
                        G_MAXINT, 0, DTT_PARAM_PLAYING));

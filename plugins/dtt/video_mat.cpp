@@ -2,6 +2,8 @@
 
 #include <opencv2/imgproc.hpp>
 
+#include <cstring>
+
 namespace {
 
 cv::Mat planeMat(const GstVideoFrame& f, int plane, int type) {
@@ -36,6 +38,41 @@ cv::Mat dttAnalysisImage(const GstVideoFrame& f) {
     case GST_VIDEO_FORMAT_RGBx: {
       cv::Mat out;
       cv::cvtColor(cv::Mat(h, w, CV_8UC4, data, stride), out, cv::COLOR_BGRA2BGR);
+      return out;
+    }
+    default:
+      return cv::Mat();
+  }
+}
+
+cv::Mat dttColorImage(const GstVideoFrame& f) {
+  const int w = GST_VIDEO_FRAME_WIDTH(&f), h = GST_VIDEO_FRAME_HEIGHT(&f);
+  cv::Mat out;
+  switch (GST_VIDEO_FRAME_FORMAT(&f)) {
+    case GST_VIDEO_FORMAT_BGR: return planeMat(f, 0, CV_8UC3);
+    case GST_VIDEO_FORMAT_RGB: cv::cvtColor(planeMat(f, 0, CV_8UC3), out, cv::COLOR_RGB2BGR); return out;
+    case GST_VIDEO_FORMAT_BGRx: cv::cvtColor(planeMat(f, 0, CV_8UC4), out, cv::COLOR_BGRA2BGR); return out;
+    case GST_VIDEO_FORMAT_RGBx: cv::cvtColor(planeMat(f, 0, CV_8UC4), out, cv::COLOR_RGBA2BGR); return out;
+    case GST_VIDEO_FORMAT_I420:
+    case GST_VIDEO_FORMAT_NV12: {
+      if (w % 2 || h % 2) return cv::Mat();
+      // OpenCV wants the planes in one block: luma rows, then the chroma rows.
+      const bool i420 = GST_VIDEO_FRAME_FORMAT(&f) == GST_VIDEO_FORMAT_I420;
+      cv::Mat packed(h + h / 2, w, CV_8UC1);
+      planeMat(f, 0, CV_8UC1).copyTo(packed.rowRange(0, h));
+      if (i420) {
+        // U then V, each (w/2) x (h/2), laid row after row into the w-wide block.
+        cv::Mat u = planeMat(f, 1, CV_8UC1), v = planeMat(f, 2, CV_8UC1);
+        cv::Mat chroma = packed.rowRange(h, h + h / 2);
+        uint8_t* dst = chroma.ptr<uint8_t>();
+        for (int y = 0; y < h / 2; ++y, dst += w / 2) std::memcpy(dst, u.ptr<uint8_t>(y), w / 2);
+        for (int y = 0; y < h / 2; ++y, dst += w / 2) std::memcpy(dst, v.ptr<uint8_t>(y), w / 2);
+      } else {
+        cv::Mat uv(h / 2, w, CV_8UC1, GST_VIDEO_FRAME_PLANE_DATA(&f, 1),
+                   static_cast<size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&f, 1)));
+        uv.copyTo(packed.rowRange(h, h + h / 2));
+      }
+      cv::cvtColor(packed, out, i420 ? cv::COLOR_YUV2BGR_I420 : cv::COLOR_YUV2BGR_NV12);
       return out;
     }
     default:

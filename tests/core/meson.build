@@ -8,6 +8,7 @@ core_tests = {
   'core-matcher' : 'test_matcher.cpp',
   'core-matcher-limits' : 'test_matcher_limits.cpp',
   'core-model-io' : 'test_model_io.cpp',
+  'core-color' : 'test_color.cpp',
   'core-nms' : 'test_nms.cpp',
   'core-train' : 'test_train.cpp',
   'core-real-data' : 'test_real_data.cpp',

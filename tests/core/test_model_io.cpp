@@ -85,6 +85,9 @@ dtt::Model sampleModel(int templates = 3, int features = 40) {
                                 static_cast<uint8_t>(rng() % 8)});
       t.levels.push_back(lev);
     }
+    if (i % 2 == 1)  // some templates carry colour samples, some none
+      for (int k = 0; k < 5 + i % 7; ++k)
+        t.colors.push_back({static_cast<int16_t>(k - 2), static_cast<int16_t>(3 * k), static_cast<uint8_t>(1u << (k % 8))});
     m.addTemplate(t);
   }
   return m;
@@ -122,6 +125,12 @@ void expectEqual(const dtt::Model& a, const dtt::Model& b) {
     for (int k = 0; k < 9; ++k) EXPECT_EQ(s.pose.R.val[k], t.pose.R.val[k]);
     for (int k = 0; k < 3; ++k) EXPECT_EQ(s.pose.t[k], t.pose.t[k]);
     EXPECT_EQ(s.anchor, t.anchor);
+    ASSERT_EQ(s.colors.size(), t.colors.size());
+    for (size_t k = 0; k < s.colors.size(); ++k) {
+      EXPECT_EQ(s.colors[k].x, t.colors[k].x);
+      EXPECT_EQ(s.colors[k].y, t.colors[k].y);
+      EXPECT_EQ(s.colors[k].color, t.colors[k].color);
+    }
     ASSERT_EQ(s.levels.size(), t.levels.size());
     for (size_t l = 0; l < s.levels.size(); ++l) {
       EXPECT_EQ(s.levels[l].modality, t.levels[l].modality);
@@ -340,6 +349,19 @@ TEST_F(ModelFile, BadContentWithAValidChecksumIsRejected) {
       ADD_FAILURE() << "count at " << off << ": non-ModelError " << ex.what();
     }
   }
+}
+
+// The colour samples' chunk is checked like the others (here it ends the file: no camera).
+TEST_F(ModelFile, BadColourSamplesAreRejected) {
+  dtt::Model m = sampleModel(2);
+  m.camera = dtt::Camera();
+  dtt::saveModel(m, path("c.dtt"));
+  auto d = readFile(path("c.dtt"));
+  ASSERT_EQ(static_cast<uint8_t>(d.back()), m.templates[1].colors.back().color);
+  d.back() = 3;  // two classes in one sample
+  fixCrc(d);
+  writeFile(path("class.dtt"), d);
+  expectLoadError(path("class.dtt"), "colour class", "two-bit colour class");
 }
 
 TEST_F(ModelFile, ThirtyThousandTemplatesLoad) {

@@ -35,6 +35,9 @@ void help() {
       "  --threshold PCT       minimum score in percent, 0..100 (default 80)\n"
       "  --nms IOU             overlap above which the weaker detection is dropped (default 0.3; 1 = off)\n"
       "  --nms-mode MODE       per-object | across-objects | largest-wins (default across-objects)\n"
+      "  --color-check MIN     drop matches whose colours agree with the template's colour samples at\n"
+      "                        fewer than MIN (0..1) of them (default 0 = off; needs colour images and a\n"
+      "                        model learnt from colour images or meshes)\n"
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
       "  --objects A,B         only look for these objects\n"
       "  --threads N           matching threads (default 1)\n"
@@ -93,7 +96,7 @@ int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   using namespace dtt;
   cli::Args args(argc, argv,
-                 {"model", "threshold", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
+                 {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
                   "camera"},
                  {"help"});
   if (args.has("help")) { help(); return cli::kOk; }
@@ -102,6 +105,7 @@ int main(int argc, char** argv) {
   if (args.positional().empty()) return cli::usageError(kTool, "give at least one image");
   MatchOptions opt;
   opt.threshold = static_cast<float>(args.number("threshold", 80, 0, 100));
+  opt.color_check = static_cast<float>(args.number("color-check", 0, 0, 1));
   const float nms_iou = static_cast<float>(args.number("nms", 0.3, 0, 1));
   const int max_det = args.integer("max-detections", 0, 0, 1000000);
   opt.threads = args.integer("threads", 1, 1, 256);
@@ -144,6 +148,7 @@ int main(int argc, char** argv) {
   }
   const Matcher matcher(model);
   PyramidBuilder builder(model->params);
+  builder.setColorMaps(opt.color_check > 0);
   const std::string annotate_dir = args.get("annotate");
   int failures = 0;
   for (const std::string& path : args.positional()) {
@@ -166,7 +171,7 @@ int main(int argc, char** argv) {
         dets = nms_iou < 1 ? nms(std::move(raw), nms_iou, mode) : std::move(raw);
         if (max_det > 0 && dets.size() > static_cast<size_t>(max_det)) dets.resize(max_det);
         const auto t2 = std::chrono::steady_clock::now();
-        tg.push_back(pt.gradients_ms);
+        tg.push_back(pt.gradients_ms + pt.color_ms);
         tr.push_back(pt.response_ms);
         tm.push_back(mt.matching_ms);
         tn.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());

@@ -21,6 +21,11 @@ struct MatchOptions {
   // search (the grid misses the best pixel by up to T/2). 10 loses no detection on the tests'
   // real data; smaller is faster (2 halves the refinement work on LM-O clutter).
   float grid_margin = 10.0f;
+  // Colour check (dtt/color.hpp): a candidate must agree with the frame's colours at this
+  // fraction (0..1) of its template's colour samples, checked before the pixel search; 0 = off.
+  // Needs a pyramid built with its colour map (PyramidBuilder::setColorMaps); templates without
+  // samples always pass.
+  float color_check = 0.0f;
   int max_detections = 0;         // keep the best N after matching (0 = all)
   int threads = 1;                // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all)
@@ -41,7 +46,8 @@ class Matcher {
 
   // All matches above the threshold, best first. Matches never wrap round a border: a template
   // is placed only where it fits inside the image. Throws std::invalid_argument when the
-  // pyramid's parameters do not fit the model's.
+  // pyramid's parameters do not fit the model's, or when the colour check is on and the pyramid
+  // has no colour map.
   std::vector<Match> match(const FeaturePyramid& pyramid, const MatchOptions& options,
                            MatchTimings* timings = nullptr) const;
 

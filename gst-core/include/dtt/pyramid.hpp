@@ -38,18 +38,23 @@ struct LevelMaps {
 struct FeaturePyramid {
   Params params;                  // parameters it was built with
   std::vector<LevelMaps> levels;  // level 0 is full resolution
+  // Colour classes of the frame (dtt/color.hpp, colorMap) for the colour check; empty unless
+  // asked for and the frame has colour.
+  cv::Mat color_map;
   cv::Size size() const { return levels.empty() ? cv::Size() : levels[0].size; }
 };
 
 struct PyramidTimings {
   double gradients_ms = 0;  // blur, Sobel, quantization, vote
   double response_ms = 0;   // spreading, response maps, linearization
+  double color_ms = 0;      // colour map (only when asked for)
 };
 
-// Builds the pyramid from an 8-bit GRAY or BGR image of any size (at least 1x1).
-// Throws std::invalid_argument on an empty image or unsupported type.
+// Builds the pyramid from an 8-bit GRAY or BGR image of any size (at least 1x1), with the colour
+// map too when `color_map` is set and the image is BGR. Throws std::invalid_argument on an empty
+// image or unsupported type.
 std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
-                                                   PyramidTimings* timings = nullptr);
+                                                   PyramidTimings* timings = nullptr, bool color_map = false);
 
 // Builds pyramids frame after frame, reusing the buffers of earlier pyramids once nobody holds
 // them any more (fresh buffers every frame cost page faults that outweigh the arithmetic). It
@@ -59,10 +64,14 @@ class PyramidBuilder {
  public:
   explicit PyramidBuilder(Params params = Params());
   const Params& params() const { return params_; }
+  // Also build the colour map of BGR frames (for MatchOptions::color_check); off by default.
+  void setColorMaps(bool on) { color_maps_ = on; }
+  bool colorMaps() const { return color_maps_; }
   std::shared_ptr<const FeaturePyramid> build(const cv::Mat& image, PyramidTimings* timings = nullptr);
 
  private:
   Params params_;
+  bool color_maps_ = false;
   std::vector<std::shared_ptr<FeaturePyramid>> pool_;
 };
 

@@ -26,6 +26,14 @@ struct Feature {
   uint8_t label = 0;
 };
 
+// A colour sample of a template: where (relative to the level-0 origin) and its colour class bit
+// (see dtt/color.hpp).
+struct ColorSample {
+  int16_t x = 0;
+  int16_t y = 0;
+  uint8_t color = 0;
+};
+
 // A rigid 6D pose of the object in the camera frame (OpenCV convention: x right, y down, z forward).
 struct Pose {
   bool valid = false;
@@ -54,6 +62,7 @@ struct Template {
   // Where the object's origin projects, relative to the level-0 origin (valid with `pose`).
   cv::Point2f anchor = cv::Point2f(0, 0);
   std::vector<TemplateLevel> levels;
+  std::vector<ColorSample> colors;  // optional colour check; empty = none
 };
 
 // Pinhole intrinsics in pixels.
