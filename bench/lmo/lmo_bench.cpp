@@ -40,7 +40,9 @@ const std::array<std::pair<int, const char*>, 8> kObjects = {{{1, "ape"}, {5, "c
 struct Settings {
   dtt::ViewSampling views;
   dtt::FeatureParams features;
-  float threshold = 75;        // both engines
+  // Both engines. With LINE-2D's cosine table clutter scores high: at 75 both engines spend
+  // seconds a frame on it for the same AP as at 85 (BENCHMARKS.md).
+  float threshold = 85;
   float nms_iou = 0.4f;
   dtt::NmsMode nms_mode = dtt::NmsMode::PerObject;
   int per_object = 5;          // detections kept per object and frame after NMS
@@ -48,7 +50,11 @@ struct Settings {
   int threads = 0;             // "all threads" (0 = hardware)
   bool linemod = true;
   int linemod_timing_frames = 10;
-  float color_check = 0;       // our engine's colour check: minimum agreement (0 = off)
+  float color_check = 0.8f;    // our engine's colour check: minimum agreement (0 = off)
+  // Our engine's spreading per pyramid level; a third, quarter-resolution level prunes clutter
+  // cheaper than two (BENCHMARKS.md). cv::linemod keeps getDefaultLINE's 5,8.
+  std::vector<int> pyramid = {5, 8, 8};
+  float coarse_threshold = -1;  // our engine's coarse gate (negative: automatic, 50 + threshold/2)
 };
 
 struct Frame {
@@ -79,8 +85,11 @@ void help() {
       "  --elevation MIN:MAX   (default 0:90)\n"
       "  --inplane MIN:MAX:STEP  (default -30:30:15)\n"
       "  --distances D1,D2,..  mm (default 560,740,980,1300: 480-1500 mm within +-15%% scale)\n"
+      "  --pyramid T0,T1,..    our engine's spreading per pyramid level (default 5,8,8)\n"
+      "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
+      "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
       "  --features N          features per template of our engine (default 63; linemod keeps its 63)\n"
-      "  --threshold PCT       detection threshold of both engines (default 75)\n"
+      "  --threshold PCT       detection threshold of both engines (default 85)\n"
       "  --nms IOU             NMS overlap (default 0.4)\n"
       "  --nms-mode MODE       per-object | across-objects | largest-wins (default per-object)\n"
       "  --per-object K        detections kept per object and frame (default 5)\n"
@@ -89,7 +98,8 @@ void help() {
       "  --linemod-timing-frames N  frames of linemod's all-threads timing pass (default 10; it is\n"
       "                        single-threaded, this pass only shows it)\n"
       "  --color-check MIN     our engine's colour check: drop matches whose colour agrees at\n"
-      "                        fewer than MIN (0..1) of the template's samples (default 0 = off)\n"
+      "                        fewer than MIN (0..1) of the template's samples (default 0.8; 0 = off;\n"
+      "                        cv::linemod's LINE-2D has no colour check)\n"
       "  --no-linemod          skip cv::linemod\n");
 }
 
@@ -187,7 +197,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check"},
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold"},
                  {"no-linemod", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -212,6 +222,9 @@ int main(int argc, char** argv) {
   s.threads = args.integer("threads", static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 256);
   s.linemod = !args.has("no-linemod");
   s.color_check = static_cast<float>(args.number("color-check", s.color_check, 0, 1));
+  s.coarse_threshold = static_cast<float>(args.number("coarse-threshold", s.coarse_threshold, -1, 100));
+  if (args.has("pyramid") && !cli::parseIntList(args.get("pyramid"), s.pyramid))
+    return cli::usageError(kTool, "--pyramid must be a comma list of integers, e.g. 5,8,8");
   s.linemod_timing_frames = args.integer("linemod-timing-frames", s.linemod_timing_frames, 1, 1000000);
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (const std::string e = s.views.validate(); !e.empty()) return cli::usageError(kTool, e);
@@ -241,6 +254,8 @@ int main(int argc, char** argv) {
 
     // Training: one rendering per view feeds both engines.
     auto model = std::make_shared<Model>();
+    model->params.T = s.pyramid;
+    if (const std::string e = model->params.validate(); !e.empty()) return cli::usageError(kTool, "--pyramid: " + e);
     lmo::LinemodEngine lm;
     double lm_train_ms = 0;
     const auto t_train = Clock::now();
@@ -276,6 +291,7 @@ int main(int argc, char** argv) {
         MatchOptions opt;
         opt.threshold = s.threshold;
         opt.color_check = s.color_check;
+        opt.coarse_threshold = s.coarse_threshold;
         opt.threads = threads;
         double total = 0;
         std::vector<std::vector<Match>> dets;
@@ -325,6 +341,8 @@ int main(int argc, char** argv) {
                            {"features", s.features.num_features},
                            {"threshold", s.threshold},
                            {"color_check", s.color_check},
+                           {"coarse_threshold", s.coarse_threshold},
+                           {"pyramid", s.pyramid},
                            {"nms", {{"mode", nmsModeName(s.nms_mode)}, {"iou", s.nms_iou}}},
                            {"per_object", s.per_object},
                            {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},

@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <chrono>
+#include <cstring>
 #include <stdexcept>
 
 namespace dtt {
@@ -50,17 +51,24 @@ void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, Lev
       cv::Mat block(1, static_cast<int>(bytes) + kResponsePadding, CV_8U, cv::Scalar(0));
       lin = block.colRange(0, static_cast<int>(bytes)).reshape(1, T * T);
     }
-    lin.setTo(0);
+    // Every entry written once: the gathered responses, zeros past the image and in the pad row.
+    const int gw = level.grid_w;
     for (int dy = 0; dy < T; ++dy)
       for (int dx = 0; dx < T; ++dx) {
         uint8_t* dst = lin.ptr<uint8_t>(dy * T + dx);
+        const int inside = dx < w ? (w - dx + T - 1) / T : 0;  // grid columns with x < w
         for (int gy = 0; gy < level.grid_h; ++gy) {
           const int y = gy * T + dy;
-          if (y >= h) break;
-          const uint8_t* src = response[o].ptr<uint8_t>(y);
-          uint8_t* row = dst + gy * level.grid_w;
-          for (int gx = 0, x = dx; x < w; ++gx, x += T) row[gx] = src[x];
+          uint8_t* row = dst + gy * gw;
+          if (y >= h) {
+            std::memset(row, 0, gw);
+            continue;
+          }
+          const uint8_t* src = response[o].ptr<uint8_t>(y) + dx;
+          for (int gx = 0; gx < inside; ++gx) row[gx] = src[gx * T];
+          std::memset(row + inside, 0, gw - inside);
         }
+        std::memset(dst + level.grid_h * gw, 0, gw);  // the pad row
       }
   }
 }

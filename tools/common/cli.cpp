@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <unistd.h>
 
 namespace dtt::cli {
@@ -121,6 +122,24 @@ void Progress::finish(const std::string& summary) {
 int usageError(const char* tool, const std::string& msg) {
   std::fprintf(stderr, "%s: %s\nTry '%s --help'.\n", tool, msg.c_str(), tool);
   return kUsage;
+}
+
+bool parseIntList(const std::string& s, std::vector<int>& out) {
+  out.clear();
+  size_t start = 0;
+  while (start <= s.size()) {
+    const size_t end = std::min(s.find(',', start), s.size());
+    const std::string part = s.substr(start, end - start);
+    try {
+      size_t used = 0;
+      out.push_back(std::stoi(part, &used));
+      if (used != part.size()) return false;
+    } catch (...) {
+      return false;
+    }
+    start = end + 1;
+  }
+  return !out.empty();
 }
 
 }  // namespace dtt::cli

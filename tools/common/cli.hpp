@@ -47,4 +47,7 @@ class Progress {
 
 int usageError(const char* tool, const std::string& msg);
 
+// Parses a comma list of integers ("4,8"); false on bad text or an empty list.
+bool parseIntList(const std::string& s, std::vector<int>& out);
+
 }  // namespace dtt::cli

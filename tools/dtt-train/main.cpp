@@ -13,7 +13,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <sstream>
 #include <sys/stat.h>
 
 namespace {
@@ -65,21 +64,6 @@ bool fileExists(const std::string& p) {
   return ::stat(p.c_str(), &st) == 0;
 }
 
-bool parsePyramid(const std::string& s, std::vector<int>& T) {
-  T.clear();
-  std::stringstream in(s);
-  std::string part;
-  while (std::getline(in, part, ',')) {
-    try {
-      size_t used = 0;
-      T.push_back(std::stoi(part, &used));
-      if (used != part.size()) return false;
-    } catch (...) {
-      return false;
-    }
-  }
-  return !T.empty();
-}
 
 
 // Saves the model (atomically) and says so; both training paths end here.
@@ -92,7 +76,7 @@ int writeModel(const dtt::Model& model, const std::string& output) {
 
 // Parameters of a new model from the flags (shared by the image and the mesh paths).
 bool modelParams(dtt::cli::Args& args, dtt::Params& params, std::string& err) {
-  if (args.has("pyramid") && !parsePyramid(args.get("pyramid"), params.T)) {
+  if (args.has("pyramid") && !dtt::cli::parseIntList(args.get("pyramid"), params.T)) {
     err = "--pyramid must be a comma list of integers, e.g. 4,8";
     return false;
   }
@@ -216,7 +200,7 @@ int main(int argc, char** argv) {
   opt.features.num_features = args.integer("features", 63, 8, 8192);
   opt.min_difference = static_cast<float>(args.number("min-difference", 6, 0, 100));
   Params params;
-  if (args.has("pyramid") && !parsePyramid(args.get("pyramid"), params.T))
+  if (args.has("pyramid") && !cli::parseIntList(args.get("pyramid"), params.T))
     return cli::usageError(kTool, "--pyramid must be a comma list of integers, e.g. 4,8");
   params.weak_threshold = static_cast<float>(args.number("weak-threshold", params.weak_threshold, 0, 1e5));
   params.strong_threshold = static_cast<float>(args.number("strong-threshold", params.strong_threshold, 0, 1e5));
