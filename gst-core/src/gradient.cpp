@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <memory>
 #include <utility>
 #include <stdexcept>
@@ -64,6 +65,41 @@ void gradientRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, in
   }
 }
 
+// The matching path needs no magnitudes, only whether the strongest channel's squared magnitude
+// passes the weak threshold (`strong`) and is non-zero (`voter`): written here, in the same pass.
+DTT_MULTIVERSION
+void flagsRow3(const int16_t* __restrict gx0, const int16_t* __restrict gy0, const int16_t* __restrict gx1,
+               const int16_t* __restrict gy1, const int16_t* __restrict gx2, const int16_t* __restrict gy2, int n,
+               int32_t t2, uint8_t* __restrict b, uint8_t* __restrict strong, uint8_t* __restrict voter) {
+  for (int x = 0; x < n; ++x) {
+    int bx = gx0[x], by = gy0[x];
+    int best = bx * bx + by * by;
+    const int m1 = gx1[x] * gx1[x] + gy1[x] * gy1[x];
+    bx = m1 > best ? gx1[x] : bx;
+    by = m1 > best ? gy1[x] : by;
+    best = m1 > best ? m1 : best;
+    const int m2 = gx2[x] * gx2[x] + gy2[x] * gy2[x];
+    bx = m2 > best ? gx2[x] : bx;
+    by = m2 > best ? gy2[x] : by;
+    best = m2 > best ? m2 : best;
+    b[x] = static_cast<uint8_t>(orientationBin(bx, by));
+    strong[x] = best > t2 ? 255 : 0;
+    voter[x] = best > 0 ? 255 : 0;
+  }
+}
+
+DTT_MULTIVERSION
+void flagsRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, int n, int32_t t2, uint8_t* __restrict b,
+               uint8_t* __restrict strong, uint8_t* __restrict voter) {
+  for (int x = 0; x < n; ++x) {
+    const int cx = gx[x], cy = gy[x];
+    const int m = cx * cx + cy * cy;
+    b[x] = static_cast<uint8_t>(orientationBin(cx, cy));
+    strong[x] = m > t2 ? 255 : 0;
+    voter[x] = m > 0 ? 255 : 0;
+  }
+}
+
 // Only pixels above the weak threshold vote: flat areas have no orientation to give.
 DTT_MULTIVERSION
 void histogramRow(const uint8_t* b, const uint8_t* strong, int n, uint32_t* out) {
@@ -120,28 +156,56 @@ cv::Mat prepare(const cv::Mat& image, int blur_ksize) {
   return image;
 }
 
+// Sobel per channel, split into planes: planar channels keep the per-pixel loops contiguous, so
+// the compiler vectorizes them.
+struct Planes {
+  int cn = 1;
+  const int16_t* gx[3] = {};
+  const int16_t* gy[3] = {};
+};
+Scratch& sobelPlanes(const cv::Mat& src) {
+  Scratch& sc = scratch(src.size());
+  sobel(src, sc.dx, sc.dy);
+  cv::split(sc.dx, sc.dx_planes);
+  cv::split(sc.dy, sc.dy_planes);
+  return sc;
+}
+Planes rowOf(const Scratch& sc, int cn, int y) {
+  Planes p;
+  p.cn = cn;
+  for (int c = 0; c < cn; ++c) {
+    p.gx[c] = sc.dx_planes[c].ptr<int16_t>(y);
+    p.gy[c] = sc.dy_planes[c].ptr<int16_t>(y);
+  }
+  return p;
+}
+
 // Per pixel: the channel with the largest squared magnitude gives the bin. mag2 is int32.
 void binsAndMagnitude(const cv::Mat& src, cv::Mat& mag2, cv::Mat& bins) {
-  cv::Mat& dx = scratch(src.size()).dx;
-  cv::Mat& dy = scratch(src.size()).dy;
-  sobel(src, dx, dy);
-  const int cn = src.channels();
+  const Scratch& sc = sobelPlanes(src);
   mag2.create(src.size(), CV_32S);
   bins.create(src.size(), CV_8U);
-  // Planar channels keep the per-pixel loop contiguous, so the compiler vectorizes it.
-  Scratch& sc = scratch(src.size());
-  cv::split(dx, sc.dx_planes);
-  cv::split(dy, sc.dy_planes);
   for (int y = 0; y < src.rows; ++y) {
-    const int16_t* gx[3];
-    const int16_t* gy[3];
-    for (int c = 0; c < cn; ++c) {
-      gx[c] = sc.dx_planes[c].ptr<int16_t>(y);
-      gy[c] = sc.dy_planes[c].ptr<int16_t>(y);
-    }
-    if (cn == 3)
-      gradientRow3(gx[0], gy[0], gx[1], gy[1], gx[2], gy[2], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
-    else gradientRow1(gx[0], gy[0], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
+    const Planes p = rowOf(sc, src.channels(), y);
+    if (p.cn == 3)
+      gradientRow3(p.gx[0], p.gy[0], p.gx[1], p.gy[1], p.gx[2], p.gy[2], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
+    else gradientRow1(p.gx[0], p.gy[0], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
+  }
+}
+
+// The same bins, with the strong and voter masks instead of the magnitudes.
+void binsAndFlags(const cv::Mat& src, double t2, cv::Mat& bins, cv::Mat& strong, cv::Mat& voters) {
+  const Scratch& sc = sobelPlanes(src);
+  bins.create(src.size(), CV_8U);
+  strong.create(src.size(), CV_8U);
+  voters.create(src.size(), CV_8U);
+  // m > t2 for an integer m is m > floor(t2).
+  const int32_t t = t2 >= 2147483647.0 ? 2147483647 : static_cast<int32_t>(std::floor(std::max(t2, -1.0)));
+  for (int y = 0; y < src.rows; ++y) {
+    const Planes p = rowOf(sc, src.channels(), y);
+    uint8_t *b = bins.ptr<uint8_t>(y), *st = strong.ptr<uint8_t>(y), *v = voters.ptr<uint8_t>(y);
+    if (p.cn == 3) flagsRow3(p.gx[0], p.gy[0], p.gx[1], p.gy[1], p.gx[2], p.gy[2], src.cols, t, b, st, v);
+    else flagsRow1(p.gx[0], p.gy[0], src.cols, t, b, st, v);
   }
 }
 
@@ -202,19 +266,22 @@ void quantize(const cv::Mat& magnitude, const cv::Mat& bins, float weak_threshol
 void quantizedOrientations(const cv::Mat& image, int blur_ksize, float weak_threshold,
                            int vote_min, cv::Mat& quantized, cv::Mat* magnitude) {
   Scratch& sc = scratch(image.size());
-  cv::Mat& mag2 = sc.mag2;
   cv::Mat& bins = sc.bins;
-  binsAndMagnitude(prepare(image, blur_ksize), mag2, bins);
-  const double t2 = static_cast<double>(weak_threshold) * weak_threshold;
   cv::Mat& strong = sc.strong;
-  cv::compare(mag2, t2, strong, cv::CMP_GT);
   cv::Mat& voters = sc.voters;
+  const double t2 = static_cast<double>(weak_threshold) * weak_threshold;
+  if (!magnitude) {
+    binsAndFlags(prepare(image, blur_ksize), t2, bins, strong, voters);
+    vote(bins, voters, strong, vote_min, quantized);
+    return;
+  }
+  cv::Mat& mag2 = sc.mag2;
+  binsAndMagnitude(prepare(image, blur_ksize), mag2, bins);
+  cv::compare(mag2, t2, strong, cv::CMP_GT);
   cv::compare(mag2, 0, voters, cv::CMP_GT);
   vote(bins, voters, strong, vote_min, quantized);
-  if (magnitude) {
-    mag2.convertTo(*magnitude, CV_32F);
-    cv::sqrt(*magnitude, *magnitude);
-  }
+  mag2.convertTo(*magnitude, CV_32F);
+  cv::sqrt(*magnitude, *magnitude);
 }
 
 void spread(const cv::Mat& quantized, int T, cv::Mat& out) {

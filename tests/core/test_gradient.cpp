@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <cmath>
 
 namespace {
@@ -237,6 +239,29 @@ TEST(Gradient, TinyImagesDoNotCrash) {
   cv::Mat q;
   EXPECT_THROW(dtt::quantizedOrientations(cv::Mat(), 5, 10.0f, 5, q), std::invalid_argument);
   EXPECT_THROW(dtt::quantizedOrientations(cv::Mat(4, 4, CV_32F), 5, 10.0f, 5, q), std::invalid_argument);
+}
+
+}  // namespace
+
+namespace {
+
+// Matching quantizes without magnitudes (the masks come straight from the row loop); training
+// asks for them. Both must give the same labels, in colour and in grey, at any weak threshold.
+TEST(Gradient, QuantizationWithAndWithoutMagnitudesAgrees) {
+  cv::Mat img(97, 131, CV_8UC3);
+  cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::circle(img, {60, 50}, 30, cv::Scalar(20, 200, 90), cv::FILLED);
+  cv::line(img, {0, 90}, {130, 10}, cv::Scalar(250, 250, 250), 3);
+  cv::Mat grey;
+  cv::cvtColor(img, grey, cv::COLOR_BGR2GRAY);
+  for (const cv::Mat& in : {img, grey})
+    for (float weak : {0.0f, 10.0f, 10.5f, 80.0f, 1e6f}) {
+      cv::Mat fast, slow, mag;
+      dtt::quantizedOrientations(in, 3, weak, 5, fast, nullptr);
+      dtt::quantizedOrientations(in, 3, weak, 5, slow, &mag);
+      EXPECT_EQ(cv::norm(fast, slow, cv::NORM_INF), 0) << "channels " << in.channels() << " weak " << weak;
+      EXPECT_EQ(mag.size(), in.size());
+    }
 }
 
 }  // namespace
