@@ -144,14 +144,44 @@ void newMarks(Scratch& s, size_t cells) {
 
 // Scores the spans of `t` with the linearized memories: cell (x, y) gets the raw score of the
 // template's origin at (x*T, y*T) of the level.
-void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
-  const int T = lev.T, gw = lev.grid_w;
-  const size_t n = t.features.size();
-  s.base.resize(n);
-  for (size_t i = 0; i < n; ++i) {
-    const Feature& f = t.features[i];
-    s.base[i] = lev.linearRow(f.label, f.x % T, f.y % T) + (f.y / T) * gw + f.x / T;
+// Where each feature's linearized memory row starts for the grid's cell (0, 0). T is a
+// compile-time constant here: the divisions by T, two per feature, were the single largest cost
+// of the whole window search as hardware divides.
+template <int T>
+void basePointersT(const TemplateLevel& t, const LevelMaps& lev, const uint8_t** base) {
+  const int gw = lev.grid_w;
+  for (const Feature& f : t.features)
+    *base++ = lev.linearRow(f.label, f.x % T, f.y % T) + (f.y / T) * gw + f.x / T;
+}
+
+void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s) {
+  s.base.resize(t.features.size());
+  const uint8_t** b = s.base.data();
+  switch (lev.T) {  // Params::validate keeps T in 1..16
+    case 1: basePointersT<1>(t, lev, b); break;
+    case 2: basePointersT<2>(t, lev, b); break;
+    case 3: basePointersT<3>(t, lev, b); break;
+    case 4: basePointersT<4>(t, lev, b); break;
+    case 5: basePointersT<5>(t, lev, b); break;
+    case 6: basePointersT<6>(t, lev, b); break;
+    case 7: basePointersT<7>(t, lev, b); break;
+    case 8: basePointersT<8>(t, lev, b); break;
+    case 9: basePointersT<9>(t, lev, b); break;
+    case 10: basePointersT<10>(t, lev, b); break;
+    case 11: basePointersT<11>(t, lev, b); break;
+    case 12: basePointersT<12>(t, lev, b); break;
+    case 13: basePointersT<13>(t, lev, b); break;
+    case 14: basePointersT<14>(t, lev, b); break;
+    case 15: basePointersT<15>(t, lev, b); break;
+    case 16: basePointersT<16>(t, lev, b); break;
+    default: throw std::invalid_argument("spreading T must be 1..16");
   }
+}
+
+void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
+  const int gw = lev.grid_w;
+  const size_t n = t.features.size();
+  basePointers(t, lev, s);
   for (const Span& sp : s.spans) {
     const size_t off = static_cast<size_t>(sp.y) * gw + sp.x0;
     k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
@@ -294,9 +324,9 @@ bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float thre
       for (int b = 0; b < n; b += kBlock) {
         const int e = std::min(n, b + kBlock);
         if (maxOf(all + b, e - b) < thr) continue;
-        for (int i = b; i < e; ++i) {
-          const int y = i / gw, x = i - y * gw;
+        for (int i = b, y = b / gw, x = b - y * gw; i < e; ++i) {
           if (all[i] >= thr && x <= g.gx_max) consider(x, y, all[i]);
+          if (++x == gw) x = 0, ++y;
         }
       }
     } else {
@@ -340,6 +370,14 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
   }
 }
 
+// Template features are scattered over the heap and mostly out of cache by the time their
+// template comes round (a model holds megabytes of them): fetch the next template's early.
+void prefetchFeatures(const TemplateLevel& tl) {
+  const char* p = reinterpret_cast<const char*>(tl.features.data());
+  const char* end = p + tl.features.size() * sizeof(Feature);
+  for (; p < end; p += 64) __builtin_prefetch(p);
+}
+
 void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
                 const simd::Kernels& k, Scratch& s) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
@@ -347,7 +385,10 @@ void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid&
   // template instead of being evicted by the finer levels' windows in between.
   s.coarse.clear();
   s.coarse_end.clear();
-  for (const Template* t : group) {
+  for (size_t i = 0; i < group.size(); ++i) {
+    const Template* t = group[i];
+    if (i + 1 < group.size() && group[i + 1]->levels.size() > static_cast<size_t>(top))
+      prefetchFeatures(group[i + 1]->levels[top]);
     s.cells.clear();
     levelPass(*t, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
     s.coarse.insert(s.coarse.end(), s.cells.begin(), s.cells.end());
@@ -359,6 +400,13 @@ void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid&
     s.cells.assign(s.coarse.begin() + begin, s.coarse.begin() + s.coarse_end[i]);
     begin = s.coarse_end[i];
     bool any = !s.cells.empty();
+    // The next template that goes on below the coarsest level: its finer features.
+    for (size_t j = i + 1; any && j < group.size(); ++j)
+      if (s.coarse_end[j] > s.coarse_end[j - 1]) {
+        for (int l = top - 1; l >= 0 && static_cast<size_t>(l) < group[j]->levels.size(); --l)
+          prefetchFeatures(group[j]->levels[l]);
+        break;
+      }
     for (int l = top - 1; any && l >= 0; --l)
       any = levelPass(*t, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
     if (!any) continue;
