@@ -150,8 +150,10 @@ void newMarks(Scratch& s, size_t cells) {
 template <int T>
 void basePointersT(const TemplateLevel& t, const LevelMaps& lev, const uint8_t** base) {
   const int gw = lev.grid_w;
-  for (const Feature& f : t.features)
-    *base++ = lev.linearRow(f.label, f.x % T, f.y % T) + (f.y / T) * gw + f.x / T;
+  for (const Feature& f : t.features) {  // features lie right of and below the origin: unsigned
+    const unsigned x = static_cast<uint16_t>(f.x), y = static_cast<uint16_t>(f.y);
+    *base++ = lev.linearRow(f.label, static_cast<int>(x % T), static_cast<int>(y % T)) + (y / T) * gw + x / T;
+  }
 }
 
 void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s) {
@@ -191,13 +193,17 @@ void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernel
 // Runs of marked cells, row by row, as spans (only within each row's marked extent).
 void collectSpans(int gy0, int gy1, int gw, Scratch& s) {
   s.spans.clear();
+  const uint8_t gen = s.gen;  // locals: stores through the byte pointers would make them reload
+  const uint8_t* marks = s.markAt(0);
+  const int* lo = s.row_lo.data();
+  const int* hi_of = s.row_hi.data();
   for (int y = gy0; y <= gy1; ++y) {
-    const uint8_t* m = s.markAt(static_cast<size_t>(y) * gw);
-    const int hi = s.row_hi[y];
-    for (int x = s.row_lo[y]; x <= hi; ++x) {
-      if (m[x] != s.gen) continue;
+    const uint8_t* m = marks + static_cast<size_t>(y) * gw;
+    const int hi = hi_of[y];
+    for (int x = lo[y]; x <= hi; ++x) {
+      if (m[x] != gen) continue;
       const int x0 = x;
-      while (x + 1 <= hi && m[x + 1] == s.gen) ++x;
+      while (x + 1 <= hi && m[x + 1] == gen) ++x;
       s.spans.push_back({y, x0, x});
     }
   }
