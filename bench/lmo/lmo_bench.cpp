@@ -281,51 +281,70 @@ int main(int argc, char** argv) {
     const double train_s = msSince(t_train) / 1000;
     saveModel(*model, (out / "lmo.dttm").string());
 
-    // Our engine: one thread (its detections are scored), then all threads.
+    // One-thread pass, frame by frame in turns (ours, then cv::linemod), so the machine's noise
+    // hits both alike; these detections are scored. Then the all-threads passes.
     EngineRun ours{"dtt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000};
+    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000};
+    const Matcher matcher(model);
+    PyramidBuilder builder(model->params);
+    builder.setColorMaps(s.color_check > 0);
+    MatchOptions opt;
+    opt.threshold = s.threshold;
+    opt.color_check = s.color_check;
+    opt.coarse_threshold = s.coarse_threshold;
+    auto ourFrame = [&](const Frame& f) { return postprocess(matcher.match(*builder.build(f.image), opt), s); };
+    std::vector<double> ratios;
     {
-      const Matcher matcher(model);
-      PyramidBuilder builder(model->params);
-      builder.setColorMaps(s.color_check > 0);
-      for (int threads : {1, s.threads}) {
-        MatchOptions opt;
-        opt.threshold = s.threshold;
-        opt.color_check = s.color_check;
-        opt.coarse_threshold = s.coarse_threshold;
-        opt.threads = threads;
-        double total = 0;
-        std::vector<std::vector<Match>> dets;
-        for (const Frame& f : frames) {
-          const auto t0 = Clock::now();
-          auto pyr = builder.build(f.image);
-          dets.push_back(postprocess(matcher.match(*pyr, opt), s));
-          total += msSince(t0);
-        }
-        (threads == 1 ? ours.ms_1 : ours.ms_all) = total / frames.size();
-        if (threads == 1) ours.detections = std::move(dets);
-        std::fprintf(stderr, "%s: ours, %d thread(s): %.1f ms per frame\n", kTool, threads, total / frames.size());
+      opt.threads = 1;
+      cv::setNumThreads(1);
+      double t_ours = 0, t_lm = 0;
+      for (const Frame& f : frames) {
+        auto t0 = Clock::now();
+        ours.detections.push_back(ourFrame(f));
+        const double a = msSince(t0);
+        t_ours += a;
+        if (!s.linemod) continue;
+        t0 = Clock::now();
+        theirs.detections.push_back(postprocess(lm.match(f.image, s.threshold), s));
+        const double b = msSince(t0);
+        t_lm += b;
+        ratios.push_back(b / std::max(a, 1e-6));
       }
+      ours.ms_1 = t_ours / frames.size();
+      theirs.ms_1 = t_lm / frames.size();
+      std::fprintf(stderr, "%s: one thread, in turns: ours %.1f ms, cv::linemod %.1f ms per frame\n", kTool, ours.ms_1,
+                   theirs.ms_1);
+    }
+    {
+      opt.threads = s.threads;
+      double total = 0;
+      for (const Frame& f : frames) {
+        const auto t0 = Clock::now();
+        ourFrame(f);
+        total += msSince(t0);
+      }
+      ours.ms_all = total / frames.size();
+      std::fprintf(stderr, "%s: ours, %d threads: %.1f ms per frame\n", kTool, s.threads, ours.ms_all);
     }
     writeDetections(out / "dtt" / "detections.jsonl", frames, ours, *model);
-
-    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000};
     if (s.linemod) {
-      for (int threads : {1, s.threads}) {
-        cv::setNumThreads(threads);
-        double total = 0;
-        std::vector<std::vector<Match>> dets;
-        const size_t n = threads == 1 ? frames.size() : std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames));
-        for (size_t i = 0; i < n; ++i) {
-          const auto t0 = Clock::now();
-          dets.push_back(postprocess(lm.match(frames[i].image, s.threshold), s));
-          total += msSince(t0);
-        }
-        (threads == 1 ? theirs.ms_1 : theirs.ms_all) = total / n;
-        if (threads == 1) theirs.detections = std::move(dets);
-        std::fprintf(stderr, "%s: cv::linemod, %d thread(s): %.1f ms per frame over %zu frames\n", kTool, threads,
-                     total / n, n);
+      cv::setNumThreads(s.threads);
+      const size_t n = std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames));
+      double total = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const auto t0 = Clock::now();
+        postprocess(lm.match(frames[i].image, s.threshold), s);
+        total += msSince(t0);
       }
+      theirs.ms_all = total / n;
+      std::fprintf(stderr, "%s: cv::linemod, %d threads: %.1f ms per frame over %zu frames\n", kTool, s.threads,
+                   theirs.ms_all, n);
       writeDetections(out / "linemod" / "detections.jsonl", frames, theirs, lm.model());
+    }
+    double median_ratio = NAN;
+    if (!ratios.empty()) {
+      std::sort(ratios.begin(), ratios.end());
+      median_ratio = ratios[ratios.size() / 2];
     }
 
     // Scoring with dtt-eval: every GT instance counts; a second pass marks those under 50% visible difficult.
@@ -364,6 +383,8 @@ int main(int argc, char** argv) {
       summary["engines"][r->name] = e;
     }
     summary["wall_s"] = msSince(t_start) / 1000;
+    summary["speedup_1_thread"] = {{"mean_ms_ratio", theirs.ms_1 / std::max(ours.ms_1, 1e-9)},
+                                   {"median_per_frame_ratio", median_ratio}};
 
     // Markdown table, both engines side by side.
     std::string md = "| object | engine | AP@0.5 | AP@0.7 | AuC | P@R50 | rot. err. median (deg) |\n|---|---|---|---|---|---|---|\n";
@@ -381,6 +402,9 @@ int main(int argc, char** argv) {
     md += "\n| engine | templates | ms/frame, 1 thread | ms/frame, " + std::to_string(s.threads) + " threads |\n|---|---|---|---|\n";
     for (const EngineRun* r : runs)
       md += "| " + r->name + " | " + std::to_string(r->templates) + " | " + cell(r->ms_1, 1) + " | " + cell(r->ms_all, 1) + " |\n";
+    if (s.linemod)
+      md += "\nOne thread, frames in turns: cv::linemod / ours = " + cell(theirs.ms_1 / std::max(ours.ms_1, 1e-9), 2) +
+            "x on the mean, " + cell(median_ratio, 2) + "x median per frame.\n";
     std::ofstream(out / "summary.md") << md;
     std::ofstream(out / "summary.json") << summary.dump(2) << '\n';
     std::printf("%s\n", md.c_str());
