@@ -31,6 +31,22 @@ inline int orientationBin(int dx, int dy) {
   return dx >= 0 ? ge : (8 - gt) & 7;
 }
 
+// The channel with the largest squared magnitude: its gradient (bx, by) and that magnitude.
+// Branch-free, so the row loops below vectorize.
+inline int strongest(int gx0, int gy0, int gx1, int gy1, int gx2, int gy2, int& bx, int& by) {
+  bx = gx0;
+  by = gy0;
+  int best = gx0 * gx0 + gy0 * gy0;
+  const int m1 = gx1 * gx1 + gy1 * gy1;
+  bx = m1 > best ? gx1 : bx;
+  by = m1 > best ? gy1 : by;
+  best = m1 > best ? m1 : best;
+  const int m2 = gx2 * gx2 + gy2 * gy2;
+  bx = m2 > best ? gx2 : bx;
+  by = m2 > best ? gy2 : by;
+  return m2 > best ? m2 : best;
+}
+
 // The row loops are compiled for several instruction sets and picked at load time (GCC
 // target_clones): the baseline x86-64 lacks the 32-bit multiplies and shifts they need.
 #define DTT_MULTIVERSION __attribute__((target_clones("avx2", "sse4.1", "default")))
@@ -40,17 +56,8 @@ void gradientRow3(const int16_t* __restrict gx0, const int16_t* __restrict gy0, 
                   const int16_t* __restrict gy1, const int16_t* __restrict gx2, const int16_t* __restrict gy2, int n,
                   int32_t* __restrict m, uint8_t* __restrict b) {
   for (int x = 0; x < n; ++x) {
-    int bx = gx0[x], by = gy0[x];
-    int best = bx * bx + by * by;
-    const int m1 = gx1[x] * gx1[x] + gy1[x] * gy1[x];
-    bx = m1 > best ? gx1[x] : bx;
-    by = m1 > best ? gy1[x] : by;
-    best = m1 > best ? m1 : best;
-    const int m2 = gx2[x] * gx2[x] + gy2[x] * gy2[x];
-    bx = m2 > best ? gx2[x] : bx;
-    by = m2 > best ? gy2[x] : by;
-    best = m2 > best ? m2 : best;
-    m[x] = best;
+    int bx, by;
+    m[x] = strongest(gx0[x], gy0[x], gx1[x], gy1[x], gx2[x], gy2[x], bx, by);
     b[x] = static_cast<uint8_t>(orientationBin(bx, by));
   }
 }
@@ -72,16 +79,8 @@ void flagsRow3(const int16_t* __restrict gx0, const int16_t* __restrict gy0, con
                const int16_t* __restrict gy1, const int16_t* __restrict gx2, const int16_t* __restrict gy2, int n,
                int32_t t2, uint8_t* __restrict b, uint8_t* __restrict strong, uint8_t* __restrict voter) {
   for (int x = 0; x < n; ++x) {
-    int bx = gx0[x], by = gy0[x];
-    int best = bx * bx + by * by;
-    const int m1 = gx1[x] * gx1[x] + gy1[x] * gy1[x];
-    bx = m1 > best ? gx1[x] : bx;
-    by = m1 > best ? gy1[x] : by;
-    best = m1 > best ? m1 : best;
-    const int m2 = gx2[x] * gx2[x] + gy2[x] * gy2[x];
-    bx = m2 > best ? gx2[x] : bx;
-    by = m2 > best ? gy2[x] : by;
-    best = m2 > best ? m2 : best;
+    int bx, by;
+    const int best = strongest(gx0[x], gy0[x], gx1[x], gy1[x], gx2[x], gy2[x], bx, by);
     b[x] = static_cast<uint8_t>(orientationBin(bx, by));
     strong[x] = best > t2 ? 255 : 0;
     voter[x] = best > 0 ? 255 : 0;

@@ -505,7 +505,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
 }
 
 std::vector<Match> Matcher::detect(const cv::Mat& image, const MatchOptions& options) const {
-  auto pyr = buildPyramid(image, model_->params);
+  auto pyr = buildPyramid(image, model_->params, nullptr, options.color_check > 0);
   return match(*pyr, options);
 }
 

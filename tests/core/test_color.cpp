@@ -156,6 +156,9 @@ TEST_F(ColorTemplate, MatcherKeepsOnlyTheRightColours) {
   EXPECT_THROW(matcher.match(*plain.build(scene), opt), std::invalid_argument);
   opt.color_check = 1.5f;
   EXPECT_THROW(matcher.match(*pyr, opt), std::invalid_argument);
+  // detect() builds the colour map itself when the check is on.
+  opt.color_check = 0.6f;
+  EXPECT_EQ(dtt::nms(matcher.detect(scene, opt), 0.3f, dtt::NmsMode::AcrossObjects).size(), 1u);
   // Grey frames get no map even when asked for.
   cv::Mat grey;
   cv::cvtColor(scene, grey, cv::COLOR_BGR2GRAY);

@@ -51,7 +51,8 @@ class Matcher {
   std::vector<Match> match(const FeaturePyramid& pyramid, const MatchOptions& options,
                            MatchTimings* timings = nullptr) const;
 
-  // Convenience: builds the pyramid with the model's parameters, then matches.
+  // Convenience: builds the pyramid with the model's parameters (and the colour map when the
+  // colour check is on), then matches.
   std::vector<Match> detect(const cv::Mat& image, const MatchOptions& options) const;
 
   // Score (percent) of template `t` at level `level` with its origin at (x, y); -1 when it does
