@@ -5,9 +5,40 @@
 
 namespace {
 
+// Field names as quarks, interned once: the string forms take GLib's global quark lock on every
+// field of every detection, which dominated attaching and reading hundreds of them per frame.
+struct Quarks {
+  GQuark detection, dtt, label, label_id, confidence, x_min, y_min, x_max, y_max, score, object_id, template_id,
+      view_id, rotation, scale, origin_x, origin_y, box_x, box_y, box_width, box_height, pose_R, pose_t;
+};
+const Quarks& quarks() {
+  static const Quarks q = {
+      g_quark_from_static_string(DTT_DETECTION_STRUCTURE), g_quark_from_static_string(DTT_DTT_STRUCTURE),
+      g_quark_from_static_string("label"), g_quark_from_static_string("label_id"),
+      g_quark_from_static_string("confidence"), g_quark_from_static_string("x_min"),
+      g_quark_from_static_string("y_min"), g_quark_from_static_string("x_max"), g_quark_from_static_string("y_max"),
+      g_quark_from_static_string("score"), g_quark_from_static_string("object-id"),
+      g_quark_from_static_string("template-id"), g_quark_from_static_string("view-id"),
+      g_quark_from_static_string("rotation"), g_quark_from_static_string("scale"),
+      g_quark_from_static_string("origin-x"), g_quark_from_static_string("origin-y"),
+      g_quark_from_static_string("box-x"), g_quark_from_static_string("box-y"),
+      g_quark_from_static_string("box-width"), g_quark_from_static_string("box-height"),
+      g_quark_from_static_string("pose-R"), g_quark_from_static_string("pose-t")};
+  return q;
+}
+
+void getInt(const GstStructure* s, GQuark field, gint* out) {
+  const GValue* v = gst_structure_id_get_value(s, field);
+  if (v && G_VALUE_HOLDS_INT(v)) *out = g_value_get_int(v);
+}
+void getDouble(const GstStructure* s, GQuark field, gdouble* out) {
+  const GValue* v = gst_structure_id_get_value(s, field);
+  if (v && G_VALUE_HOLDS_DOUBLE(v)) *out = g_value_get_double(v);
+}
+
 // Reads `n` doubles from an array field; FALSE when absent or malformed.
-gboolean readDoubles(const GstStructure* s, const char* field, gdouble* out, guint n) {
-  const GValue* v = gst_structure_get_value(s, field);
+gboolean readDoubles(const GstStructure* s, GQuark field, gdouble* out, guint n) {
+  const GValue* v = gst_structure_id_get_value(s, field);
   if (!v || !GST_VALUE_HOLDS_ARRAY(v) || gst_value_array_get_size(v) != n) return FALSE;
   for (guint i = 0; i < n; ++i) {
     const GValue* e = gst_value_array_get_value(v, i);
@@ -17,7 +48,7 @@ gboolean readDoubles(const GstStructure* s, const char* field, gdouble* out, gui
   return TRUE;
 }
 
-void setDoubles(GstStructure* s, const char* field, const gdouble* in, guint n) {
+void setDoubles(GstStructure* s, GQuark field, const gdouble* in, guint n) {
   GValue arr = G_VALUE_INIT;
   gst_value_array_init(&arr, n);
   for (guint i = 0; i < n; ++i) {
@@ -26,7 +57,7 @@ void setDoubles(GstStructure* s, const char* field, const gdouble* in, guint n) 
     g_value_set_double(&e, in[i]);
     gst_value_array_append_and_take_value(&arr, &e);
   }
-  gst_structure_take_value(s, field, &arr);
+  gst_structure_id_take_value(s, field, &arr);
 }
 
 gboolean storeDetection(GstMeta* meta, gpointer user_data) {
@@ -54,27 +85,35 @@ void dtt_detection_from_roi(GstVideoRegionOfInterestMeta* roi, DttDetection* out
   d.y = static_cast<gint>(roi->y);
   d.width = static_cast<gint>(roi->w);
   d.height = static_cast<gint>(roi->h);
-  if (GstStructure* det = gst_video_region_of_interest_meta_get_param(roi, DTT_DETECTION_STRUCTURE)) {
-    gst_structure_get_double(det, "confidence", &d.confidence);
-    gst_structure_get_int(det, "label_id", &d.object_id);
+  // The params are few (two of ours, maybe others'): find them by name quark.
+  const Quarks& q = quarks();
+  GstStructure *det = nullptr, *s = nullptr;
+  for (GList* l = roi->params; l; l = l->next) {
+    GstStructure* p = static_cast<GstStructure*>(l->data);
+    if (!det && gst_structure_get_name_id(p) == q.detection) det = p;
+    else if (!s && gst_structure_get_name_id(p) == q.dtt) s = p;
+  }
+  if (det) {
+    getDouble(det, q.confidence, &d.confidence);
+    getInt(det, q.label_id, &d.object_id);
     d.score = d.confidence * 100.0;
   }
-  if (GstStructure* s = gst_video_region_of_interest_meta_get_param(roi, DTT_DTT_STRUCTURE)) {
+  if (s) {
     d.from_dtt = TRUE;
-    gst_structure_get_double(s, "score", &d.score);
+    getDouble(s, q.score, &d.score);
     d.confidence = d.score / 100.0;
-    gst_structure_get_int(s, "object-id", &d.object_id);
-    gst_structure_get_int(s, "template-id", &d.template_id);
-    gst_structure_get_int(s, "view-id", &d.view_id);
-    gst_structure_get_double(s, "rotation", &d.rotation);
-    gst_structure_get_double(s, "scale", &d.scale);
-    gst_structure_get_int(s, "origin-x", &d.origin_x);
-    gst_structure_get_int(s, "origin-y", &d.origin_y);
-    gst_structure_get_int(s, "box-x", &d.x);
-    gst_structure_get_int(s, "box-y", &d.y);
-    gst_structure_get_int(s, "box-width", &d.width);
-    gst_structure_get_int(s, "box-height", &d.height);
-    d.has_pose = readDoubles(s, "pose-R", d.R, 9) && readDoubles(s, "pose-t", d.t, 3);
+    getInt(s, q.object_id, &d.object_id);
+    getInt(s, q.template_id, &d.template_id);
+    getInt(s, q.view_id, &d.view_id);
+    getDouble(s, q.rotation, &d.rotation);
+    getDouble(s, q.scale, &d.scale);
+    getInt(s, q.origin_x, &d.origin_x);
+    getInt(s, q.origin_y, &d.origin_y);
+    getInt(s, q.box_x, &d.x);
+    getInt(s, q.box_y, &d.y);
+    getInt(s, q.box_width, &d.width);
+    getInt(s, q.box_height, &d.height);
+    d.has_pose = readDoubles(s, q.pose_R, d.R, 9) && readDoubles(s, q.pose_t, d.t, 3);
   }
   *out = d;
 }
@@ -97,20 +136,21 @@ GstVideoRegionOfInterestMeta* dtt_buffer_add_detection(GstBuffer* buffer, const 
       buffer, d->object, static_cast<guint>(x0), static_cast<guint>(y0), static_cast<guint>(x1 - x0),
       static_cast<guint>(y1 - y0));
   const double nx = fw > 0 ? 1.0 / fw : 0.0, ny = fh > 0 ? 1.0 / fh : 0.0;
+  const Quarks& q = quarks();
   gst_video_region_of_interest_meta_add_param(
-      roi, gst_structure_new(DTT_DETECTION_STRUCTURE, "label", G_TYPE_STRING, d->object, "label_id", G_TYPE_INT,
-                             d->object_id, "confidence", G_TYPE_DOUBLE, std::clamp(d->score / 100.0, 0.0, 1.0),
-                             "x_min", G_TYPE_DOUBLE, x0 * nx, "y_min", G_TYPE_DOUBLE, y0 * ny, "x_max",
-                             G_TYPE_DOUBLE, x1 * nx, "y_max", G_TYPE_DOUBLE, y1 * ny, nullptr));
-  GstStructure* s = gst_structure_new(
-      DTT_DTT_STRUCTURE, "score", G_TYPE_DOUBLE, d->score, "object-id", G_TYPE_INT, d->object_id, "template-id",
-      G_TYPE_INT, d->template_id, "view-id", G_TYPE_INT, d->view_id, "rotation", G_TYPE_DOUBLE, d->rotation,
-      "scale", G_TYPE_DOUBLE, d->scale, "origin-x", G_TYPE_INT, d->origin_x, "origin-y", G_TYPE_INT, d->origin_y,
-      "box-x", G_TYPE_INT, d->x, "box-y", G_TYPE_INT, d->y, "box-width", G_TYPE_INT, d->width, "box-height",
-      G_TYPE_INT, d->height, nullptr);
+      roi, gst_structure_new_id(q.detection, q.label, G_TYPE_STRING, d->object, q.label_id, G_TYPE_INT, d->object_id,
+                                q.confidence, G_TYPE_DOUBLE, std::clamp(d->score / 100.0, 0.0, 1.0), q.x_min,
+                                G_TYPE_DOUBLE, x0 * nx, q.y_min, G_TYPE_DOUBLE, y0 * ny, q.x_max, G_TYPE_DOUBLE,
+                                x1 * nx, q.y_max, G_TYPE_DOUBLE, y1 * ny, 0));
+  GstStructure* s = gst_structure_new_id(
+      q.dtt, q.score, G_TYPE_DOUBLE, d->score, q.object_id, G_TYPE_INT, d->object_id, q.template_id, G_TYPE_INT,
+      d->template_id, q.view_id, G_TYPE_INT, d->view_id, q.rotation, G_TYPE_DOUBLE, d->rotation, q.scale,
+      G_TYPE_DOUBLE, d->scale, q.origin_x, G_TYPE_INT, d->origin_x, q.origin_y, G_TYPE_INT, d->origin_y, q.box_x,
+      G_TYPE_INT, d->x, q.box_y, G_TYPE_INT, d->y, q.box_width, G_TYPE_INT, d->width, q.box_height, G_TYPE_INT,
+      d->height, 0);
   if (d->has_pose) {
-    setDoubles(s, "pose-R", d->R, 9);
-    setDoubles(s, "pose-t", d->t, 3);
+    setDoubles(s, q.pose_R, d->R, 9);
+    setDoubles(s, q.pose_t, d->t, 3);
   }
   gst_video_region_of_interest_meta_add_param(roi, s);
   return roi;
