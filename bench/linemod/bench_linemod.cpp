@@ -71,7 +71,7 @@ std::vector<int> parseCounts(const std::string& s) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string data, json_out;
+  std::string data, json_out, save_prefix;
   std::vector<int> counts = {1000, 3000, 10000, 30000};
   float threshold = 80;
   float coarse = -1;  // automatic
@@ -92,12 +92,14 @@ int main(int argc, char** argv) {
     else if (a == "--blur") blur = std::stoi(next());
     else if (a == "--test-every") test_every = std::stoi(next());
     else if (a == "--json") json_out = next();
+    else if (a == "--save-models") save_prefix = next();
     else if (a == "--help" || a == "-h") {
       std::printf("Usage: bench-linemod [--data DIR] [--counts 1000,3000,10000,30000] [--threshold PCT]\n"
                   "                     [--coarse-threshold PCT (default: automatic)] [--grid-margin PTS] [--blur K]\n"
-                  "                     [--test-every K] [--json FILE]\n"
+                  "                     [--test-every K] [--json FILE] [--save-models PREFIX]\n"
                   "Times gst-dtt and cv::linemod with the same templates on an LM-O frame (one thread),\n"
-                  "and their recall on every K-th frame (held out from template cutting).\n");
+                  "and their recall on every K-th frame (held out from template cutting).\n"
+                  "--save-models writes each count's templates to PREFIX-N.dttm (for profiling).\n");
       return 0;
     } else {
       std::fprintf(stderr, "unknown argument %s (try --help)\n", a.c_str());
@@ -196,6 +198,7 @@ int main(int argc, char** argv) {
       }
       lm->addSyntheticTemplate(lt, model.objects[t.object_id].name);
     }
+    if (!save_prefix.empty()) dtt::saveModel(*sub, save_prefix + "-" + std::to_string(n) + ".dttm");
     const dtt::Matcher matcher(sub);
     dtt::PyramidBuilder builder(sub->params);
     const int repeat = n <= 3000 ? 7 : 3;

@@ -435,7 +435,15 @@ Matcher::Matcher(std::shared_ptr<const Model> model) : model_(std::move(model)) 
 float Matcher::scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, int y) {
   if (x < 0 || y < 0 || x + t.width > level.size.width || y + t.height > level.size.height) return -1;
   int sum = 0;
-  for (const Feature& f : t.features) sum += level.response[f.label].at<uint8_t>(y + f.y, x + f.x);
+  if (!level.response[0].empty()) {
+    for (const Feature& f : t.features) sum += level.response[f.label].at<uint8_t>(y + f.y, x + f.x);
+  } else {  // a coarser level of a pyramid: only its linearized memories
+    const int T = level.T;
+    for (const Feature& f : t.features) {
+      const int px = x + f.x, py = y + f.y;
+      sum += level.linearRow(f.label, px % T, py % T)[(py / T) * level.grid_w + px / T];
+    }
+  }
   return percentOf(sum, t.features.size());
 }
 

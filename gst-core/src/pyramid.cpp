@@ -9,6 +9,7 @@
 #include <chrono>
 #include <cstring>
 #include <stdexcept>
+#include <vector>
 
 namespace dtt {
 namespace {
@@ -19,58 +20,73 @@ double msSince(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
+namespace {
+
+// Points `maps[o]` at consecutive planes of one block, `plane` bytes apart, each `rows` x `cols`
+// and continuous, with at least kResponsePadding readable bytes after it. Reuses the block when
+// it still fits.
+void planesOf(std::array<cv::Mat, kNumOrientations>& maps, int rows, int cols, size_t plane) {
+  const size_t bytes = static_cast<size_t>(rows) * cols;
+  bool fits = true;
+  for (int o = 0; o < kNumOrientations && fits; ++o)
+    fits = maps[o].rows == rows && maps[o].cols == cols && maps[o].type() == CV_8U && maps[o].isContinuous() &&
+           maps[o].data == maps[0].data + o * plane && maps[o].datalimit - maps[o].data >=
+           static_cast<std::ptrdiff_t>(bytes + kResponsePadding);
+  if (fits) return;
+  cv::Mat block(1, static_cast<int>(plane * kNumOrientations), CV_8U, cv::Scalar(0));
+  for (int o = 0; o < kNumOrientations; ++o)
+    maps[o] = block.colRange(static_cast<int>(o * plane), static_cast<int>(o * plane + bytes)).reshape(1, rows);
+}
+
+size_t planeBytes(size_t bytes) { return (bytes + kResponsePadding + 63) & ~static_cast<size_t>(63); }
+
+}  // namespace
+
 void computeResponseMaps(const cv::Mat& spread_map, std::array<cv::Mat, kNumOrientations>& response) {
   CV_Assert(spread_map.type() == CV_8U);
   cv::Mat src = spread_map.isContinuous() ? spread_map : spread_map.clone();
+  // One block for all orientations: the pixel search addresses every map from one base.
+  planesOf(response, src.rows, src.cols, planeBytes(src.total()));
   uint8_t* out[kNumOrientations];
-  // Spare rows after the map let window kernels read 16 bytes from any pixel.
-  const int spare = (kResponsePadding + src.cols - 1) / src.cols;
-  for (int o = 0; o < kNumOrientations; ++o) {
-    cv::Mat& storage = response[o];
-    if (storage.rows != src.rows || storage.cols != src.cols || storage.type() != CV_8U || !storage.u ||
-        storage.u->size < static_cast<size_t>(src.rows + spare) * src.cols) {
-      cv::Mat padded(src.rows + spare, src.cols, CV_8U, cv::Scalar(0));
-      storage = padded.rowRange(0, src.rows);
-    }
-    out[o] = storage.ptr<uint8_t>();
-  }
+  for (int o = 0; o < kNumOrientations; ++o) out[o] = response[o].ptr<uint8_t>();
   simd::kernels().responses(src.ptr<uint8_t>(), src.total(), out);
 }
 
-void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, LevelMaps& level) {
-  const int w = response[0].cols, h = response[0].rows;
+void linearize(const cv::Mat& spread_map, int T, LevelMaps& level) {
+  CV_Assert(spread_map.type() == CV_8U && T >= 1);
+  const int w = spread_map.cols, h = spread_map.rows;
   level.grid_w = (w + T - 1) / T;
   level.grid_h = (h + T - 1) / T;
-  const int stride = level.grid_w * (level.grid_h + 1);  // one zero row past the end
-  for (int o = 0; o < kNumOrientations; ++o) {
-    cv::Mat& lin = level.linear[o];
-    // Span sums read up to 16 bytes past a row's last position, so the block gets spare bytes.
-    const size_t bytes = static_cast<size_t>(T) * T * stride;
-    if (lin.rows != T * T || lin.cols != stride || lin.type() != CV_8U || !lin.isContinuous() ||
-        static_cast<size_t>(lin.datalimit - lin.data) < bytes + kResponsePadding) {
-      cv::Mat block(1, static_cast<int>(bytes) + kResponsePadding, CV_8U, cv::Scalar(0));
-      lin = block.colRange(0, static_cast<int>(bytes)).reshape(1, T * T);
-    }
-    // Every entry written once: the gathered responses, zeros past the image and in the pad row.
-    const int gw = level.grid_w;
-    for (int dy = 0; dy < T; ++dy)
-      for (int dx = 0; dx < T; ++dx) {
-        uint8_t* dst = lin.ptr<uint8_t>(dy * T + dx);
-        const int inside = dx < w ? (w - dx + T - 1) / T : 0;  // grid columns with x < w
-        for (int gy = 0; gy < level.grid_h; ++gy) {
-          const int y = gy * T + dy;
-          uint8_t* row = dst + gy * gw;
-          if (y >= h) {
-            std::memset(row, 0, gw);
-            continue;
-          }
-          const uint8_t* src = response[o].ptr<uint8_t>(y) + dx;
-          for (int gx = 0; gx < inside; ++gx) row[gx] = src[gx * T];
-          std::memset(row + inside, 0, gw - inside);
+  const int gw = level.grid_w;
+  const int stride = gw * (level.grid_h + 1);  // one zero row past the end
+  // The response lookup is per pixel, so it commutes with the gather: gather the spread bitmask
+  // into the linearized layout once, then look the responses up over the whole block (a bitmask
+  // of 0 answers 0, so the padding stays zero). Eight times fewer bytes gathered than
+  // gathering each orientation's responses.
+  const size_t n = static_cast<size_t>(T) * T * stride;
+  thread_local std::vector<uint8_t> gathered;
+  gathered.resize(n);
+  for (int dy = 0; dy < T; ++dy)
+    for (int dx = 0; dx < T; ++dx) {
+      uint8_t* dst = gathered.data() + static_cast<size_t>(dy * T + dx) * stride;
+      const int inside = dx < w ? (w - dx + T - 1) / T : 0;  // grid columns with x < w
+      for (int gy = 0; gy < level.grid_h; ++gy) {
+        const int y = gy * T + dy;
+        uint8_t* row = dst + static_cast<size_t>(gy) * gw;
+        if (y >= h) {
+          std::memset(row, 0, gw);
+          continue;
         }
-        std::memset(dst + level.grid_h * gw, 0, gw);  // the pad row
+        const uint8_t* src = spread_map.ptr<uint8_t>(y) + dx;
+        for (int gx = 0; gx < inside; ++gx) row[gx] = src[gx * T];
+        std::memset(row + inside, 0, gw - inside);
       }
-  }
+      std::memset(dst + static_cast<size_t>(level.grid_h) * gw, 0, gw);  // the pad row
+    }
+  planesOf(level.linear, T * T, stride, planeBytes(n));
+  uint8_t* out[kNumOrientations];
+  for (int o = 0; o < kNumOrientations; ++o) out[o] = level.linear[o].ptr<uint8_t>();
+  simd::kernels().responses(gathered.data(), n, out);
 }
 
 namespace {
@@ -103,8 +119,12 @@ void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, Fea
     t0 = std::chrono::steady_clock::now();
     cv::Mat& spread_map = lev.spread;
     spread(lev.quantized, lev.T, spread_map);
-    computeResponseMaps(spread_map, lev.response);
-    linearize(lev.response, lev.T, lev);
+    // Unlinearized response maps serve only the pixel search, which runs on level 0.
+    if (l == 0)
+      computeResponseMaps(spread_map, lev.response);
+    else
+      for (cv::Mat& r : lev.response) r.release();
+    linearize(spread_map, lev.T, lev);
     t.response_ms += msSince(t0);
   }
   pyr.color_map.release();

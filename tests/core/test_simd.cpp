@@ -255,4 +255,49 @@ TEST(Simd, WholePipelineGivesIdenticalMatchesOnEveryLevel) {
   }
 }
 
+// The linearized memories hold, at (dy*T+dx, gy*grid_w+gx), the response at pixel
+// (gx*T+dx, gy*T+dy) of the level, zero past the image; level 0 keeps the plain maps too.
+TEST(Simd, LinearizedMemoriesHoldEveryPixelsResponse) {
+  LevelGuard guard;
+  const cv::Mat scene = dtt::test::clutter(cv::Size(203, 157), 3);  // odd: partial grid cells
+  dtt::Params p;
+  p.T = {5, 8, 3};
+  std::vector<Level> levels = simdLevels();
+  levels.insert(levels.begin(), Level::Scalar);
+  for (Level lev : levels) {
+    dtt::simd::setActive(lev);
+    const auto pyr = dtt::buildPyramid(scene, p);
+    for (size_t l = 0; l < pyr->levels.size(); ++l) {
+      const dtt::LevelMaps& m = pyr->levels[l];
+      const int T = m.T;
+      EXPECT_EQ(m.response[0].empty(), l != 0) << "plain maps on level 0 only";
+      int nonzero = 0;
+      for (int o = 0; o < dtt::kNumOrientations; ++o) {
+        ASSERT_EQ(m.linear[o].rows, T * T);
+        for (int dy = 0; dy < T; ++dy)
+          for (int dx = 0; dx < T; ++dx) {
+            const uint8_t* row = m.linearRow(o, dx, dy);
+            for (int gy = 0; gy <= m.grid_h; ++gy)  // the pad row too
+              for (int gx = 0; gx < m.grid_w; ++gx) {
+                const int x = gx * T + dx, y = gy * T + dy;
+                const bool inside = x < m.size.width && y < m.size.height;
+                const int want = inside ? dtt::simd::responseOf(o, m.spread.at<uint8_t>(y, x)) : 0;
+                const int got = row[gy * m.grid_w + gx];
+                ASSERT_EQ(got, want) << dtt::simd::name(lev) << " level " << l << " o " << o << " at " << x << "," << y;
+                if (inside && l == 0) {
+                  ASSERT_EQ(got, m.response[o].at<uint8_t>(y, x));
+                }
+                nonzero += got > 0;
+              }
+          }
+      }
+      EXPECT_GT(nonzero, 0) << "clutter has edges on level " << l;
+    }
+    // Level 0's plain maps are planes of one block.
+    const dtt::LevelMaps& m0 = pyr->levels[0];
+    for (int o = 1; o < dtt::kNumOrientations; ++o)
+      EXPECT_EQ(m0.response[o].data, m0.response[0].data + o * m0.responsePlane());
+  }
+}
+
 }  // namespace

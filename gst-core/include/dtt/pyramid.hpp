@@ -20,7 +20,9 @@ struct LevelMaps {
   cv::Size size;                          // image size at this level
   cv::Mat quantized;                      // CV_8U orientation bitmask
   cv::Mat spread;                         // CV_8U bitmask OR-ed over TxT
-  // CV_8U, one per orientation, `size`, continuous, with kResponsePadding readable bytes after.
+  // CV_8U, one per orientation, `size`, continuous, with kResponsePadding readable bytes after;
+  // planes of one block, response[o].data == response[0].data + o * responsePlane(). Only level
+  // 0 has them (the pixel search's); empty on coarser levels.
   std::array<cv::Mat, kNumOrientations> response;
   // Linearized memories: per orientation a continuous CV_8U matrix with T*T rows
   // (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra grid row is zero padding, and
@@ -29,6 +31,9 @@ struct LevelMaps {
   int grid_w = 0;                         // ceil(width / T)
   int grid_h = 0;                         // ceil(height / T)
 
+  size_t responsePlane() const {
+    return response[1].empty() ? 0 : static_cast<size_t>(response[1].data - response[0].data);
+  }
   const uint8_t* linearRow(int label, int dx, int dy) const {
     return linear[label].ptr<uint8_t>(dy * T + dx);
   }
@@ -75,9 +80,9 @@ class PyramidBuilder {
   std::vector<std::shared_ptr<FeaturePyramid>> pool_;
 };
 
-// Response maps of one level from its quantized bitmask (exposed for tests and training).
+// Response maps of one level from its spread bitmask (exposed for tests and training).
 void computeResponseMaps(const cv::Mat& spread, std::array<cv::Mat, kNumOrientations>& response);
-// Linearizes response maps for spreading size T (see LevelMaps::linear).
-void linearize(const std::array<cv::Mat, kNumOrientations>& response, int T, LevelMaps& level);
+// The linearized memories of a level (see LevelMaps::linear) from its spread bitmask.
+void linearize(const cv::Mat& spread, int T, LevelMaps& level);
 
 }  // namespace dtt
