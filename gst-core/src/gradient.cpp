@@ -123,8 +123,8 @@ void voteRow(const uint32_t* r0, const uint32_t* r1, const uint32_t* r2, const u
 // Per-thread scratch buffers: reusing them avoids fresh page faults on every frame, which cost
 // more than the arithmetic on virtual machines.
 struct Scratch {
-  cv::Mat blurred, dx, dy, mag2, bins, strong, voters, horiz;
-  std::vector<cv::Mat> dx_planes, dy_planes;
+  cv::Mat blurred, mag2, bins, strong, voters, horiz;
+  std::vector<cv::Mat> src_planes, dx_planes, dy_planes;
   std::vector<uint32_t> hsum;
 };
 // One set per image size, since pyramid levels alternate sizes frame after frame.
@@ -155,8 +155,9 @@ cv::Mat prepare(const cv::Mat& image, int blur_ksize) {
   return image;
 }
 
-// Sobel per channel, split into planes: planar channels keep the per-pixel loops contiguous, so
-// the compiler vectorizes them.
+// Sobel per channel, into planes: planar channels keep the per-pixel loops contiguous, so the
+// compiler vectorizes them. The 8-bit image is split before the Sobel: a third of the bytes of
+// splitting its 16-bit gradients after.
 struct Planes {
   int cn = 1;
   const int16_t* gx[3] = {};
@@ -164,9 +165,15 @@ struct Planes {
 };
 Scratch& sobelPlanes(const cv::Mat& src) {
   Scratch& sc = scratch(src.size());
-  sobel(src, sc.dx, sc.dy);
-  cv::split(sc.dx, sc.dx_planes);
-  cv::split(sc.dy, sc.dy_planes);
+  const int cn = src.channels();
+  sc.dx_planes.resize(cn);
+  sc.dy_planes.resize(cn);
+  if (cn == 1) {
+    sobel(src, sc.dx_planes[0], sc.dy_planes[0]);
+    return sc;
+  }
+  cv::split(src, sc.src_planes);
+  for (int c = 0; c < cn; ++c) sobel(sc.src_planes[c], sc.dx_planes[c], sc.dy_planes[c]);
   return sc;
 }
 Planes rowOf(const Scratch& sc, int cn, int y) {
