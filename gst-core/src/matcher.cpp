@@ -38,6 +38,7 @@ struct Span {
 
 struct Scratch {
   std::vector<uint16_t> window;
+  std::vector<size_t> offsets;  // the pixel search's, per feature (responseOffsets)
   std::vector<const uint8_t*> base;
   // Grid of the level being searched: `mark[i] == gen` when cell i is to be (or was) scored;
   // `score` holds the raw scores of the scored cells. Stamps save clearing the grid per template.
@@ -63,9 +64,21 @@ float percentOf(int raw, size_t features) {
   return features ? 100.0f * raw / (kMaxResponse * static_cast<float>(features)) : 0.0f;
 }
 
+// Where each feature of `t` reads the unlinearized response maps of `lev`, relative to the
+// first map's origin (the maps are planes of one block).
+void responseOffsets(const TemplateLevel& t, const LevelMaps& lev, std::vector<size_t>& off) {
+  const size_t plane = lev.responsePlane(), stride = lev.response[0].step;
+  off.resize(t.features.size());
+  for (size_t i = 0; i < t.features.size(); ++i) {
+    const Feature& f = t.features[i];
+    off[i] = f.label * plane + static_cast<size_t>(f.y) * stride + static_cast<size_t>(f.x);
+  }
+}
+
 // Dense scoring of `t` over the window [cx-r, cx+r] x [cy-r, cy+r] (clipped to where the template
-// fits); returns the best raw score and its position (centre of the tied maxima).
-int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, int r,
+// fits), with `off` from responseOffsets; returns the best raw score and its position (centre of
+// the tied maxima).
+int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<size_t>& off, int cx, int cy, int r,
                 const simd::Kernels& k, std::vector<uint16_t>& acc, int& bx, int& by) {
   const int x0 = std::max(0, cx - r), x1 = std::min(lev.size.width - t.width, cx + r);
   const int y0 = std::max(0, cy - r), y1 = std::min(lev.size.height - t.height, cy + r);
@@ -75,15 +88,14 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, int cx, int cy, in
   // Window sums straight from the response maps (padded for it), 16 columns at a time.
   thread_local std::vector<const uint8_t*> rows;
   thread_local std::vector<uint16_t> block;
-  rows.resize(t.features.size());
+  const size_t nf = off.size();
+  rows.resize(nf);
   block.resize(16 * static_cast<size_t>(hh));
   const size_t stride = lev.response[0].step;  // every map of a level has the same layout
   for (int c0 = 0; c0 < ww; c0 += 16) {
-    for (size_t i = 0; i < t.features.size(); ++i) {
-      const Feature& f = t.features[i];
-      rows[i] = lev.response[f.label].ptr<uint8_t>(y0 + f.y) + x0 + c0 + f.x;
-    }
-    k.sumWindow16(block.data(), rows.data(), rows.size(), stride, static_cast<size_t>(hh));
+    const uint8_t* origin = lev.response[0].data + static_cast<size_t>(y0) * stride + x0 + c0;
+    for (size_t i = 0; i < nf; ++i) rows[i] = origin + off[i];
+    k.sumWindow16(block.data(), rows.data(), nf, stride, static_cast<size_t>(hh));
     const int cw = std::min(16, ww - c0);
     for (int j = 0; j < hh; ++j)
       std::copy_n(&block[16 * static_cast<size_t>(j)], cw, &acc[static_cast<size_t>(j) * ww + c0]);
@@ -359,12 +371,14 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
     cells.resize(kMaxCandidatesPerTemplate);
   }
   const TemplateLevel& t0 = tpl.levels[0];
+  responseOffsets(t0, lev0, s.offsets);
+  const int raw_threshold = rawThreshold(threshold, t0.features.size());
   for (const auto& cell : cells) {
     const cv::Point c = cell.first;
     int bx = c.x, by = c.y;
     // The finest grid is T apart, so the best pixel is within T/2 of a grid position.
-    const int raw = scoreWindow(t0, lev0, c.x, c.y, std::max(1, lev0.T / 2), k, s.window, bx, by);
-    if (raw < rawThreshold(threshold, t0.features.size())) continue;
+    const int raw = scoreWindow(t0, lev0, s.offsets, c.x, c.y, std::max(1, lev0.T / 2), k, s.window, bx, by);
+    if (raw < raw_threshold) continue;
     Match m;
     m.x = bx;
     m.y = by;
