@@ -40,6 +40,7 @@ struct Scratch {
   std::vector<uint16_t> window;
   std::vector<size_t> offsets;  // the pixel search's, per feature (responseOffsets)
   std::vector<const uint8_t*> base;
+  std::vector<uint8_t> labels;  // the features' labels, for scoring from spread bitmasks
   // Grid of the level being searched: `mark[i] == gen` when cell i is to be (or was) scored;
   // `score` holds the raw scores of the scored cells. Stamps save clearing the grid per template.
   std::vector<uint8_t> mark;
@@ -159,35 +160,47 @@ void newMarks(Scratch& s, size_t cells) {
 // Where each feature's linearized memory row starts for the grid's cell (0, 0). T is a
 // compile-time constant here: the divisions by T, two per feature, were the single largest cost
 // of the whole window search as hardware divides.
+// With `spread`, the pointers go into the linearized spread bitmask instead (and `labels` gets
+// the features' labels).
 template <int T>
-void basePointersT(const TemplateLevel& t, const LevelMaps& lev, const uint8_t** base) {
+void basePointersT(const TemplateLevel& t, const LevelMaps& lev, const uint8_t** base, bool spread, uint8_t* labels) {
   const int gw = lev.grid_w;
+  if (spread) {
+    for (const Feature& f : t.features) {
+      const unsigned x = static_cast<uint16_t>(f.x), y = static_cast<uint16_t>(f.y);
+      *base++ = lev.linearSpreadRow(static_cast<int>(x % T), static_cast<int>(y % T)) + (y / T) * gw + x / T;
+      *labels++ = f.label;
+    }
+    return;
+  }
   for (const Feature& f : t.features) {  // features lie right of and below the origin: unsigned
     const unsigned x = static_cast<uint16_t>(f.x), y = static_cast<uint16_t>(f.y);
     *base++ = lev.linearRow(f.label, static_cast<int>(x % T), static_cast<int>(y % T)) + (y / T) * gw + x / T;
   }
 }
 
-void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s) {
+void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s, bool spread) {
   s.base.resize(t.features.size());
+  s.labels.resize(t.features.size());
   const uint8_t** b = s.base.data();
+  uint8_t* lb = s.labels.data();
   switch (lev.T) {  // Params::validate keeps T in 1..16
-    case 1: basePointersT<1>(t, lev, b); break;
-    case 2: basePointersT<2>(t, lev, b); break;
-    case 3: basePointersT<3>(t, lev, b); break;
-    case 4: basePointersT<4>(t, lev, b); break;
-    case 5: basePointersT<5>(t, lev, b); break;
-    case 6: basePointersT<6>(t, lev, b); break;
-    case 7: basePointersT<7>(t, lev, b); break;
-    case 8: basePointersT<8>(t, lev, b); break;
-    case 9: basePointersT<9>(t, lev, b); break;
-    case 10: basePointersT<10>(t, lev, b); break;
-    case 11: basePointersT<11>(t, lev, b); break;
-    case 12: basePointersT<12>(t, lev, b); break;
-    case 13: basePointersT<13>(t, lev, b); break;
-    case 14: basePointersT<14>(t, lev, b); break;
-    case 15: basePointersT<15>(t, lev, b); break;
-    case 16: basePointersT<16>(t, lev, b); break;
+    case 1: basePointersT<1>(t, lev, b, spread, lb); break;
+    case 2: basePointersT<2>(t, lev, b, spread, lb); break;
+    case 3: basePointersT<3>(t, lev, b, spread, lb); break;
+    case 4: basePointersT<4>(t, lev, b, spread, lb); break;
+    case 5: basePointersT<5>(t, lev, b, spread, lb); break;
+    case 6: basePointersT<6>(t, lev, b, spread, lb); break;
+    case 7: basePointersT<7>(t, lev, b, spread, lb); break;
+    case 8: basePointersT<8>(t, lev, b, spread, lb); break;
+    case 9: basePointersT<9>(t, lev, b, spread, lb); break;
+    case 10: basePointersT<10>(t, lev, b, spread, lb); break;
+    case 11: basePointersT<11>(t, lev, b, spread, lb); break;
+    case 12: basePointersT<12>(t, lev, b, spread, lb); break;
+    case 13: basePointersT<13>(t, lev, b, spread, lb); break;
+    case 14: basePointersT<14>(t, lev, b, spread, lb); break;
+    case 15: basePointersT<15>(t, lev, b, spread, lb); break;
+    case 16: basePointersT<16>(t, lev, b, spread, lb); break;
     default: throw std::invalid_argument("spreading T must be 1..16");
   }
 }
@@ -195,10 +208,17 @@ void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s) {
 void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
   const int gw = lev.grid_w;
   const size_t n = t.features.size();
-  basePointers(t, lev, s);
+  // Levels without response memories (level 0 of a deeper pyramid) look responses up from the
+  // spread bitmask: a few more instructions per row, but one byte a cell to fetch instead of eight.
+  const bool spread = lev.linear[0].empty();
+  basePointers(t, lev, s, spread);
   for (const Span& sp : s.spans) {
     const size_t off = static_cast<size_t>(sp.y) * gw + sp.x0;
-    k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
+    const size_t len = static_cast<size_t>(sp.x1 - sp.x0 + 1);
+    if (spread)
+      k.sumSpreadRowsPadded(s.scoreAt(off), s.base.data(), s.labels.data(), n, off, len);
+    else
+      k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, len);
   }
 }
 
@@ -451,12 +471,8 @@ float Matcher::scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, in
   int sum = 0;
   if (!level.response[0].empty()) {
     for (const Feature& f : t.features) sum += level.response[f.label].at<uint8_t>(y + f.y, x + f.x);
-  } else {  // a coarser level of a pyramid: only its linearized memories
-    const int T = level.T;
-    for (const Feature& f : t.features) {
-      const int px = x + f.x, py = y + f.y;
-      sum += level.linearRow(f.label, px % T, py % T)[(py / T) * level.grid_w + px / T];
-    }
+  } else {  // a coarser level of a pyramid: its spread bitmask
+    for (const Feature& f : t.features) sum += simd::responseOf(f.label, level.spread.at<uint8_t>(y + f.y, x + f.x));
   }
   return percentOf(sum, t.features.size());
 }

@@ -52,7 +52,7 @@ void computeResponseMaps(const cv::Mat& spread_map, std::array<cv::Mat, kNumOrie
   simd::kernels().responses(src.ptr<uint8_t>(), src.total(), out);
 }
 
-void linearize(const cv::Mat& spread_map, int T, LevelMaps& level) {
+void linearize(const cv::Mat& spread_map, int T, LevelMaps& level, bool responses) {
   CV_Assert(spread_map.type() == CV_8U && T >= 1);
   const int w = spread_map.cols, h = spread_map.rows;
   level.grid_w = (w + T - 1) / T;
@@ -64,11 +64,16 @@ void linearize(const cv::Mat& spread_map, int T, LevelMaps& level) {
   // of 0 answers 0, so the padding stays zero). Eight times fewer bytes gathered than
   // gathering each orientation's responses.
   const size_t n = static_cast<size_t>(T) * T * stride;
-  thread_local std::vector<uint8_t> gathered;
-  gathered.resize(n);
+  cv::Mat& ls = level.linear_spread;
+  if (ls.rows != T * T || ls.cols != stride || !ls.isContinuous() ||
+      static_cast<size_t>(ls.datalimit - ls.data) < n + kResponsePadding) {
+    cv::Mat block(1, static_cast<int>(n) + kResponsePadding, CV_8U, cv::Scalar(0));
+    ls = block.colRange(0, static_cast<int>(n)).reshape(1, T * T);
+  }
+  uint8_t* gathered = ls.data;
   for (int dy = 0; dy < T; ++dy)
     for (int dx = 0; dx < T; ++dx) {
-      uint8_t* dst = gathered.data() + static_cast<size_t>(dy * T + dx) * stride;
+      uint8_t* dst = gathered + static_cast<size_t>(dy * T + dx) * stride;
       const int inside = dx < w ? (w - dx + T - 1) / T : 0;  // grid columns with x < w
       for (int gy = 0; gy < level.grid_h; ++gy) {
         const int y = gy * T + dy;
@@ -83,10 +88,14 @@ void linearize(const cv::Mat& spread_map, int T, LevelMaps& level) {
       }
       std::memset(dst + static_cast<size_t>(level.grid_h) * gw, 0, gw);  // the pad row
     }
+  if (!responses) {
+    for (cv::Mat& m : level.linear) m.release();
+    return;
+  }
   planesOf(level.linear, T * T, stride, planeBytes(n));
   uint8_t* out[kNumOrientations];
   for (int o = 0; o < kNumOrientations; ++o) out[o] = level.linear[o].ptr<uint8_t>();
-  simd::kernels().responses(gathered.data(), n, out);
+  simd::kernels().responses(gathered, n, out);
 }
 
 namespace {
@@ -124,7 +133,9 @@ void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, Fea
       computeResponseMaps(spread_map, lev.response);
     else
       for (cv::Mat& r : lev.response) r.release();
-    linearize(spread_map, lev.T, lev);
+    // Level 0 of a deeper pyramid is searched only in windows, from its spread bitmask (see
+    // LevelMaps::linear): its eight response memories, eight bytes a pixel, would not stay in cache.
+    linearize(spread_map, lev.T, lev, l > 0 || params.levels() == 1);
     t.response_ms += msSince(t0);
   }
   pyr.color_map.release();

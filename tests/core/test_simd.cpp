@@ -215,6 +215,10 @@ void expectSameMaps(const dtt::FeaturePyramid& a, const dtt::FeaturePyramid& b, 
     for (int o = 0; o < dtt::kNumOrientations; ++o) {
       EXPECT_EQ(cv::norm(a.levels[l].response[o], b.levels[l].response[o], cv::NORM_INF), 0)
           << what << " level " << l << " orientation " << o;
+      if (o == 0) {
+        EXPECT_EQ(cv::norm(a.levels[l].linear_spread, b.levels[l].linear_spread, cv::NORM_INF), 0)
+            << what << " linear spread level " << l;
+      }
       if (!a.levels[l].linear[o].empty()) {
         EXPECT_EQ(cv::norm(a.levels[l].linear[o], b.levels[l].linear[o], cv::NORM_INF), 0)
             << what << " linear level " << l << " orientation " << o;
@@ -255,48 +259,91 @@ TEST(Simd, WholePipelineGivesIdenticalMatchesOnEveryLevel) {
   }
 }
 
-// The linearized memories hold, at (dy*T+dx, gy*grid_w+gx), the response at pixel
-// (gx*T+dx, gy*T+dy) of the level, zero past the image; level 0 keeps the plain maps too.
-TEST(Simd, LinearizedMemoriesHoldEveryPixelsResponse) {
+// The linearized memories hold, at (dy*T+dx, gy*grid_w+gx), the spread bitmask and (where kept)
+// the response at pixel (gx*T+dx, gy*T+dy) of the level, zero past the image. Level 0 of a deeper
+// pyramid keeps the plain maps and no response memories; a single level keeps both.
+TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
   LevelGuard guard;
   const cv::Mat scene = dtt::test::clutter(cv::Size(203, 157), 3);  // odd: partial grid cells
-  dtt::Params p;
-  p.T = {5, 8, 3};
   std::vector<Level> levels = simdLevels();
   levels.insert(levels.begin(), Level::Scalar);
-  for (Level lev : levels) {
-    dtt::simd::setActive(lev);
-    const auto pyr = dtt::buildPyramid(scene, p);
-    for (size_t l = 0; l < pyr->levels.size(); ++l) {
-      const dtt::LevelMaps& m = pyr->levels[l];
-      const int T = m.T;
-      EXPECT_EQ(m.response[0].empty(), l != 0) << "plain maps on level 0 only";
-      int nonzero = 0;
-      for (int o = 0; o < dtt::kNumOrientations; ++o) {
-        ASSERT_EQ(m.linear[o].rows, T * T);
+  for (const std::vector<int>& Ts : {std::vector<int>{5, 8, 3}, std::vector<int>{4}}) {
+    dtt::Params p;
+    p.T = Ts;
+    for (Level lev : levels) {
+      dtt::simd::setActive(lev);
+      const auto pyr = dtt::buildPyramid(scene, p);
+      for (size_t l = 0; l < pyr->levels.size(); ++l) {
+        const dtt::LevelMaps& m = pyr->levels[l];
+        const int T = m.T;
+        EXPECT_EQ(m.response[0].empty(), l != 0) << "plain maps on level 0 only";
+        const bool responses = l > 0 || Ts.size() == 1;
+        ASSERT_EQ(m.linear[0].empty(), !responses) << "level " << l << " of " << Ts.size();
+        ASSERT_EQ(m.linear_spread.rows, T * T);
+        int nonzero = 0;
         for (int dy = 0; dy < T; ++dy)
           for (int dx = 0; dx < T; ++dx) {
-            const uint8_t* row = m.linearRow(o, dx, dy);
+            const uint8_t* bits = m.linearSpreadRow(dx, dy);
             for (int gy = 0; gy <= m.grid_h; ++gy)  // the pad row too
               for (int gx = 0; gx < m.grid_w; ++gx) {
                 const int x = gx * T + dx, y = gy * T + dy;
                 const bool inside = x < m.size.width && y < m.size.height;
-                const int want = inside ? dtt::simd::responseOf(o, m.spread.at<uint8_t>(y, x)) : 0;
-                const int got = row[gy * m.grid_w + gx];
-                ASSERT_EQ(got, want) << dtt::simd::name(lev) << " level " << l << " o " << o << " at " << x << "," << y;
-                if (inside && l == 0) {
-                  ASSERT_EQ(got, m.response[o].at<uint8_t>(y, x));
-                }
-                nonzero += got > 0;
+                const int mask = inside ? m.spread.at<uint8_t>(y, x) : 0;
+                const size_t at = static_cast<size_t>(gy) * m.grid_w + gx;
+                ASSERT_EQ(bits[at], mask) << dtt::simd::name(lev) << " level " << l << " at " << x << "," << y;
+                nonzero += mask > 0;
+                for (int o = 0; o < dtt::kNumOrientations && responses; ++o)
+                  ASSERT_EQ(m.linearRow(o, dx, dy)[at], dtt::simd::responseOf(o, static_cast<uint8_t>(mask)))
+                      << dtt::simd::name(lev) << " level " << l << " o " << o << " at " << x << "," << y;
+                for (int o = 0; o < dtt::kNumOrientations && inside && l == 0; ++o)
+                  ASSERT_EQ(m.response[o].at<uint8_t>(y, x), dtt::simd::responseOf(o, static_cast<uint8_t>(mask)));
               }
           }
+        EXPECT_GT(nonzero, 0) << "clutter has edges on level " << l;
       }
-      EXPECT_GT(nonzero, 0) << "clutter has edges on level " << l;
+      // Level 0's plain maps are planes of one block.
+      const dtt::LevelMaps& m0 = pyr->levels[0];
+      for (int o = 1; o < dtt::kNumOrientations; ++o)
+        EXPECT_EQ(m0.response[o].data, m0.response[0].data + o * m0.responsePlane());
     }
-    // Level 0's plain maps are planes of one block.
-    const dtt::LevelMaps& m0 = pyr->levels[0];
-    for (int o = 1; o < dtt::kNumOrientations; ++o)
-      EXPECT_EQ(m0.response[o].data, m0.response[0].data + o * m0.responsePlane());
+  }
+}
+
+// sumSpreadRowsPadded looks each row's responses up from bitmasks by its label: the same sums as
+// sumRowsPadded over the looked-up responses.
+TEST(Simd, SumSpreadRowsPaddedEqualsResponsesSummed) {
+  std::mt19937 rng(17);
+  std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  std::vector<Level> levels = simdLevels();
+  levels.insert(levels.begin(), Level::Scalar);
+  for (Level lev : levels) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t rows : {0, 1, 2, 63, 64, 130}) {
+      for (size_t n : {1, 5, 16, 17, 33, 100}) {
+        const size_t m = (n + 15) / 16 * 16, off = (rows + n) % 5;
+        std::vector<std::vector<uint8_t>> bits(rows, std::vector<uint8_t>(m + off)), resp = bits;
+        std::vector<uint8_t> labels(rows);
+        std::vector<const uint8_t*> pb, pr;
+        for (size_t r = 0; r < rows; ++r) {
+          labels[r] = static_cast<uint8_t>(label(rng));
+          for (size_t i = 0; i < bits[r].size(); ++i) {
+            // Every row at its label's own bit first: all 4s, so 63-row chunks are exercised.
+            bits[r][i] = static_cast<uint8_t>(i < off + 4 ? 1 << labels[r] : byte(rng));
+            resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
+          }
+          pb.push_back(bits[r].data());
+          pr.push_back(resp[r].data());
+        }
+        std::vector<uint16_t> a(m + 2, 0xBEEF), b(m + 2, 0xBEEF);
+        ref.sumRowsPadded(a.data() + 1, pr.data(), rows, off, n);
+        k.sumSpreadRowsPadded(b.data() + 1, pb.data(), labels.data(), rows, off, n);
+        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
+        if (rows) {
+          ASSERT_EQ(b[1], 4 * rows);
+        }
+      }
+    }
   }
 }
 

@@ -26,8 +26,12 @@ struct LevelMaps {
   std::array<cv::Mat, kNumOrientations> response;
   // Linearized memories: per orientation a continuous CV_8U matrix with T*T rows
   // (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra grid row is zero padding, and
-  // kResponsePadding bytes after the matrix are readable.
+  // kResponsePadding bytes after the matrix are readable. Empty on level 0 of a pyramid of more
+  // than one level: the matcher reads `linear_spread` there.
   std::array<cv::Mat, kNumOrientations> linear;
+  // The spread bitmask in the same layout (one continuous CV_8U matrix of T*T rows, padded
+  // alike), on every level.
+  cv::Mat linear_spread;
   int grid_w = 0;                         // ceil(width / T)
   int grid_h = 0;                         // ceil(height / T)
 
@@ -37,6 +41,7 @@ struct LevelMaps {
   const uint8_t* linearRow(int label, int dx, int dy) const {
     return linear[label].ptr<uint8_t>(dy * T + dx);
   }
+  const uint8_t* linearSpreadRow(int dx, int dy) const { return linear_spread.ptr<uint8_t>(dy * T + dx); }
 };
 
 // The preprocessed frame. Immutable once built, so it can be shared between matchers.
@@ -82,7 +87,8 @@ class PyramidBuilder {
 
 // Response maps of one level from its spread bitmask (exposed for tests and training).
 void computeResponseMaps(const cv::Mat& spread, std::array<cv::Mat, kNumOrientations>& response);
-// The linearized memories of a level (see LevelMaps::linear) from its spread bitmask.
-void linearize(const cv::Mat& spread, int T, LevelMaps& level);
+// The linearized memories of a level (see LevelMaps::linear) from its spread bitmask: always
+// `linear_spread`, and `linear` when `responses` is set (else it is released).
+void linearize(const cv::Mat& spread, int T, LevelMaps& level, bool responses = true);
 
 }  // namespace dtt

@@ -24,6 +24,12 @@ struct Kernels {
   // short spans need no scalar tail and no pointer array of their own. The caller makes that
   // many bytes readable and that many entries writable.
   void (*sumRowsPadded)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
+  // sumRowsPadded over spread bitmasks instead of responses: row r adds
+  // responseOf(labels[r], src[r][offset + i]), looked up on the fly (SIMD shuffles). For levels
+  // whose eight precomputed response memories would not fit in cache: the bitmask is one byte a
+  // cell for all orientations.
+  void (*sumSpreadRowsPadded)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                              size_t offset, size_t n);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };

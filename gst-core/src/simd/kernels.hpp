@@ -20,6 +20,10 @@ void sumWindow16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_
 void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
+void sumSpreadRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                               size_t offset, size_t n);
+void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                            size_t offset, size_t n);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
 constexpr size_t kChunkRows = 63;
 void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);

@@ -110,6 +110,40 @@ void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, siz
   }
 }
 
+void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                            size_t offset, size_t n) {
+  const ResponseLut& lut = responseLut();
+  const __m128i low_mask = _mm_set1_epi8(0x0f);
+  // Responses of row r's 16 bitmasks from i on: the two nibbles through its label's tables.
+  auto look = [&](size_t r, size_t i) {
+    const __m128i s = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r] + offset + i));
+    const int o = labels[r] & 7;
+    const __m128i tl = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o]));
+    const __m128i th = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o]));
+    return _mm_max_epu8(_mm_shuffle_epi8(tl, _mm_and_si128(s, low_mask)),
+                        _mm_shuffle_epi8(th, _mm_and_si128(_mm_srli_epi16(s, 4), low_mask)));
+  };
+  const size_t m = roundUp16(n);
+  for (size_t i = 0; i < m; i += 16) {
+    __m128i lo = _mm_setzero_si128(), hi = lo;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m128i a = _mm_setzero_si128(), b = a;  // two add chains
+      size_t r = r0;
+      for (; r + 2 <= r1; r += 2) {
+        a = _mm_add_epi8(a, look(r, i));
+        b = _mm_add_epi8(b, look(r + 1, i));
+      }
+      if (r < r1) a = _mm_add_epi8(a, look(r, i));
+      a = _mm_add_epi8(a, b);  // at most 63 rows of 4: no 8-bit overflow
+      lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
+      hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
+    }
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i), lo);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i + 8), hi);
+  }
+}
+
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   const ResponseLut& lut = responseLut();
   const __m128i low_mask = _mm_set1_epi8(0x0f);
