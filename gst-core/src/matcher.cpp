@@ -77,10 +77,10 @@ void responseOffsets(const TemplateLevel& t, const LevelMaps& lev, std::vector<s
 }
 
 // Dense scoring of `t` over the window [cx-r, cx+r] x [cy-r, cy+r] (clipped to where the template
-// fits), with `off` from responseOffsets; returns the best raw score and its position (centre of
-// the tied maxima).
+// fits), with `off` from responseOffsets; returns the best raw score and, when it reaches
+// `wanted`, its position (centre of the tied maxima).
 int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<size_t>& off, int cx, int cy, int r,
-                const simd::Kernels& k, std::vector<uint16_t>& acc, int& bx, int& by) {
+                int wanted, const simd::Kernels& k, std::vector<uint16_t>& acc, int& bx, int& by) {
   const int x0 = std::max(0, cx - r), x1 = std::min(lev.size.width - t.width, cx + r);
   const int y0 = std::max(0, cy - r), y1 = std::min(lev.size.height - t.height, cy + r);
   if (x0 > x1 || y0 > y1) return -1;
@@ -102,6 +102,7 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<
       std::copy_n(&block[16 * static_cast<size_t>(j)], cw, &acc[static_cast<size_t>(j) * ww + c0]);
   }
   const int best = *std::max_element(acc.begin(), acc.end());
+  if (best < wanted) return best;  // most candidates: no position needed
   // The spread maps make plateaus of equal scores: take the tied position nearest their centre.
   long sx = 0, sy = 0, n = 0;
   for (int j = 0; j < hh; ++j)
@@ -118,13 +119,22 @@ int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<
   return best;
 }
 
-// Largest of n values; compiled for several instruction sets (the coarsest grid is scanned
-// whole for every template).
-__attribute__((target_clones("avx2", "sse4.1", "default")))
-uint16_t maxOf(const uint16_t* v, int n) {
-  uint16_t m = 0;
-  for (int i = 0; i < n; ++i) m = v[i] > m ? v[i] : m;
-  return m;
+// Bit i set where v[i] >= thr, for i < n <= 64. Reads up to 15 entries past n (the scratch
+// grids are padded). The grids are scanned cell by cell for every template: on clutter a branch
+// per cell mispredicts, so compare 16 at a time and walk the set bits.
+uint64_t atLeast(const uint16_t* v, int n, uint16_t thr) {
+  uint64_t bits = 0;
+#ifdef __SSE2__
+  const __m128i t = _mm_set1_epi16(static_cast<short>(thr)), zero = _mm_setzero_si128();
+  for (int i = 0; i < n; i += 16) {  // v >= thr exactly when thr -sat v is 0
+    const __m128i a = _mm_cmpeq_epi16(_mm_subs_epu16(t, _mm_loadu_si128(reinterpret_cast<const __m128i*>(v + i))), zero);
+    const __m128i b = _mm_cmpeq_epi16(_mm_subs_epu16(t, _mm_loadu_si128(reinterpret_cast<const __m128i*>(v + i + 8))), zero);
+    bits |= static_cast<uint64_t>(static_cast<uint32_t>(_mm_movemask_epi8(_mm_packs_epi16(a, b)))) << i;
+  }
+#else
+  for (int i = 0; i < n; ++i) bits |= static_cast<uint64_t>(v[i] >= thr) << i;
+#endif
+  return n >= 64 ? bits : bits & ((uint64_t{1} << n) - 1);
 }
 
 struct Grid {
@@ -232,12 +242,34 @@ void collectSpans(int gy0, int gy1, int gw, Scratch& s) {
   for (int y = gy0; y <= gy1; ++y) {
     const uint8_t* m = marks + static_cast<size_t>(y) * gw;
     const int hi = hi_of[y];
-    for (int x = lo[y]; x <= hi; ++x) {
-      if (m[x] != gen) continue;
-      const int x0 = x;
-      while (x + 1 <= hi && m[x + 1] == gen) ++x;
-      s.spans.push_back({y, x0, x});
+    int start = -1;  // first cell of the run being followed
+    for (int x = lo[y]; x <= hi; x += 16) {  // 16 marks at a time (reads stay within the padding)
+      const int n = std::min(16, hi - x + 1);
+      uint32_t bits;
+#ifdef __SSE2__
+      bits = static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(
+          _mm_loadu_si128(reinterpret_cast<const __m128i*>(m + x)), _mm_set1_epi8(static_cast<char>(gen)))));
+#else
+      bits = 0;
+      for (int i = 0; i < 16; ++i) bits |= static_cast<uint32_t>(m[x + i] == gen) << i;
+#endif
+      const uint32_t valid = (1u << n) - 1;  // n <= 16: no overflow in 32 bits
+      bits &= valid;
+      for (int i = 0; i < n;) {
+        if (start < 0) {  // find the next marked cell
+          const uint32_t b = bits >> i;
+          if (!b) break;
+          i += __builtin_ctz(b);
+          start = x + i;
+        }
+        const uint32_t gap = (~bits & valid) >> i;  // then the next unmarked one
+        if (!gap) break;
+        i += __builtin_ctz(gap);
+        s.spans.push_back({y, start, x + i - 1});
+        start = -1;
+      }
     }
+    if (start >= 0) s.spans.push_back({y, start, hi});
   }
 }
 
@@ -354,28 +386,25 @@ bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float thre
       if (l == 0 && !isPeak(s, gw, g, dense, x, y, v)) return;
       s.cells.emplace_back(cv::Point(x * T, y * T), v);
     };
-    constexpr int kBlock = 64;  // cells skipped at once when none reaches the gate
+    constexpr int kBlock = 64;  // cells compared at once
     if (dense) {
       // The dense block in one sweep, rows run together; cells past gx_max are not positions.
       const uint16_t* all = s.scoreAt(0);
       const int n = (g.gy_max + 1) * gw;
       for (int b = 0; b < n; b += kBlock) {
-        const int e = std::min(n, b + kBlock);
-        if (maxOf(all + b, e - b) < thr) continue;
-        for (int i = b, y = b / gw, x = b - y * gw; i < e; ++i) {
-          if (all[i] >= thr && x <= g.gx_max) consider(x, y, all[i]);
-          if (++x == gw) x = 0, ++y;
+        for (uint64_t m = atLeast(all + b, std::min(kBlock, n - b), thr); m; m &= m - 1) {
+          const int i = b + __builtin_ctzll(m), y = i / gw, x = i - y * gw;
+          if (x <= g.gx_max) consider(x, y, all[i]);
         }
       }
     } else {
       for (const Span& sp : s.spans) {
         const uint16_t* row = s.scoreAt(static_cast<size_t>(sp.y) * gw);
-        for (int b = sp.x0; b <= sp.x1; b += kBlock) {
-          const int e = std::min(sp.x1 + 1, b + kBlock);
-          if (maxOf(row + b, e - b) < thr) continue;
-          for (int x = b; x < e; ++x)
-            if (row[x] >= thr) consider(x, sp.y, row[x]);
-        }
+        for (int b = sp.x0; b <= sp.x1; b += kBlock)
+          for (uint64_t m = atLeast(row + b, std::min(kBlock, sp.x1 + 1 - b), thr); m; m &= m - 1) {
+            const int x = b + __builtin_ctzll(m);
+            consider(x, sp.y, row[x]);
+          }
       }
     }
   }
@@ -397,7 +426,8 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
     const cv::Point c = cell.first;
     int bx = c.x, by = c.y;
     // The finest grid is T apart, so the best pixel is within T/2 of a grid position.
-    const int raw = scoreWindow(t0, lev0, s.offsets, c.x, c.y, std::max(1, lev0.T / 2), k, s.window, bx, by);
+    const int raw = scoreWindow(t0, lev0, s.offsets, c.x, c.y, std::max(1, lev0.T / 2), raw_threshold, k, s.window, bx,
+                                by);
     if (raw < raw_threshold) continue;
     Match m;
     m.x = bx;
