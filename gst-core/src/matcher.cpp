@@ -38,7 +38,7 @@ struct Span {
 
 struct Scratch {
   std::vector<uint16_t> window;
-  std::vector<size_t> offsets;  // the pixel search's, per feature (responseOffsets)
+  std::vector<size_t> offsets;  // the pixel search's, per feature (windowOffsets)
   std::vector<const uint8_t*> base;
   std::vector<uint8_t> labels;  // the features' labels, for scoring from spread bitmasks
   // Grid of the level being searched: `mark[i] == gen` when cell i is to be (or was) scored;
@@ -65,38 +65,41 @@ float percentOf(int raw, size_t features) {
   return features ? 100.0f * raw / (kMaxResponse * static_cast<float>(features)) : 0.0f;
 }
 
-// Where each feature of `t` reads the unlinearized response maps of `lev`, relative to the
-// first map's origin (the maps are planes of one block).
-void responseOffsets(const TemplateLevel& t, const LevelMaps& lev, std::vector<size_t>& off) {
-  const size_t plane = lev.responsePlane(), stride = lev.response[0].step;
+// Where each feature of `t` reads the spread bitmask of `lev`, relative to the window origin.
+void windowOffsets(const TemplateLevel& t, const LevelMaps& lev, std::vector<size_t>& off, std::vector<uint8_t>& labels) {
+  const size_t stride = lev.spread.step;
   off.resize(t.features.size());
+  labels.resize(t.features.size());
   for (size_t i = 0; i < t.features.size(); ++i) {
     const Feature& f = t.features[i];
-    off[i] = f.label * plane + static_cast<size_t>(f.y) * stride + static_cast<size_t>(f.x);
+    off[i] = static_cast<size_t>(f.y) * stride + static_cast<size_t>(f.x);
+    labels[i] = f.label;
   }
 }
 
 // Dense scoring of `t` over the window [cx-r, cx+r] x [cy-r, cy+r] (clipped to where the template
-// fits), with `off` from responseOffsets; returns the best raw score and, when it reaches
-// `wanted`, its position (centre of the tied maxima).
-int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<size_t>& off, int cx, int cy, int r,
-                int wanted, const simd::Kernels& k, std::vector<uint16_t>& acc, int& bx, int& by) {
+// fits), with `off` and `labels` from windowOffsets; returns the best raw score and, when it
+// reaches `wanted`, its position (centre of the tied maxima).
+int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<size_t>& off,
+                const std::vector<uint8_t>& labels, int cx, int cy, int r, int wanted, const simd::Kernels& k,
+                std::vector<uint16_t>& acc, int& bx, int& by) {
   const int x0 = std::max(0, cx - r), x1 = std::min(lev.size.width - t.width, cx + r);
   const int y0 = std::max(0, cy - r), y1 = std::min(lev.size.height - t.height, cy + r);
   if (x0 > x1 || y0 > y1) return -1;
   const int ww = x1 - x0 + 1, hh = y1 - y0 + 1;
   acc.resize(static_cast<size_t>(ww) * hh);
-  // Window sums straight from the response maps (padded for it), 16 columns at a time.
+  // Window sums straight from the bitmask (padded for it), 16 columns at a time: one byte a
+  // pixel for all orientations stays in cache, where eight response maps would not.
   thread_local std::vector<const uint8_t*> rows;
   thread_local std::vector<uint16_t> block;
   const size_t nf = off.size();
   rows.resize(nf);
   block.resize(16 * static_cast<size_t>(hh));
-  const size_t stride = lev.response[0].step;  // every map of a level has the same layout
+  const size_t stride = lev.spread.step;
   for (int c0 = 0; c0 < ww; c0 += 16) {
-    const uint8_t* origin = lev.response[0].data + static_cast<size_t>(y0) * stride + x0 + c0;
+    const uint8_t* origin = lev.spread.data + static_cast<size_t>(y0) * stride + x0 + c0;
     for (size_t i = 0; i < nf; ++i) rows[i] = origin + off[i];
-    k.sumWindow16(block.data(), rows.data(), nf, stride, static_cast<size_t>(hh));
+    k.sumSpreadWindow16(block.data(), rows.data(), labels.data(), nf, stride, static_cast<size_t>(hh));
     const int cw = std::min(16, ww - c0);
     for (int j = 0; j < hh; ++j)
       std::copy_n(&block[16 * static_cast<size_t>(j)], cw, &acc[static_cast<size_t>(j) * ww + c0]);
@@ -420,14 +423,14 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
     cells.resize(kMaxCandidatesPerTemplate);
   }
   const TemplateLevel& t0 = tpl.levels[0];
-  responseOffsets(t0, lev0, s.offsets);
+  windowOffsets(t0, lev0, s.offsets, s.labels);
   const int raw_threshold = rawThreshold(threshold, t0.features.size());
   for (const auto& cell : cells) {
     const cv::Point c = cell.first;
     int bx = c.x, by = c.y;
     // The finest grid is T apart, so the best pixel is within T/2 of a grid position.
-    const int raw = scoreWindow(t0, lev0, s.offsets, c.x, c.y, std::max(1, lev0.T / 2), raw_threshold, k, s.window, bx,
-                                by);
+    const int raw = scoreWindow(t0, lev0, s.offsets, s.labels, c.x, c.y, std::max(1, lev0.T / 2), raw_threshold, k,
+                                s.window, bx, by);
     if (raw < raw_threshold) continue;
     Match m;
     m.x = bx;
@@ -501,7 +504,7 @@ float Matcher::scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, in
   int sum = 0;
   if (!level.response[0].empty()) {
     for (const Feature& f : t.features) sum += level.response[f.label].at<uint8_t>(y + f.y, x + f.x);
-  } else {  // a coarser level of a pyramid: its spread bitmask
+  } else {  // a pyramid's level: its spread bitmask
     for (const Feature& f : t.features) sum += simd::responseOf(f.label, level.spread.at<uint8_t>(y + f.y, x + f.x));
   }
   return percentOf(sum, t.features.size());

@@ -127,12 +127,15 @@ void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, Fea
     t.gradients_ms += msSince(t0);
     t0 = std::chrono::steady_clock::now();
     cv::Mat& spread_map = lev.spread;
+    // Padded, so that window kernels read 16 bytes from any pixel (spread() keeps the buffer).
+    const size_t pixels = static_cast<size_t>(img.rows) * img.cols;
+    if (spread_map.rows != img.rows || spread_map.cols != img.cols || spread_map.type() != CV_8U ||
+        !spread_map.isContinuous() || static_cast<size_t>(spread_map.datalimit - spread_map.data) < pixels + kResponsePadding) {
+      cv::Mat block(1, static_cast<int>(pixels) + kResponsePadding, CV_8U, cv::Scalar(0));
+      spread_map = block.colRange(0, static_cast<int>(pixels)).reshape(1, img.rows);
+    }
     spread(lev.quantized, lev.T, spread_map);
-    // Unlinearized response maps serve only the pixel search, which runs on level 0.
-    if (l == 0)
-      computeResponseMaps(spread_map, lev.response);
-    else
-      for (cv::Mat& r : lev.response) r.release();
+    for (cv::Mat& r : lev.response) r.release();  // the pixel search reads the bitmask too
     // Level 0 of a deeper pyramid is searched only in windows, from its spread bitmask (see
     // LevelMaps::linear): its eight response memories, eight bytes a pixel, would not stay in cache.
     linearize(spread_map, lev.T, lev, l > 0 || params.levels() == 1);

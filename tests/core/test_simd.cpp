@@ -209,6 +209,41 @@ TEST(Simd, SumWindow16EqualsScalarForAnyRowCount) {
   }
 }
 
+// sumSpreadWindow16: the window sums of the responses looked up from bitmasks by label.
+TEST(Simd, SumSpreadWindow16EqualsResponsesSummed) {
+  std::mt19937 rng(19);
+  std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  std::vector<Level> levels = simdLevels();
+  levels.insert(levels.begin(), Level::Scalar);
+  for (Level lev : levels) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
+      for (size_t rows : {1, 2, 3, 4, 5, 6, 7, 8, 9, 17}) {
+        const size_t stride = 37 + rows % 3;  // not a multiple of 16
+        std::vector<std::vector<uint8_t>> bits(feats, std::vector<uint8_t>(stride * rows + 16)), resp = bits;
+        std::vector<uint8_t> labels(feats);
+        std::vector<const uint8_t*> pb, pr;
+        for (size_t r = 0; r < feats; ++r) {
+          labels[r] = static_cast<uint8_t>(label(rng));
+          for (size_t i = 0; i < bits[r].size(); ++i) {
+            // The first row at every feature's own bit: all 4s, the worst case for 8-bit chunks.
+            bits[r][i] = static_cast<uint8_t>(i < 16 ? 1 << labels[r] : byte(rng));
+            resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
+          }
+          pb.push_back(bits[r].data());
+          pr.push_back(resp[r].data());
+        }
+        std::vector<uint16_t> a(16 * rows + 2, 0xBEEF), b(16 * rows + 2, 0xBEEF);
+        ref.sumWindow16(a.data() + 1, pr.data(), feats, stride, rows);
+        k.sumSpreadWindow16(b.data() + 1, pb.data(), labels.data(), feats, stride, rows);
+        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " features=" << feats << " rows=" << rows;
+        for (size_t i = 0; i < 16; ++i) ASSERT_EQ(b[1 + i], 4 * feats);
+      }
+    }
+  }
+}
+
 void expectSameMaps(const dtt::FeaturePyramid& a, const dtt::FeaturePyramid& b, const char* what) {
   ASSERT_EQ(a.levels.size(), b.levels.size());
   for (size_t l = 0; l < a.levels.size(); ++l)
@@ -261,7 +296,7 @@ TEST(Simd, WholePipelineGivesIdenticalMatchesOnEveryLevel) {
 
 // The linearized memories hold, at (dy*T+dx, gy*grid_w+gx), the spread bitmask and (where kept)
 // the response at pixel (gx*T+dx, gy*T+dy) of the level, zero past the image. Level 0 of a deeper
-// pyramid keeps the plain maps and no response memories; a single level keeps both.
+// pyramid has no response memories; a single level has both.
 TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
   LevelGuard guard;
   const cv::Mat scene = dtt::test::clutter(cv::Size(203, 157), 3);  // odd: partial grid cells
@@ -276,7 +311,7 @@ TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
       for (size_t l = 0; l < pyr->levels.size(); ++l) {
         const dtt::LevelMaps& m = pyr->levels[l];
         const int T = m.T;
-        EXPECT_EQ(m.response[0].empty(), l != 0) << "plain maps on level 0 only";
+        EXPECT_TRUE(m.response[0].empty()) << "the matcher needs no plain response maps";
         const bool responses = l > 0 || Ts.size() == 1;
         ASSERT_EQ(m.linear[0].empty(), !responses) << "level " << l << " of " << Ts.size();
         ASSERT_EQ(m.linear_spread.rows, T * T);
@@ -295,16 +330,14 @@ TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
                 for (int o = 0; o < dtt::kNumOrientations && responses; ++o)
                   ASSERT_EQ(m.linearRow(o, dx, dy)[at], dtt::simd::responseOf(o, static_cast<uint8_t>(mask)))
                       << dtt::simd::name(lev) << " level " << l << " o " << o << " at " << x << "," << y;
-                for (int o = 0; o < dtt::kNumOrientations && inside && l == 0; ++o)
-                  ASSERT_EQ(m.response[o].at<uint8_t>(y, x), dtt::simd::responseOf(o, static_cast<uint8_t>(mask)));
               }
           }
         EXPECT_GT(nonzero, 0) << "clutter has edges on level " << l;
       }
-      // Level 0's plain maps are planes of one block.
+      // The plain bitmask has the padding the window kernels read into.
       const dtt::LevelMaps& m0 = pyr->levels[0];
-      for (int o = 1; o < dtt::kNumOrientations; ++o)
-        EXPECT_EQ(m0.response[o].data, m0.response[0].data + o * m0.responsePlane());
+      EXPECT_TRUE(m0.spread.isContinuous());
+      EXPECT_GE(m0.spread.datalimit - m0.spread.data, static_cast<std::ptrdiff_t>(m0.spread.total()) + dtt::kResponsePadding);
     }
   }
 }

@@ -19,10 +19,11 @@ struct LevelMaps {
   int T = 1;
   cv::Size size;                          // image size at this level
   cv::Mat quantized;                      // CV_8U orientation bitmask
-  cv::Mat spread;                         // CV_8U bitmask OR-ed over TxT
-  // CV_8U, one per orientation, `size`, continuous, with kResponsePadding readable bytes after;
-  // planes of one block, response[o].data == response[0].data + o * responsePlane(). Only level
-  // 0 has them (the pixel search's); empty on coarser levels.
+  // CV_8U bitmask OR-ed over TxT; continuous, with kResponsePadding readable bytes after.
+  cv::Mat spread;
+  // Optional unlinearized response maps (computeResponseMaps), CV_8U, one per orientation:
+  // training fills them; buildPyramid leaves them empty, since the matcher looks responses up
+  // from `spread` and `linear_spread` where it has no response memories.
   std::array<cv::Mat, kNumOrientations> response;
   // Linearized memories: per orientation a continuous CV_8U matrix with T*T rows
   // (row = dy*T+dx) of grid_w*(grid_h+1) entries; the extra grid row is zero padding, and
@@ -35,9 +36,6 @@ struct LevelMaps {
   int grid_w = 0;                         // ceil(width / T)
   int grid_h = 0;                         // ceil(height / T)
 
-  size_t responsePlane() const {
-    return response[1].empty() ? 0 : static_cast<size_t>(response[1].data - response[0].data);
-  }
   const uint8_t* linearRow(int label, int dx, int dy) const {
     return linear[label].ptr<uint8_t>(dy * T + dx);
   }

@@ -30,6 +30,9 @@ struct Kernels {
   // cell for all orientations.
   void (*sumSpreadRowsPadded)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                               size_t offset, size_t n);
+  // sumWindow16 over spread bitmasks the same way (the pixel search).
+  void (*sumSpreadWindow16)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                            size_t stride, size_t rows);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };

@@ -24,6 +24,12 @@ void sumSpreadRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, const u
                                size_t offset, size_t n);
 void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                             size_t offset, size_t n);
+void sumSpreadWindow16Scalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                             size_t stride, size_t rows);
+void sumSpreadWindow16SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                          size_t stride, size_t rows);
+void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                           size_t stride, size_t rows);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
 constexpr size_t kChunkRows = 63;
 void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);

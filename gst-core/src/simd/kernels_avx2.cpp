@@ -117,6 +117,64 @@ void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, si
   if (i < m) sumRowsPaddedSSE(dst + i, src, nsrc, offset + i, m - i);
 }
 
+namespace {
+
+// Two window rows per register, NP pairs (up to 3) at once: each 128-bit lane looks its row up
+// through the label's tables broadcast to both lanes.
+template <int NP>
+void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                           size_t stride, size_t base) {
+  const ResponseLut& lut = responseLut();
+  const __m256i low_mask = _mm256_set1_epi8(0x0f);
+  __m256i lo[NP], hi[NP];
+  for (int j = 0; j < NP; ++j) lo[j] = hi[j] = _mm256_setzero_si256();
+  for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+    const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+    __m256i a[NP];
+    for (int j = 0; j < NP; ++j) a[j] = _mm256_setzero_si256();
+    for (size_t r = r0; r < r1; ++r) {
+      const int o = labels[r] & 7;
+      const __m256i tl = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o])));
+      const __m256i th = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])));
+      const uint8_t* p = src[r] + base;
+      for (int j = 0; j < NP; ++j) {
+        const uint8_t* q = p + 2 * j * stride;
+        const __m256i s = _mm256_loadu2_m128i(reinterpret_cast<const __m128i*>(q + stride),
+                                              reinterpret_cast<const __m128i*>(q));
+        a[j] = _mm256_add_epi8(a[j], _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
+                                                     _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
+      }
+    }
+    for (int j = 0; j < NP; ++j) {  // at most 63 rows of 4: no 8-bit overflow
+      lo[j] = _mm256_adds_epu16(lo[j], _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a[j])));
+      hi[j] = _mm256_adds_epu16(hi[j], _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a[j], 1)));
+    }
+  }
+  for (int j = 0; j < NP; ++j) {  // lane 0 holds row 2j, lane 1 row 2j + 1
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 32 * j), lo[j]);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 32 * j + 16), hi[j]);
+  }
+}
+
+}  // namespace
+
+void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                           size_t stride, size_t rows) {
+  size_t j = 0;
+  for (; j + 6 <= rows; j += 6) spreadWindowPairsAVX2<3>(dst + 16 * j, src, labels, nsrc, stride, j * stride);
+  switch ((rows - j) / 2) {
+    case 2: spreadWindowPairsAVX2<2>(dst + 16 * j, src, labels, nsrc, stride, j * stride); j += 4; break;
+    case 1: spreadWindowPairsAVX2<1>(dst + 16 * j, src, labels, nsrc, stride, j * stride); j += 2; break;
+    default: break;
+  }
+  if (j < rows) {  // an odd last row
+    thread_local std::vector<const uint8_t*> t;
+    t.resize(nsrc);
+    for (size_t r = 0; r < nsrc; ++r) t[r] = src[r] + j * stride;
+    sumSpreadWindow16SSE(dst + 16 * j, t.data(), labels, nsrc, stride, 1);
+  }
+}
+
 void responsesAVX2(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   const ResponseLut& lut = responseLut();
   const __m256i low_mask = _mm256_set1_epi8(0x0f);

@@ -110,19 +110,51 @@ void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, siz
   }
 }
 
+namespace {
+
+// Responses of 16 spread bitmasks to orientation o: the two nibbles through o's tables.
+inline __m128i lookUp(const ResponseLut& lut, int o, __m128i s) {
+  const __m128i low_mask = _mm_set1_epi8(0x0f);
+  const __m128i tl = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o]));
+  const __m128i th = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o]));
+  return _mm_max_epu8(_mm_shuffle_epi8(tl, _mm_and_si128(s, low_mask)),
+                      _mm_shuffle_epi8(th, _mm_and_si128(_mm_srli_epi16(s, 4), low_mask)));
+}
+
+inline __m128i load16(const uint8_t* p) { return _mm_loadu_si128(reinterpret_cast<const __m128i*>(p)); }
+
+// NJ window rows (up to 4) of bitmasks at once: one label's tables serve NJ row loads.
+template <int NJ>
+void spreadWindowRowsSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc, size_t stride,
+                         size_t base) {
+  const ResponseLut& lut = responseLut();
+  __m128i lo[NJ], hi[NJ];
+  for (int j = 0; j < NJ; ++j) lo[j] = hi[j] = _mm_setzero_si128();
+  for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+    const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+    __m128i a[NJ];
+    for (int j = 0; j < NJ; ++j) a[j] = _mm_setzero_si128();
+    for (size_t r = r0; r < r1; ++r) {
+      const uint8_t* p = src[r] + base;
+      const int o = labels[r] & 7;
+      for (int j = 0; j < NJ; ++j) a[j] = _mm_add_epi8(a[j], lookUp(lut, o, load16(p + j * stride)));
+    }
+    for (int j = 0; j < NJ; ++j) {  // at most 63 rows of 4: no 8-bit overflow
+      lo[j] = _mm_adds_epu16(lo[j], _mm_cvtepu8_epi16(a[j]));
+      hi[j] = _mm_adds_epu16(hi[j], _mm_cvtepu8_epi16(_mm_srli_si128(a[j], 8)));
+    }
+  }
+  for (int j = 0; j < NJ; ++j) {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 16 * j), lo[j]);
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 16 * j + 8), hi[j]);
+  }
+}
+
+}  // namespace
+
 void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                             size_t offset, size_t n) {
   const ResponseLut& lut = responseLut();
-  const __m128i low_mask = _mm_set1_epi8(0x0f);
-  // Responses of row r's 16 bitmasks from i on: the two nibbles through its label's tables.
-  auto look = [&](size_t r, size_t i) {
-    const __m128i s = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src[r] + offset + i));
-    const int o = labels[r] & 7;
-    const __m128i tl = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o]));
-    const __m128i th = _mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o]));
-    return _mm_max_epu8(_mm_shuffle_epi8(tl, _mm_and_si128(s, low_mask)),
-                        _mm_shuffle_epi8(th, _mm_and_si128(_mm_srli_epi16(s, 4), low_mask)));
-  };
   const size_t m = roundUp16(n);
   for (size_t i = 0; i < m; i += 16) {
     __m128i lo = _mm_setzero_si128(), hi = lo;
@@ -131,16 +163,28 @@ void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint
       __m128i a = _mm_setzero_si128(), b = a;  // two add chains
       size_t r = r0;
       for (; r + 2 <= r1; r += 2) {
-        a = _mm_add_epi8(a, look(r, i));
-        b = _mm_add_epi8(b, look(r + 1, i));
+        a = _mm_add_epi8(a, lookUp(lut, labels[r] & 7, load16(src[r] + offset + i)));
+        b = _mm_add_epi8(b, lookUp(lut, labels[r + 1] & 7, load16(src[r + 1] + offset + i)));
       }
-      if (r < r1) a = _mm_add_epi8(a, look(r, i));
+      if (r < r1) a = _mm_add_epi8(a, lookUp(lut, labels[r] & 7, load16(src[r] + offset + i)));
       a = _mm_add_epi8(a, b);  // at most 63 rows of 4: no 8-bit overflow
       lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
       hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
     }
     _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i), lo);
     _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i + 8), hi);
+  }
+}
+
+void sumSpreadWindow16SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                          size_t stride, size_t rows) {
+  size_t j = 0;
+  for (; j + 4 <= rows; j += 4) spreadWindowRowsSSE<4>(dst + 16 * j, src, labels, nsrc, stride, j * stride);
+  switch (rows - j) {
+    case 3: spreadWindowRowsSSE<3>(dst + 16 * j, src, labels, nsrc, stride, j * stride); break;
+    case 2: spreadWindowRowsSSE<2>(dst + 16 * j, src, labels, nsrc, stride, j * stride); break;
+    case 1: spreadWindowRowsSSE<1>(dst + 16 * j, src, labels, nsrc, stride, j * stride); break;
+    default: break;
   }
 }
 
