@@ -140,6 +140,44 @@ uint64_t atLeast(const uint16_t* v, int n, uint16_t thr) {
   return n >= 64 ? bits : bits & ((uint64_t{1} << n) - 1);
 }
 
+// atLeast, keeping only cells that also beat their neighbours within kPeak in the same span
+// [x0, x1] (larger than the earlier ones, at least the later ones): the part of isPeak that
+// costs nothing per cell, which spares it for most of the cells at the gate.
+uint64_t peaksInSpan(const uint16_t* row, int b, int n, int x0, int x1, uint16_t thr) {
+  uint64_t bits = atLeast(row + b, n, thr);
+#ifdef __SSE2__
+  static_assert(kPeak == 2, "two neighbours each side");
+  if (!bits) return 0;
+  const __m128i lane = _mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7), zero = _mm_setzero_si128();
+  const __m128i lo = _mm_set1_epi16(static_cast<short>(x0)), hi = _mm_set1_epi16(static_cast<short>(x1));
+  uint64_t keep = 0;
+  for (int i = 0; i < n; i += 8) {  // reads 2 before and after: the scratch grids are padded
+    const uint16_t* p = row + b + i;
+    const __m128i c = _mm_add_epi16(lane, _mm_set1_epi16(static_cast<short>(b + i)));
+    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
+    __m128i ok = _mm_set1_epi16(-1);
+    for (int d = 1; d <= kPeak; ++d) {
+      const __m128i dd = _mm_set1_epi16(static_cast<short>(d));
+      const __m128i left = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p - d));
+      const __m128i right = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + d));
+      // Beats the earlier neighbour (v > left) or it lies outside the span; at least the later.
+      const __m128i gt_left = _mm_xor_si128(_mm_cmpeq_epi16(_mm_subs_epu16(v, left), zero), _mm_set1_epi16(-1));
+      const __m128i ge_right = _mm_cmpeq_epi16(_mm_subs_epu16(right, v), zero);
+      const __m128i left_out = _mm_cmplt_epi16(_mm_sub_epi16(c, dd), lo);
+      const __m128i right_out = _mm_cmpgt_epi16(_mm_add_epi16(c, dd), hi);
+      ok = _mm_and_si128(ok, _mm_and_si128(_mm_or_si128(gt_left, left_out), _mm_or_si128(ge_right, right_out)));
+    }
+    const uint32_t m = static_cast<uint32_t>(_mm_movemask_epi8(_mm_packs_epi16(ok, zero))) & 0xff;
+    keep |= static_cast<uint64_t>(m) << i;
+  }
+  bits &= keep;
+#else
+  (void)x0;
+  (void)x1;
+#endif
+  return bits;
+}
+
 struct Grid {
   int gx_max = -1, gy_max = -1;  // last origins where the template fits
   bool fits() const { return gx_max >= 0 && gy_max >= 0; }
@@ -404,7 +442,9 @@ bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float thre
       for (const Span& sp : s.spans) {
         const uint16_t* row = s.scoreAt(static_cast<size_t>(sp.y) * gw);
         for (int b = sp.x0; b <= sp.x1; b += kBlock)
-          for (uint64_t m = atLeast(row + b, std::min(kBlock, sp.x1 + 1 - b), thr); m; m &= m - 1) {
+          for (uint64_t m = l == 0 ? peaksInSpan(row, b, std::min(kBlock, sp.x1 + 1 - b), sp.x0, sp.x1, thr)
+                                   : atLeast(row + b, std::min(kBlock, sp.x1 + 1 - b), thr);
+               m; m &= m - 1) {
             const int x = b + __builtin_ctzll(m);
             consider(x, sp.y, row[x]);
           }
