@@ -120,8 +120,9 @@ void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, si
 namespace {
 
 // Two window rows per register, NP pairs (up to 3) at once: each 128-bit lane looks its row up
-// through the label's tables broadcast to both lanes.
-template <int NP>
+// through the label's tables broadcast to both lanes. With ODD the last pair is one row (its
+// upper lane reads the same row again and is not stored).
+template <int NP, bool ODD>
 void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t base) {
   const ResponseLut& lut = responseLut();
@@ -139,8 +140,8 @@ void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8
       const uint8_t* p = src[r] + base;
       for (int j = 0; j < NP; ++j) {
         const uint8_t* q = p + 2 * j * stride;
-        const __m256i s = _mm256_loadu2_m128i(reinterpret_cast<const __m128i*>(q + stride),
-                                              reinterpret_cast<const __m128i*>(q));
+        const uint8_t* q1 = ODD && j == NP - 1 ? q : q + stride;
+        const __m256i s = _mm256_loadu2_m128i(reinterpret_cast<const __m128i*>(q1), reinterpret_cast<const __m128i*>(q));
         a[j] = _mm256_add_epi8(a[j], _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
                                                      _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
       }
@@ -150,9 +151,9 @@ void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8
       hi[j] = _mm256_adds_epu16(hi[j], _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a[j], 1)));
     }
   }
-  for (int j = 0; j < NP; ++j) {  // lane 0 holds row 2j, lane 1 row 2j + 1
+  for (int j = 0; j < NP; ++j) {  // lo holds row 2j, hi row 2j + 1
     _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 32 * j), lo[j]);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 32 * j + 16), hi[j]);
+    if (!ODD || j < NP - 1) _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 32 * j + 16), hi[j]);
   }
 }
 
@@ -161,17 +162,16 @@ void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8
 void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows) {
   size_t j = 0;
-  for (; j + 6 <= rows; j += 6) spreadWindowPairsAVX2<3>(dst + 16 * j, src, labels, nsrc, stride, j * stride);
-  switch ((rows - j) / 2) {
-    case 2: spreadWindowPairsAVX2<2>(dst + 16 * j, src, labels, nsrc, stride, j * stride); j += 4; break;
-    case 1: spreadWindowPairsAVX2<1>(dst + 16 * j, src, labels, nsrc, stride, j * stride); j += 2; break;
+  for (; j + 6 <= rows; j += 6) spreadWindowPairsAVX2<3, false>(dst + 16 * j, src, labels, nsrc, stride, j * stride);
+  uint16_t* d = dst + 16 * j;
+  const size_t base = j * stride;
+  switch (rows - j) {  // the rest in one pass too
+    case 5: spreadWindowPairsAVX2<3, true>(d, src, labels, nsrc, stride, base); break;
+    case 4: spreadWindowPairsAVX2<2, false>(d, src, labels, nsrc, stride, base); break;
+    case 3: spreadWindowPairsAVX2<2, true>(d, src, labels, nsrc, stride, base); break;
+    case 2: spreadWindowPairsAVX2<1, false>(d, src, labels, nsrc, stride, base); break;
+    case 1: spreadWindowPairsAVX2<1, true>(d, src, labels, nsrc, stride, base); break;
     default: break;
-  }
-  if (j < rows) {  // an odd last row
-    thread_local std::vector<const uint8_t*> t;
-    t.resize(nsrc);
-    for (size_t r = 0; r < nsrc; ++r) t[r] = src[r] + j * stride;
-    sumSpreadWindow16SSE(dst + 16 * j, t.data(), labels, nsrc, stride, 1);
   }
 }
 
