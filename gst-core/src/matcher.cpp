@@ -20,6 +20,58 @@
 namespace dtt {
 namespace {
 
+// A template level as the matcher reads it: its features in the matcher's packed block.
+struct FeatureSpan {
+  const Feature* p = nullptr;
+  size_t n = 0;
+  const Feature* begin() const { return p; }
+  const Feature* end() const { return p + n; }
+  const Feature* data() const { return p; }
+  size_t size() const { return n; }
+  bool empty() const { return n == 0; }
+  const Feature& operator[](size_t i) const { return p[i]; }
+};
+struct LevelView {
+  FeatureSpan features;
+  int width = 0, height = 0;
+};
+
+}  // namespace
+
+// Every template's features copied into one block in model order, whatever order the model's
+// vectors were allocated in: templates are visited in that order, so the block streams through
+// the cache (and the TLB) instead of hopping over the heap.
+struct PackedTemplates {
+  std::vector<Feature> features;
+  std::vector<LevelView> views;     // per template its levels, consecutive
+  std::vector<size_t> first_view;  // per template, where its levels start in `views`
+
+  explicit PackedTemplates(const Model& m) {
+    size_t total = 0, levels = 0;
+    for (const Template& t : m.templates) {
+      levels += t.levels.size();
+      for (const TemplateLevel& l : t.levels) total += l.features.size();
+    }
+    features.reserve(total);
+    views.reserve(levels);
+    first_view.reserve(m.templates.size());
+    for (const Template& t : m.templates) {
+      first_view.push_back(views.size());
+      for (const TemplateLevel& l : t.levels) {
+        LevelView v;
+        v.features.p = features.data() + features.size();  // reserved: no reallocation
+        v.features.n = l.features.size();
+        v.width = l.width;
+        v.height = l.height;
+        features.insert(features.end(), l.features.begin(), l.features.end());
+        views.push_back(v);
+      }
+    }
+  }
+};
+
+namespace {
+
 // Final candidates kept per template (the best grid scores), so a very low threshold cannot
 // explode the pixel refinement.
 constexpr size_t kMaxCandidatesPerTemplate = 256;
@@ -66,7 +118,7 @@ float percentOf(int raw, size_t features) {
 }
 
 // Where each feature of `t` reads the spread bitmask of `lev`, relative to the window origin.
-void windowOffsets(const TemplateLevel& t, const LevelMaps& lev, std::vector<size_t>& off, std::vector<uint8_t>& labels) {
+void windowOffsets(const LevelView& t, const LevelMaps& lev, std::vector<size_t>& off, std::vector<uint8_t>& labels) {
   const size_t stride = lev.spread.step;
   off.resize(t.features.size());
   labels.resize(t.features.size());
@@ -80,7 +132,7 @@ void windowOffsets(const TemplateLevel& t, const LevelMaps& lev, std::vector<siz
 // Dense scoring of `t` over the window [cx-r, cx+r] x [cy-r, cy+r] (clipped to where the template
 // fits), with `off` and `labels` from windowOffsets; returns the best raw score and, when it
 // reaches `wanted`, its position (centre of the tied maxima).
-int scoreWindow(const TemplateLevel& t, const LevelMaps& lev, const std::vector<size_t>& off,
+int scoreWindow(const LevelView& t, const LevelMaps& lev, const std::vector<size_t>& off,
                 const std::vector<uint8_t>& labels, int cx, int cy, int r, int wanted, const simd::Kernels& k,
                 std::vector<uint16_t>& acc, int& bx, int& by) {
   const int x0 = std::max(0, cx - r), x1 = std::min(lev.size.width - t.width, cx + r);
@@ -183,7 +235,7 @@ struct Grid {
   bool fits() const { return gx_max >= 0 && gy_max >= 0; }
 };
 
-Grid gridOf(const TemplateLevel& t, const LevelMaps& lev) {
+Grid gridOf(const LevelView& t, const LevelMaps& lev) {
   Grid g;
   if (t.width <= lev.size.width && t.height <= lev.size.height) {
     g.gx_max = (lev.size.width - t.width) / lev.T;
@@ -214,7 +266,7 @@ void newMarks(Scratch& s, size_t cells) {
 // With `spread`, the pointers go into the linearized spread bitmask instead (and `labels` gets
 // the features' labels).
 template <int T>
-void basePointersT(const TemplateLevel& t, const LevelMaps& lev, const uint8_t** base, bool spread, uint8_t* labels) {
+void basePointersT(const LevelView& t, const LevelMaps& lev, const uint8_t** base, bool spread, uint8_t* labels) {
   const int gw = lev.grid_w;
   if (spread) {
     for (const Feature& f : t.features) {
@@ -230,7 +282,7 @@ void basePointersT(const TemplateLevel& t, const LevelMaps& lev, const uint8_t**
   }
 }
 
-void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s, bool spread) {
+void basePointers(const LevelView& t, const LevelMaps& lev, Scratch& s, bool spread) {
   s.base.resize(t.features.size());
   s.labels.resize(t.features.size());
   const uint8_t** b = s.base.data();
@@ -256,7 +308,7 @@ void basePointers(const TemplateLevel& t, const LevelMaps& lev, Scratch& s, bool
   }
 }
 
-void scoreSpans(const TemplateLevel& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
+void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
   const int gw = lev.grid_w;
   const size_t n = t.features.size();
   // Levels without response memories (level 0 of a deeper pyramid) look responses up from the
@@ -371,11 +423,11 @@ bool isPeak(Scratch& s, int gw, const Grid& g, bool dense, int x, int y, uint16_
 // Level 0 keeps its local maxima within `margin` of the threshold. One level per call: `s.cells`
 // holds the coarser level's candidates on entry (none for the coarsest) and this level's on exit;
 // false when none are left.
-bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float threshold, float coarse, float margin,
+bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float threshold, float coarse, float margin,
                const simd::Kernels& k, Scratch& s) {
   const int L = static_cast<int>(pyr.levels.size());
   {
-    const TemplateLevel& tl = tpl.levels[l];
+    const LevelView& tl = tpl[l];
     const LevelMaps& lev = pyr.levels[l];
     const Grid g = gridOf(tl, lev);
     if (tl.features.empty() || !g.fits()) {
@@ -398,7 +450,7 @@ bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float thre
       // The coarser grid's last cell may lie up to a coarse cell short of the last position
       // here, so windows from it run to this grid's end.
       const int T1 = pyr.levels[l + 1].T, rad = T1 + 1 + T / 2;
-      const Grid g1 = gridOf(tpl.levels[l + 1], pyr.levels[l + 1]);
+      const Grid g1 = gridOf(tpl[l + 1], pyr.levels[l + 1]);
       gy0 = INT32_MAX;
       gy1 = -1;
       for (const auto& c : s.cells) {
@@ -455,14 +507,13 @@ bool levelPass(const Template& tpl, const FeaturePyramid& pyr, int l, float thre
 }
 
 // The best candidates of a template get a pixel-accurate position and the final score.
-void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::vector<std::pair<cv::Point, int>>& cells,
+void refine(const Template& tpl, const LevelView& t0, const LevelMaps& lev0, float threshold, std::vector<std::pair<cv::Point, int>>& cells,
             const simd::Kernels& k, Scratch& s) {
   if (cells.size() > kMaxCandidatesPerTemplate) {
     std::nth_element(cells.begin(), cells.begin() + kMaxCandidatesPerTemplate, cells.end(),
                      [](const auto& a, const auto& b) { return a.second > b.second; });
     cells.resize(kMaxCandidatesPerTemplate);
   }
-  const TemplateLevel& t0 = tpl.levels[0];
   windowOffsets(t0, lev0, s.offsets, s.labels);
   const int raw_threshold = rawThreshold(threshold, t0.features.size());
   for (const auto& cell : cells) {
@@ -485,13 +536,19 @@ void refine(const Template& tpl, const LevelMaps& lev0, float threshold, std::ve
 
 // Template features are scattered over the heap and mostly out of cache by the time their
 // template comes round (a model holds megabytes of them): fetch the next template's early.
-void prefetchFeatures(const TemplateLevel& tl) {
+void prefetchFeatures(const LevelView& tl) {
   const char* p = reinterpret_cast<const char*>(tl.features.data());
   const char* end = p + tl.features.size() * sizeof(Feature);
   for (; p < end; p += 64) __builtin_prefetch(p);
 }
 
-void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
+// A template to match and its levels in the packed block (same count as the pyramid's).
+struct Item {
+  const Template* tpl;
+  const LevelView* levels;
+};
+
+void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
                 const simd::Kernels& k, Scratch& s) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
   // The coarsest level of the whole group first: its memories then stay in cache from template to
@@ -499,37 +556,35 @@ void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid&
   s.coarse.clear();
   s.coarse_end.clear();
   for (size_t i = 0; i < group.size(); ++i) {
-    const Template* t = group[i];
-    if (i + 1 < group.size() && group[i + 1]->levels.size() > static_cast<size_t>(top))
-      prefetchFeatures(group[i + 1]->levels[top]);
+    const Item& t = group[i];
+    if (i + 1 < group.size()) prefetchFeatures(group[i + 1].levels[top]);
     s.cells.clear();
-    levelPass(*t, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    levelPass(t.levels, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
     s.coarse.insert(s.coarse.end(), s.cells.begin(), s.cells.end());
     s.coarse_end.push_back(s.coarse.size());
   }
   size_t begin = 0;
   for (size_t i = 0; i < group.size(); ++i) {
-    const Template* t = group[i];
+    const Item& t = group[i];
     s.cells.assign(s.coarse.begin() + begin, s.coarse.begin() + s.coarse_end[i]);
     begin = s.coarse_end[i];
     bool any = !s.cells.empty();
     // The next template that goes on below the coarsest level: its finer features.
     for (size_t j = i + 1; any && j < group.size(); ++j)
       if (s.coarse_end[j] > s.coarse_end[j - 1]) {
-        for (int l = top - 1; l >= 0 && static_cast<size_t>(l) < group[j]->levels.size(); --l)
-          prefetchFeatures(group[j]->levels[l]);
+        for (int l = top - 1; l >= 0; --l) prefetchFeatures(group[j].levels[l]);
         break;
       }
     for (int l = top - 1; any && l >= 0; --l)
-      any = levelPass(*t, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+      any = levelPass(t.levels, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
     if (!any) continue;
-    if (opt.color_check > 0 && !t->colors.empty())  // cheap, and it spares most pixel searches on clutter
+    if (opt.color_check > 0 && !t.tpl->colors.empty())  // cheap, and it spares most pixel searches on clutter
       s.cells.erase(std::remove_if(s.cells.begin(), s.cells.end(),
                                    [&](const auto& c) {
-                                     return colorAgreement(*t, pyr.color_map, c.first.x, c.first.y) < opt.color_check;
+                                     return colorAgreement(*t.tpl, pyr.color_map, c.first.x, c.first.y) < opt.color_check;
                                    }),
                     s.cells.end());
-    if (!s.cells.empty()) refine(*t, pyr.levels[0], opt.threshold, s.cells, k, s);
+    if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], opt.threshold, s.cells, k, s);
   }
 }
 
@@ -537,6 +592,7 @@ void matchGroup(const std::vector<const Template*>& group, const FeaturePyramid&
 
 Matcher::Matcher(std::shared_ptr<const Model> model) : model_(std::move(model)) {
   if (!model_) throw std::invalid_argument("no model");
+  packed_ = std::make_shared<const PackedTemplates>(*model_);
 }
 
 float Matcher::scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, int y) {
@@ -564,14 +620,15 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (opt.color_check > 0 && (pyr.color_map.type() != CV_8U || pyr.color_map.size() != pyr.size()))
     throw std::invalid_argument("the colour check needs a pyramid built with its colour map from a colour frame");
 
-  std::vector<const Template*> todo;
+  std::vector<Item> todo;
   todo.reserve(m.templates.size());
-  for (const Template& t : m.templates) {
+  for (size_t i = 0; i < m.templates.size(); ++i) {
+    const Template& t = m.templates[i];
     if (t.levels.size() != pyr.levels.size()) continue;
     if (!opt.objects.empty() &&
         std::find(opt.objects.begin(), opt.objects.end(), t.object_id) == opt.objects.end())
       continue;
-    todo.push_back(&t);
+    todo.push_back({&t, &packed_->views[packed_->first_view[i]]});
   }
 
   const simd::Kernels& k = simd::kernels();
@@ -580,8 +637,8 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   thread_local Scratch scratch;
   const size_t groups = (todo.size() + kGroupSize - 1) / kGroupSize;
   auto runGroup = [&](size_t gi, Scratch& s) {
-    const std::vector<const Template*> group(todo.begin() + gi * kGroupSize,
-                                             todo.begin() + std::min(todo.size(), (gi + 1) * kGroupSize));
+    const std::vector<Item> group(todo.begin() + gi * kGroupSize,
+                                  todo.begin() + std::min(todo.size(), (gi + 1) * kGroupSize));
     matchGroup(group, pyr, opt, k, s);
   };
   if (opt.threads <= 1) {

@@ -37,6 +37,8 @@ struct MatchTimings {
   double matching_ms = 0;
 };
 
+struct PackedTemplates;  // the matcher's copy of the features, in one block (matcher.cpp)
+
 class Matcher {
  public:
   explicit Matcher(std::shared_ptr<const Model> model);
@@ -61,6 +63,7 @@ class Matcher {
 
  private:
   std::shared_ptr<const Model> model_;
+  std::shared_ptr<const PackedTemplates> packed_;
 };
 
 }  // namespace dtt
