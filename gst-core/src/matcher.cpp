@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cmath>
 #include <climits>
+#include <cstring>
 #include <stdexcept>
 
 namespace dtt {
@@ -542,6 +543,29 @@ void prefetchFeatures(const LevelView& tl) {
   for (; p < end; p += 64) __builtin_prefetch(p);
 }
 
+// Best score first, then template id, row and column: a deterministic order whatever the
+// threads did. Sorted as packed integer keys (scores are non-negative, so their bits order like
+// them), which moves a third of the bytes of the matches and compares without branches on floats.
+void sortMatches(std::vector<Match>& all) {
+  struct Key {
+    uint64_t hi, lo;
+    uint32_t index;
+  };
+  std::vector<Key> keys(all.size());
+  for (size_t i = 0; i < all.size(); ++i) {
+    const Match& m = all[i];
+    uint32_t bits;
+    std::memcpy(&bits, &m.score, sizeof bits);
+    keys[i] = {(static_cast<uint64_t>(~bits) << 32) | static_cast<uint32_t>(m.template_id),
+               (static_cast<uint64_t>(static_cast<uint32_t>(m.y)) << 32) | static_cast<uint32_t>(m.x),
+               static_cast<uint32_t>(i)};
+  }
+  std::sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) { return a.hi != b.hi ? a.hi < b.hi : a.lo < b.lo; });
+  std::vector<Match> sorted(all.size());
+  for (size_t i = 0; i < keys.size(); ++i) sorted[i] = all[keys[i].index];
+  all.swap(sorted);
+}
+
 // A template to match and its levels in the packed block (same count as the pyramid's).
 struct Item {
   const Template* tpl;
@@ -659,11 +683,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     });
     for (const auto& v : found) all.insert(all.end(), v.begin(), v.end());
   }
-  std::sort(all.begin(), all.end(), [](const Match& a, const Match& b) {
-    if (a.score != b.score) return a.score > b.score;
-    if (a.template_id != b.template_id) return a.template_id < b.template_id;
-    return a.y != b.y ? a.y < b.y : a.x < b.x;
-  });
+  sortMatches(all);
   if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
     all.resize(opt.max_detections);
   if (timings)
