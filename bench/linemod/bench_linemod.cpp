@@ -201,19 +201,30 @@ int main(int argc, char** argv) {
     if (!save_prefix.empty()) dtt::saveModel(*sub, save_prefix + "-" + std::to_string(n) + ".dttm");
     const dtt::Matcher matcher(sub);
     dtt::PyramidBuilder builder(sub->params);
-    const int repeat = n <= 3000 ? 7 : 3;
+    const int repeat = n <= 3000 ? 15 : 5;
     dtt::MatchOptions o1;
     o1.threshold = threshold;
     o1.coarse_threshold = coarse;
     o1.grid_margin = margin;
     dtt::MatchOptions o2 = o1;
     o2.threads = 2;
-    const double ours1 = timeMedian(repeat, [&] { matcher.match(*builder.build(timing_frame), o1); });
+    // One thread: the two engines in turns, so the machine's bursts of noise hit both alike; the
+    // speed-up is the median of the per-turn ratios.
+    std::vector<cv::linemod::Match> lm_matches;
+    std::vector<double> t_ours, t_theirs, ratios;
+    for (int r = 0; r < repeat; ++r) {
+      auto a = Clock::now();
+      matcher.match(*builder.build(timing_frame), o1);
+      t_ours.push_back(ms(a, Clock::now()));
+      a = Clock::now();
+      lm->match({timing_frame}, threshold, lm_matches);
+      t_theirs.push_back(ms(a, Clock::now()));
+      ratios.push_back(t_theirs.back() / t_ours.back());
+    }
+    const double ours1 = median(t_ours), theirs = median(t_theirs), speedup = median(ratios);
     const auto pyr_timing = builder.build(timing_frame);
     const double match1 = timeMedian(repeat, [&] { matcher.match(*pyr_timing, o1); });
     const double ours2 = timeMedian(repeat, [&] { matcher.match(*builder.build(timing_frame), o2); });
-    std::vector<cv::linemod::Match> lm_matches;
-    const double theirs = timeMedian(repeat, [&] { lm->match({timing_frame}, threshold, lm_matches); });
 
     Found fo, fl;
     for (size_t k = 0; k < test.size(); ++k) {
@@ -233,10 +244,10 @@ int main(int argc, char** argv) {
     }
     const double ro = fo.total ? double(fo.hits) / fo.total : 0, rl = fl.total ? double(fl.hits) / fl.total : 0;
     std::printf("| %d | %.1f | %.1f | %.1f | %.1f | %.1fx | %.3f | %.3f | %.0f | %.0f |\n", n, ours1, match1, ours2, theirs,
-                theirs / ours1, ro, rl, double(fo.detections) / test.size(), double(fl.detections) / test.size());
+                speedup, ro, rl, double(fo.detections) / test.size(), double(fl.detections) / test.size());
     std::fflush(stdout);
     report["rows"].push_back({{"templates", n}, {"gst-dtt_ms_1thread", ours1}, {"gst-dtt_matching_ms_1thread", match1}, {"gst-dtt_ms_2threads", ours2},
-                              {"linemod_ms", theirs}, {"speedup_1thread", theirs / ours1}, {"recall_gst-dtt", ro},
+                              {"linemod_ms", theirs}, {"speedup_1thread", speedup}, {"recall_gst-dtt", ro},
                               {"recall_linemod", rl}, {"instances", fo.total},
                               {"detections_per_frame_gst-dtt", double(fo.detections) / test.size()},
                               {"detections_per_frame_linemod", double(fl.detections) / test.size()}});
