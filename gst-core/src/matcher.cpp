@@ -46,6 +46,8 @@ struct PackedTemplates {
   std::vector<Feature> features;
   std::vector<LevelView> views;     // per template its levels, consecutive
   std::vector<size_t> first_view;  // per template, where its levels start in `views`
+  // Per template what picks it for a frame, so choosing them reads no Template.
+  std::vector<int> object_id, level_count;
 
   explicit PackedTemplates(const Model& m) {
     size_t total = 0, levels = 0;
@@ -58,6 +60,8 @@ struct PackedTemplates {
     first_view.reserve(m.templates.size());
     for (const Template& t : m.templates) {
       first_view.push_back(views.size());
+      object_id.push_back(t.object_id);
+      level_count.push_back(static_cast<int>(t.levels.size()));
       for (const TemplateLevel& l : t.levels) {
         LevelView v;
         v.features.p = features.data() + features.size();  // reserved: no reallocation
@@ -646,13 +650,13 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
 
   std::vector<Item> todo;
   todo.reserve(m.templates.size());
+  const PackedTemplates& p = *packed_;
   for (size_t i = 0; i < m.templates.size(); ++i) {
-    const Template& t = m.templates[i];
-    if (t.levels.size() != pyr.levels.size()) continue;
+    if (p.level_count[i] != static_cast<int>(pyr.levels.size())) continue;
     if (!opt.objects.empty() &&
-        std::find(opt.objects.begin(), opt.objects.end(), t.object_id) == opt.objects.end())
+        std::find(opt.objects.begin(), opt.objects.end(), p.object_id[i]) == opt.objects.end())
       continue;
-    todo.push_back({&t, &packed_->views[packed_->first_view[i]]});
+    todo.push_back({&m.templates[i], &p.views[p.first_view[i]]});
   }
 
   const simd::Kernels& k = simd::kernels();
