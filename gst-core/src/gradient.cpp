@@ -222,16 +222,19 @@ void vote(const cv::Mat& bins, const cv::Mat& voters, const cv::Mat& strong, int
   quantized.create(bins.size(), CV_8U);
   quantized.setTo(0);
   if (w < 3 || h < 3) return;
+  // Row histograms in a ring of three rows: the vote of row y needs rows y-1..y+1 only, and a
+  // whole-image buffer (four bytes a pixel) would only push the other maps out of cache.
   std::vector<uint32_t>& hsum = scratch(bins.size()).hsum;
-  hsum.resize(static_cast<size_t>(w) * h);
-  for (int y = 0; y < h; ++y)
-    histogramRow(bins.ptr<uint8_t>(y), voters.ptr<uint8_t>(y), w, &hsum[static_cast<size_t>(y) * w]);
+  hsum.resize(static_cast<size_t>(w) * 3);
+  auto ring = [&](int y) { return &hsum[static_cast<size_t>(y % 3) * w]; };
+  for (int y = 0; y < 2; ++y) histogramRow(bins.ptr<uint8_t>(y), voters.ptr<uint8_t>(y), w, ring(y));
   vote_min = std::clamp(vote_min, 1, 9);
   const uint32_t bias = static_cast<uint32_t>(8 - vote_min) * 0x11111111u;
   for (int y = 1; y + 1 < h; ++y) {
-    const uint32_t* r0 = &hsum[static_cast<size_t>(y - 1) * w];
-    const uint32_t* r1 = r0 + w;
-    const uint32_t* r2 = r1 + w;
+    histogramRow(bins.ptr<uint8_t>(y + 1), voters.ptr<uint8_t>(y + 1), w, ring(y + 1));
+    const uint32_t* r0 = ring(y - 1);
+    const uint32_t* r1 = ring(y);
+    const uint32_t* r2 = ring(y + 1);
     const uint8_t* s = strong.ptr<uint8_t>(y);
     uint8_t* q = quantized.ptr<uint8_t>(y);
     if (vote_min >= 5) {
