@@ -72,28 +72,43 @@ void gradientRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, in
   }
 }
 
-// The matching path needs no magnitudes, only whether the strongest channel's squared magnitude
-// passes the weak threshold (`strong`) and is non-zero (`voter`): written here, in the same pass.
+// The Sobel gradients of pixel x of one channel from its rows above (a), at (b) and below (c):
+// cv::Sobel's 3x3 kernels, x-1 and x+1 given explicitly so the borders can replicate.
+inline void sobelAt(const uint8_t* a, const uint8_t* b, const uint8_t* c, int l, int x, int r, int& gx, int& gy) {
+  gx = (a[r] - a[l]) + 2 * (b[r] - b[l]) + (c[r] - c[l]);
+  gy = (c[l] + 2 * c[x] + c[r]) - (a[l] + 2 * a[x] + a[r]);
+}
+
+// The matching path needs no magnitudes, only the bin of the strongest channel and whether its
+// squared magnitude passes the weak threshold (`strong`) and is non-zero (`voter`). The Sobel is
+// computed in the same pass, from three rows of each 8-bit channel, for the columns 1..n-2 (the
+// caller does the border columns): no 16-bit gradient planes written and read back, four bytes a
+// pixel and channel that pushed the rest out of cache.
 DTT_MULTIVERSION
-void flagsRow3(const int16_t* __restrict gx0, const int16_t* __restrict gy0, const int16_t* __restrict gx1,
-               const int16_t* __restrict gy1, const int16_t* __restrict gx2, const int16_t* __restrict gy2, int n,
-               int32_t t2, uint8_t* __restrict b, uint8_t* __restrict strong, uint8_t* __restrict voter) {
-  for (int x = 0; x < n; ++x) {
-    int bx, by;
-    const int best = strongest(gx0[x], gy0[x], gx1[x], gy1[x], gx2[x], gy2[x], bx, by);
-    b[x] = static_cast<uint8_t>(orientationBin(bx, by));
+void sobelFlagsRow3(const uint8_t* __restrict a0, const uint8_t* __restrict b0, const uint8_t* __restrict c0,
+                    const uint8_t* __restrict a1, const uint8_t* __restrict b1, const uint8_t* __restrict c1,
+                    const uint8_t* __restrict a2, const uint8_t* __restrict b2, const uint8_t* __restrict c2, int n,
+                    int32_t t2, uint8_t* __restrict bins, uint8_t* __restrict strong, uint8_t* __restrict voter) {
+  for (int x = 1; x + 1 < n; ++x) {
+    int gx0, gy0, gx1, gy1, gx2, gy2, bx, by;
+    sobelAt(a0, b0, c0, x - 1, x, x + 1, gx0, gy0);
+    sobelAt(a1, b1, c1, x - 1, x, x + 1, gx1, gy1);
+    sobelAt(a2, b2, c2, x - 1, x, x + 1, gx2, gy2);
+    const int best = strongest(gx0, gy0, gx1, gy1, gx2, gy2, bx, by);
+    bins[x] = static_cast<uint8_t>(orientationBin(bx, by));
     strong[x] = best > t2 ? 255 : 0;
     voter[x] = best > 0 ? 255 : 0;
   }
 }
 
 DTT_MULTIVERSION
-void flagsRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, int n, int32_t t2, uint8_t* __restrict b,
-               uint8_t* __restrict strong, uint8_t* __restrict voter) {
-  for (int x = 0; x < n; ++x) {
-    const int cx = gx[x], cy = gy[x];
-    const int m = cx * cx + cy * cy;
-    b[x] = static_cast<uint8_t>(orientationBin(cx, cy));
+void sobelFlagsRow1(const uint8_t* __restrict a, const uint8_t* __restrict b, const uint8_t* __restrict c, int n,
+                    int32_t t2, uint8_t* __restrict bins, uint8_t* __restrict strong, uint8_t* __restrict voter) {
+  for (int x = 1; x + 1 < n; ++x) {
+    int gx, gy;
+    sobelAt(a, b, c, x - 1, x, x + 1, gx, gy);
+    const int m = gx * gx + gy * gy;
+    bins[x] = static_cast<uint8_t>(orientationBin(gx, gy));
     strong[x] = m > t2 ? 255 : 0;
     voter[x] = m > 0 ? 255 : 0;
   }
@@ -200,18 +215,46 @@ void binsAndMagnitude(const cv::Mat& src, cv::Mat& mag2, cv::Mat& bins) {
 }
 
 // The same bins, with the strong and voter masks instead of the magnitudes.
+// The same bins, with the strong and voter masks instead of the magnitudes; the Sobel is done
+// here, row by row, from the 8-bit channels (border rows and columns replicated, as cv::Sobel's
+// BORDER_REPLICATE).
 void binsAndFlags(const cv::Mat& src, double t2, cv::Mat& bins, cv::Mat& strong, cv::Mat& voters) {
-  const Scratch& sc = sobelPlanes(src);
+  Scratch& sc = scratch(src.size());
+  const int cn = src.channels(), w = src.cols, h = src.rows;
+  std::vector<cv::Mat>& planes = sc.src_planes;
+  if (cn == 1)
+    planes.assign(1, src);
+  else
+    cv::split(src, planes);
   bins.create(src.size(), CV_8U);
   strong.create(src.size(), CV_8U);
   voters.create(src.size(), CV_8U);
   // m > t2 for an integer m is m > floor(t2).
   const int32_t t = t2 >= 2147483647.0 ? 2147483647 : static_cast<int32_t>(std::floor(std::max(t2, -1.0)));
-  for (int y = 0; y < src.rows; ++y) {
-    const Planes p = rowOf(sc, src.channels(), y);
-    uint8_t *b = bins.ptr<uint8_t>(y), *st = strong.ptr<uint8_t>(y), *v = voters.ptr<uint8_t>(y);
-    if (p.cn == 3) flagsRow3(p.gx[0], p.gy[0], p.gx[1], p.gy[1], p.gx[2], p.gy[2], src.cols, t, b, st, v);
-    else flagsRow1(p.gx[0], p.gy[0], src.cols, t, b, st, v);
+  for (int y = 0; y < h; ++y) {
+    const uint8_t *a[3], *b[3], *c[3];
+    for (int k = 0; k < cn; ++k) {
+      a[k] = planes[k].ptr<uint8_t>(std::max(y - 1, 0));
+      b[k] = planes[k].ptr<uint8_t>(y);
+      c[k] = planes[k].ptr<uint8_t>(std::min(y + 1, h - 1));
+    }
+    uint8_t *bn = bins.ptr<uint8_t>(y), *st = strong.ptr<uint8_t>(y), *v = voters.ptr<uint8_t>(y);
+    if (cn == 3)
+      sobelFlagsRow3(a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2], w, t, bn, st, v);
+    else
+      sobelFlagsRow1(a[0], b[0], c[0], w, t, bn, st, v);
+    // The border columns, replicated (both at once for a one-pixel-wide image).
+    for (int x : {0, w - 1}) {
+      if (x > 0 && x < w - 1) continue;
+      const int l = std::max(x - 1, 0), r = std::min(x + 1, w - 1);
+      int g[6] = {};
+      for (int k = 0; k < cn; ++k) sobelAt(a[k], b[k], c[k], l, x, r, g[2 * k], g[2 * k + 1]);
+      int bx = g[0], by = g[1], best = g[0] * g[0] + g[1] * g[1];
+      if (cn == 3) best = strongest(g[0], g[1], g[2], g[3], g[4], g[5], bx, by);
+      bn[x] = static_cast<uint8_t>(orientationBin(bx, by));
+      st[x] = best > t ? 255 : 0;
+      v[x] = best > 0 ? 255 : 0;
+    }
   }
 }
 

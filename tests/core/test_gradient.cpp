@@ -264,4 +264,26 @@ TEST(Gradient, QuantizationWithAndWithoutMagnitudesAgrees) {
     }
 }
 
+// The matching path computes its Sobel itself (replicated borders); thin and tiny images, no
+// blur and a vote of 1 make every border pixel's bin show in its neighbours' labels.
+TEST(Gradient, QuantizationPathsAgreeOnThinImagesAndBorders) {
+  cv::RNG rng(5);
+  for (const cv::Size size : {cv::Size(3, 3), cv::Size(4, 7), cv::Size(131, 5), cv::Size(3, 97), cv::Size(17, 16)})
+    for (int cn : {1, 3}) {
+      cv::Mat img(size, CV_8UC(cn));
+      rng.fill(img, cv::RNG::UNIFORM, 0, 256);
+      for (int blur : {0, 3})
+        for (int vote : {1, 5}) {
+          cv::Mat fast, slow, mag;
+          dtt::quantizedOrientations(img, blur, 10, vote, fast, nullptr);
+          dtt::quantizedOrientations(img, blur, 10, vote, slow, &mag);
+          EXPECT_EQ(cv::norm(fast, slow, cv::NORM_INF), 0)
+              << size << " channels " << cn << " blur " << blur << " vote " << vote;
+          if (vote == 1) {
+            EXPECT_GT(cv::countNonZero(slow), 0) << size << " random pixels have edges";
+          }
+        }
+    }
+}
+
 }  // namespace
