@@ -153,7 +153,14 @@ int scoreWindow(const LevelView& t, const LevelMaps& lev, const std::vector<size
   rows.resize(nf);
   block.resize(16 * static_cast<size_t>(hh));
   const size_t stride = lev.spread.step;
-  for (int c0 = 0; c0 < ww; c0 += 16) {
+  if (ww <= 8) {  // T <= 7: the narrow kernel packs rows, half the lookups of the 16-wide one
+    const uint8_t* origin = lev.spread.data + static_cast<size_t>(y0) * stride + x0;
+    for (size_t i = 0; i < nf; ++i) rows[i] = origin + off[i];
+    k.sumSpreadWindow8(block.data(), rows.data(), labels.data(), nf, stride, static_cast<size_t>(hh));
+    for (int j = 0; j < hh; ++j)
+      std::copy_n(&block[8 * static_cast<size_t>(j)], ww, &acc[static_cast<size_t>(j) * ww]);
+  }
+  for (int c0 = 0; ww > 8 && c0 < ww; c0 += 16) {
     const uint8_t* origin = lev.spread.data + static_cast<size_t>(y0) * stride + x0 + c0;
     for (size_t i = 0; i < nf; ++i) rows[i] = origin + off[i];
     k.sumSpreadWindow16(block.data(), rows.data(), labels.data(), nf, stride, static_cast<size_t>(hh));

@@ -244,6 +244,46 @@ TEST(Simd, SumSpreadWindow16EqualsResponsesSummed) {
   }
 }
 
+// sumSpreadWindow8: the same over 8 columns (two or four rows a register).
+TEST(Simd, SumSpreadWindow8EqualsResponsesSummed) {
+  std::mt19937 rng(19);
+  std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  std::vector<Level> levels = simdLevels();
+  levels.insert(levels.begin(), Level::Scalar);
+  for (Level lev : levels) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
+      for (size_t rows : {1, 2, 3, 4, 5, 6, 7, 8, 9, 17}) {
+        const size_t stride = 37 + rows % 3;  // not a multiple of 16
+        std::vector<std::vector<uint8_t>> bits(feats, std::vector<uint8_t>(stride * rows + 8)), resp = bits;
+        std::vector<uint8_t> labels(feats);
+        std::vector<const uint8_t*> pb, pr;
+        for (size_t r = 0; r < feats; ++r) {
+          labels[r] = static_cast<uint8_t>(label(rng));
+          for (size_t i = 0; i < bits[r].size(); ++i) {
+            // The first row at every feature's own bit: all 4s, the worst case for 8-bit chunks.
+            bits[r][i] = static_cast<uint8_t>(i < 8 ? 1 << labels[r] : byte(rng));
+            resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
+          }
+          pb.push_back(bits[r].data());
+          pr.push_back(resp[r].data());
+        }
+        std::vector<uint16_t> a(16 * rows + 2, 0xBEEF), b(8 * rows + 2, 0xBEEF);
+        ref.sumWindow16(a.data() + 1, pr.data(), feats, stride, rows);
+        k.sumSpreadWindow8(b.data() + 1, pb.data(), labels.data(), feats, stride, rows);
+        for (size_t j = 0; j < rows; ++j)
+          for (size_t i = 0; i < 8; ++i)
+            ASSERT_EQ(b[1 + 8 * j + i], a[1 + 16 * j + i]) << dtt::simd::name(lev) << " features=" << feats
+                                                            << " rows=" << rows << " at " << i << "," << j;
+        ASSERT_EQ(b.front(), 0xBEEF) << "wrote before the window";
+        ASSERT_EQ(b.back(), 0xBEEF) << "wrote past the window";
+        for (size_t i = 0; i < 8; ++i) ASSERT_EQ(b[1 + i], 4 * feats);
+      }
+    }
+  }
+}
+
 void expectSameMaps(const dtt::FeaturePyramid& a, const dtt::FeaturePyramid& b, const char* what) {
   ASSERT_EQ(a.levels.size(), b.levels.size());
   for (size_t l = 0; l < a.levels.size(); ++l)

@@ -33,6 +33,10 @@ struct Kernels {
   // sumWindow16 over spread bitmasks the same way (the pixel search).
   void (*sumSpreadWindow16)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                             size_t stride, size_t rows);
+  // The same over 8 columns (dst[j*8 + i], i < 8, reading 8 bytes a row): windows up to 8 wide
+  // (the pixel search for T <= 7) pack two rows in 16 bytes, four in an AVX2 register.
+  void (*sumSpreadWindow8)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                           size_t stride, size_t rows);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };

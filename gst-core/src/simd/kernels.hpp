@@ -28,6 +28,12 @@ void sumSpreadWindow16Scalar(uint16_t* dst, const uint8_t* const* src, const uin
                              size_t stride, size_t rows);
 void sumSpreadWindow16SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                           size_t stride, size_t rows);
+void sumSpreadWindow8Scalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                            size_t stride, size_t rows);
+void sumSpreadWindow8SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                         size_t stride, size_t rows);
+void sumSpreadWindow8AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                          size_t stride, size_t rows);
 void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.

@@ -159,6 +159,46 @@ void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8
 
 }  // namespace
 
+// Four rows of 8 per register: rows j, j+1 in the low lane, j+2, j+3 in the high one (missing
+// rows read as zero bitmasks, whose responses are 0, and are not stored).
+void sumSpreadWindow8AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                          size_t stride, size_t rows) {
+  const ResponseLut& lut = responseLut();
+  const __m256i low_mask = _mm256_set1_epi8(0x0f);
+  for (size_t j = 0; j < rows; j += 4) {
+    const size_t nj = rows - j < 4 ? rows - j : 4;
+    __m256i w0 = _mm256_setzero_si256(), w1 = w0;  // rows j, j+1 and j+2, j+3 in 16 bits
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m256i a = _mm256_setzero_si256();
+      for (size_t r = r0; r < r1; ++r) {
+        const uint8_t* p = src[r] + j * stride;
+        __m128i q[4];
+        for (size_t k = 0; k < 4; ++k)
+          q[k] = k < nj ? _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + k * stride)) : _mm_setzero_si128();
+        const __m256i s = _mm256_inserti128_si256(_mm256_castsi128_si256(_mm_unpacklo_epi64(q[0], q[1])),
+                                                  _mm_unpacklo_epi64(q[2], q[3]), 1);
+        const int o = labels[r] & 7;
+        const __m256i tl = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o])));
+        const __m256i th = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])));
+        a = _mm256_add_epi8(a, _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
+                                               _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
+      }
+      w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a)));
+      w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a, 1)));
+    }
+    uint16_t* d = dst + 8 * j;
+    if (nj >= 2)
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(d), w0);
+    else
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(d), _mm256_castsi256_si128(w0));
+    if (nj == 4)
+      _mm256_storeu_si256(reinterpret_cast<__m256i*>(d + 16), w1);
+    else if (nj == 3)
+      _mm_storeu_si128(reinterpret_cast<__m128i*>(d + 16), _mm256_castsi256_si128(w1));
+  }
+}
+
 void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows) {
   size_t j = 0;

@@ -92,6 +92,16 @@ void sumSpreadWindow16Scalar(uint16_t* dst, const uint8_t* const* src, const uin
     }
 }
 
+void sumSpreadWindow8Scalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                            size_t stride, size_t rows) {
+  for (size_t j = 0; j < rows; ++j)
+    for (size_t i = 0; i < 8; ++i) {
+      unsigned v = 0;
+      for (size_t r = 0; r < nsrc; ++r) v += responseOf(labels[r], src[r][j * stride + i]);
+      dst[j * 8 + i] = static_cast<uint16_t>(std::min(v, 65535u));
+    }
+}
+
 // The reference path evaluates the definition directly, not the tables the SIMD paths use.
 void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   for (int o = 0; o < 8; ++o)

@@ -176,6 +176,29 @@ void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint
   }
 }
 
+void sumSpreadWindow8SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
+                         size_t stride, size_t rows) {
+  const ResponseLut& lut = responseLut();
+  for (size_t j = 0; j < rows; j += 2) {  // two rows of 8 per register
+    const bool two = j + 1 < rows;
+    __m128i lo = _mm_setzero_si128(), hi = lo;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m128i a = _mm_setzero_si128();
+      for (size_t r = r0; r < r1; ++r) {
+        const uint8_t* p = src[r] + j * stride;
+        const __m128i row0 = _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p));
+        const __m128i row1 = two ? _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + stride)) : _mm_setzero_si128();
+        a = _mm_add_epi8(a, lookUp(lut, labels[r] & 7, _mm_unpacklo_epi64(row0, row1)));
+      }
+      lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
+      hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
+    }
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8 * j), lo);
+    if (two) _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8 * j + 8), hi);
+  }
+}
+
 void sumSpreadWindow16SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                           size_t stride, size_t rows) {
   size_t j = 0;
