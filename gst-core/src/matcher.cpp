@@ -327,13 +327,25 @@ void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k
   // spread bitmask: a few more instructions per row, but one byte a cell to fetch instead of eight.
   const bool spread = lev.linear[0].empty();
   basePointers(t, lev, s, spread);
+  if (spread) {
+    // Runs of 8 cells, four to a kernel call (a span of the finest grid is mostly 5-7 cells).
+    uint16_t* dst[4];
+    size_t off[4], count = 0;
+    for (const Span& sp : s.spans)
+      for (int x = sp.x0; x <= sp.x1; x += 8) {
+        off[count] = static_cast<size_t>(sp.y) * gw + x;
+        dst[count] = s.scoreAt(off[count]);
+        if (++count == 4) {
+          k.sumSpreadRuns8(dst, off, count, s.base.data(), s.labels.data(), n);
+          count = 0;
+        }
+      }
+    if (count) k.sumSpreadRuns8(dst, off, count, s.base.data(), s.labels.data(), n);
+    return;
+  }
   for (const Span& sp : s.spans) {
     const size_t off = static_cast<size_t>(sp.y) * gw + sp.x0;
-    const size_t len = static_cast<size_t>(sp.x1 - sp.x0 + 1);
-    if (spread)
-      k.sumSpreadRowsPadded(s.scoreAt(off), s.base.data(), s.labels.data(), n, off, len);
-    else
-      k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, len);
+    k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
   }
 }
 

@@ -382,38 +382,46 @@ TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
   }
 }
 
-// sumSpreadRowsPadded looks each row's responses up from bitmasks by its label: the same sums as
-// sumRowsPadded over the looked-up responses.
-TEST(Simd, SumSpreadRowsPaddedEqualsResponsesSummed) {
+// sumSpreadRuns8: up to four runs of 8 at their own offsets, each the sum of the responses looked
+// up from the rows' bitmasks by label.
+TEST(Simd, SumSpreadRuns8EqualsResponsesSummed) {
   std::mt19937 rng(17);
-  std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  std::uniform_int_distribution<int> byte(0, 255), label(0, 7), where(0, 40);
   std::vector<Level> levels = simdLevels();
   levels.insert(levels.begin(), Level::Scalar);
   for (Level lev : levels) {
     const auto& k = dtt::simd::kernels(lev);
     for (size_t rows : {0, 1, 2, 63, 64, 130}) {
-      for (size_t n : {1, 5, 16, 17, 33, 100}) {
-        const size_t m = (n + 15) / 16 * 16, off = (rows + n) % 5;
-        std::vector<std::vector<uint8_t>> bits(rows, std::vector<uint8_t>(m + off)), resp = bits;
+      for (size_t count = 1; count <= 4; ++count) {
+        std::vector<std::vector<uint8_t>> bits(rows, std::vector<uint8_t>(56)), resp = bits;
         std::vector<uint8_t> labels(rows);
         std::vector<const uint8_t*> pb, pr;
         for (size_t r = 0; r < rows; ++r) {
           labels[r] = static_cast<uint8_t>(label(rng));
           for (size_t i = 0; i < bits[r].size(); ++i) {
-            // Every row at its label's own bit first: all 4s, so 63-row chunks are exercised.
-            bits[r][i] = static_cast<uint8_t>(i < off + 4 ? 1 << labels[r] : byte(rng));
+            // The first 8 at every row's own bit: all 4s, so 63-row chunks are exercised.
+            bits[r][i] = static_cast<uint8_t>(i < 8 ? 1 << labels[r] : byte(rng));
             resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
           }
           pb.push_back(bits[r].data());
           pr.push_back(resp[r].data());
         }
-        std::vector<uint16_t> a(m + 2, 0xBEEF), b(m + 2, 0xBEEF);
-        ref.sumRowsPadded(a.data() + 1, pr.data(), rows, off, n);
-        k.sumSpreadRowsPadded(b.data() + 1, pb.data(), labels.data(), rows, off, n);
-        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
+        size_t off[4] = {0, 0, 0, 0};
+        for (size_t c = 1; c < count; ++c) off[c] = static_cast<size_t>(where(rng));  // may overlap
+        std::vector<std::vector<uint16_t>> out(4, std::vector<uint16_t>(10, 0xBEEF));
+        uint16_t* dst[4] = {out[0].data() + 1, out[1].data() + 1, out[2].data() + 1, out[3].data() + 1};
+        k.sumSpreadRuns8(dst, off, count, pb.data(), labels.data(), rows);
+        for (size_t c = 0; c < 4; ++c) {
+          std::vector<uint16_t> want(10, 0xBEEF);
+          for (size_t i = 0; c < count && i < 8; ++i) {
+            unsigned v = 0;
+            for (size_t r = 0; r < rows; ++r) v += pr[r][off[c] + i];
+            want[1 + i] = static_cast<uint16_t>(v);
+          }
+          ASSERT_EQ(out[c], want) << dtt::simd::name(lev) << " rows=" << rows << " count=" << count << " run " << c;
+        }
         if (rows) {
-          ASSERT_EQ(b[1], 4 * rows);
+          ASSERT_EQ(out[0][1], 4 * rows);
         }
       }
     }

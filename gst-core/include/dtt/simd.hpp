@@ -24,19 +24,21 @@ struct Kernels {
   // short spans need no scalar tail and no pointer array of their own. The caller makes that
   // many bytes readable and that many entries writable.
   void (*sumRowsPadded)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
-  // sumRowsPadded over spread bitmasks instead of responses: row r adds
-  // responseOf(labels[r], src[r][offset + i]), looked up on the fly (SIMD shuffles). For levels
+  // sumWindow16 over spread bitmasks instead of responses: row r adds
+  // responseOf(labels[r], src[r][j*stride + i]), looked up on the fly (SIMD shuffles). For levels
   // whose eight precomputed response memories would not fit in cache: the bitmask is one byte a
-  // cell for all orientations.
-  void (*sumSpreadRowsPadded)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
-                              size_t offset, size_t n);
-  // sumWindow16 over spread bitmasks the same way (the pixel search).
+  // pixel for all orientations (the pixel search).
   void (*sumSpreadWindow16)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                             size_t stride, size_t rows);
   // The same over 8 columns (dst[j*8 + i], i < 8, reading 8 bytes a row): windows up to 8 wide
   // (the pixel search for T <= 7) pack two rows in 16 bytes, four in an AVX2 register.
   void (*sumSpreadWindow8)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows);
+  // Up to four runs of 8 positions of the same rows at once: dst[k][i] = sum over r < nsrc of
+  // responseOf(labels[r], src[r][off[k] + i]), i < 8, k < count (1..4). Windows on the finest
+  // grid are mostly 5-7 cells wide: packing runs fills the registers a 16-wide span would half use.
+  void (*sumSpreadRuns8)(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                         const uint8_t* labels, size_t nsrc);
   // For each orientation o, out[o][i] = response of orientation o to the spread bitmask spread[i].
   void (*responses)(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 };

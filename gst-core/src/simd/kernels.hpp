@@ -20,10 +20,6 @@ void sumWindow16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_
 void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
-void sumSpreadRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
-                               size_t offset, size_t n);
-void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
-                            size_t offset, size_t n);
 void sumSpreadWindow16Scalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                              size_t stride, size_t rows);
 void sumSpreadWindow16SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
@@ -34,6 +30,12 @@ void sumSpreadWindow8SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t
                          size_t stride, size_t rows);
 void sumSpreadWindow8AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                           size_t stride, size_t rows);
+void sumSpreadRuns8Scalar(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                          const uint8_t* labels, size_t nsrc);
+void sumSpreadRuns8SSE(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                       const uint8_t* labels, size_t nsrc);
+void sumSpreadRuns8AVX2(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                        const uint8_t* labels, size_t nsrc);
 void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.

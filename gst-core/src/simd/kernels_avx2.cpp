@@ -199,6 +199,42 @@ void sumSpreadWindow8AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_
   }
 }
 
+// Four runs of 8 a register (a missing run repeats the first and is not stored).
+void sumSpreadRuns8AVX2(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                        const uint8_t* labels, size_t nsrc) {
+  if (count <= 2) {
+    sumSpreadRuns8SSE(dst, off, count, src, labels, nsrc);
+    return;
+  }
+  const ResponseLut& lut = responseLut();
+  const __m256i low_mask = _mm256_set1_epi8(0x0f);
+  const size_t o0 = off[0], o1 = off[1], o2 = off[2], o3 = count > 3 ? off[3] : off[0];
+  __m256i w0 = _mm256_setzero_si256(), w1 = w0;  // runs 0, 1 and 2, 3 in 16 bits
+  for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+    const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+    __m256i a = _mm256_setzero_si256();
+    for (size_t r = r0; r < r1; ++r) {
+      const uint8_t* p = src[r];
+      const __m128i q01 = _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + o0)),
+                                             _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + o1)));
+      const __m128i q23 = _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + o2)),
+                                             _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + o3)));
+      const __m256i s = _mm256_inserti128_si256(_mm256_castsi128_si256(q01), q23, 1);
+      const int o = labels[r] & 7;
+      const __m256i tl = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o])));
+      const __m256i th = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])));
+      a = _mm256_add_epi8(a, _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
+                                             _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
+    }
+    w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a)));
+    w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a, 1)));
+  }
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst[0]), _mm256_castsi256_si128(w0));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst[1]), _mm256_extracti128_si256(w0, 1));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(dst[2]), _mm256_castsi256_si128(w1));
+  if (count > 3) _mm_storeu_si128(reinterpret_cast<__m128i*>(dst[3]), _mm256_extracti128_si256(w1, 1));
+}
+
 void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows) {
   size_t j = 0;

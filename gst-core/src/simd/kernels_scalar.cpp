@@ -73,15 +73,6 @@ void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, 
   }
 }
 
-void sumSpreadRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
-                               size_t offset, size_t n) {
-  for (size_t i = 0; i < roundUp16(n); ++i) {
-    unsigned v = 0;
-    for (size_t r = 0; r < nsrc; ++r) v += responseOf(labels[r], src[r][offset + i]);
-    dst[i] = static_cast<uint16_t>(std::min(v, 65535u));
-  }
-}
-
 void sumSpreadWindow16Scalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                              size_t stride, size_t rows) {
   for (size_t j = 0; j < rows; ++j)
@@ -99,6 +90,16 @@ void sumSpreadWindow8Scalar(uint16_t* dst, const uint8_t* const* src, const uint
       unsigned v = 0;
       for (size_t r = 0; r < nsrc; ++r) v += responseOf(labels[r], src[r][j * stride + i]);
       dst[j * 8 + i] = static_cast<uint16_t>(std::min(v, 65535u));
+    }
+}
+
+void sumSpreadRuns8Scalar(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                          const uint8_t* labels, size_t nsrc) {
+  for (size_t k = 0; k < count; ++k)
+    for (size_t i = 0; i < 8; ++i) {
+      unsigned v = 0;
+      for (size_t r = 0; r < nsrc; ++r) v += responseOf(labels[r], src[r][off[k] + i]);
+      dst[k][i] = static_cast<uint16_t>(std::min(v, 65535u));
     }
 }
 

@@ -152,30 +152,6 @@ void spreadWindowRowsSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t
 
 }  // namespace
 
-void sumSpreadRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
-                            size_t offset, size_t n) {
-  const ResponseLut& lut = responseLut();
-  const size_t m = roundUp16(n);
-  for (size_t i = 0; i < m; i += 16) {
-    __m128i lo = _mm_setzero_si128(), hi = lo;
-    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
-      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
-      __m128i a = _mm_setzero_si128(), b = a;  // two add chains
-      size_t r = r0;
-      for (; r + 2 <= r1; r += 2) {
-        a = _mm_add_epi8(a, lookUp(lut, labels[r] & 7, load16(src[r] + offset + i)));
-        b = _mm_add_epi8(b, lookUp(lut, labels[r + 1] & 7, load16(src[r + 1] + offset + i)));
-      }
-      if (r < r1) a = _mm_add_epi8(a, lookUp(lut, labels[r] & 7, load16(src[r] + offset + i)));
-      a = _mm_add_epi8(a, b);  // at most 63 rows of 4: no 8-bit overflow
-      lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
-      hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
-    }
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i), lo);
-    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + i + 8), hi);
-  }
-}
-
 void sumSpreadWindow8SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                          size_t stride, size_t rows) {
   const ResponseLut& lut = responseLut();
@@ -196,6 +172,29 @@ void sumSpreadWindow8SSE(uint16_t* dst, const uint8_t* const* src, const uint8_t
     }
     _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8 * j), lo);
     if (two) _mm_storeu_si128(reinterpret_cast<__m128i*>(dst + 8 * j + 8), hi);
+  }
+}
+
+void sumSpreadRuns8SSE(uint16_t* const* dst, const size_t* off, size_t count, const uint8_t* const* src,
+                       const uint8_t* labels, size_t nsrc) {
+  const ResponseLut& lut = responseLut();
+  for (size_t k = 0; k < count; k += 2) {  // two runs a register
+    const bool two = k + 1 < count;
+    const size_t o0 = off[k], o1 = two ? off[k + 1] : off[k];
+    __m128i lo = _mm_setzero_si128(), hi = lo;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
+      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
+      __m128i a = _mm_setzero_si128();
+      for (size_t r = r0; r < r1; ++r) {
+        const __m128i s = _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(src[r] + o0)),
+                                             _mm_loadl_epi64(reinterpret_cast<const __m128i*>(src[r] + o1)));
+        a = _mm_add_epi8(a, lookUp(lut, labels[r] & 7, s));
+      }
+      lo = _mm_adds_epu16(lo, _mm_cvtepu8_epi16(a));
+      hi = _mm_adds_epu16(hi, _mm_cvtepu8_epi16(_mm_srli_si128(a, 8)));
+    }
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst[k]), lo);
+    if (two) _mm_storeu_si128(reinterpret_cast<__m128i*>(dst[k + 1]), hi);
   }
 }
 
