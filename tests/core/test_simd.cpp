@@ -209,76 +209,57 @@ TEST(Simd, SumWindow16EqualsScalarForAnyRowCount) {
   }
 }
 
-// sumSpreadWindow16: the window sums of the responses looked up from bitmasks by label.
-TEST(Simd, SumSpreadWindow16EqualsResponsesSummed) {
-  std::mt19937 rng(19);
-  std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
-  std::vector<Level> levels = simdLevels();
-  levels.insert(levels.begin(), Level::Scalar);
-  for (Level lev : levels) {
-    const auto& k = dtt::simd::kernels(lev);
-    for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
-      for (size_t rows : {1, 2, 3, 4, 5, 6, 7, 8, 9, 17}) {
-        const size_t stride = 37 + rows % 3;  // not a multiple of 16
-        std::vector<std::vector<uint8_t>> bits(feats, std::vector<uint8_t>(stride * rows + 16)), resp = bits;
-        std::vector<uint8_t> labels(feats);
-        std::vector<const uint8_t*> pb, pr;
-        for (size_t r = 0; r < feats; ++r) {
-          labels[r] = static_cast<uint8_t>(label(rng));
-          for (size_t i = 0; i < bits[r].size(); ++i) {
-            // The first row at every feature's own bit: all 4s, the worst case for 8-bit chunks.
-            bits[r][i] = static_cast<uint8_t>(i < 16 ? 1 << labels[r] : byte(rng));
-            resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
-          }
-          pb.push_back(bits[r].data());
-          pr.push_back(resp[r].data());
-        }
-        std::vector<uint16_t> a(16 * rows + 2, 0xBEEF), b(16 * rows + 2, 0xBEEF);
-        ref.sumWindow16(a.data() + 1, pr.data(), feats, stride, rows);
-        k.sumSpreadWindow16(b.data() + 1, pb.data(), labels.data(), feats, stride, rows);
-        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " features=" << feats << " rows=" << rows;
-        for (size_t i = 0; i < 16; ++i) ASSERT_EQ(b[1 + i], 4 * feats);
+// Random spread bitmasks for `feats` rows of `bytes` each, with random labels and the responses
+// they give; the first `own` bytes of every row hold the row's own label's bit (all 4s, the worst
+// case for 8-bit chunks).
+struct SpreadRows {
+  std::vector<std::vector<uint8_t>> bits, resp;
+  std::vector<uint8_t> labels;
+  std::vector<const uint8_t*> pb, pr;
+  SpreadRows(std::mt19937& rng, size_t feats, size_t bytes, size_t own)
+      : bits(feats, std::vector<uint8_t>(bytes)), resp(bits), labels(feats) {
+    std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
+    for (size_t r = 0; r < feats; ++r) {
+      labels[r] = static_cast<uint8_t>(label(rng));
+      for (size_t i = 0; i < bytes; ++i) {
+        bits[r][i] = static_cast<uint8_t>(i < own ? 1 << labels[r] : byte(rng));
+        resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
       }
+      pb.push_back(bits[r].data());
+      pr.push_back(resp[r].data());
     }
   }
-}
+};
 
-// sumSpreadWindow8: the same over 8 columns (two or four rows a register).
-TEST(Simd, SumSpreadWindow8EqualsResponsesSummed) {
-  std::mt19937 rng(19);
-  std::uniform_int_distribution<int> byte(0, 255), label(0, 7);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
+std::vector<Level> allLevels() {
   std::vector<Level> levels = simdLevels();
   levels.insert(levels.begin(), Level::Scalar);
-  for (Level lev : levels) {
+  return levels;
+}
+
+// sumSpreadWindow16 and sumSpreadWindow8: the window sums of the responses looked up from the
+// bitmasks by label, against sumWindow16's reference over the responses themselves.
+TEST(Simd, SumSpreadWindowsEqualResponsesSummed) {
+  std::mt19937 rng(19);
+  const auto& ref = dtt::simd::kernels(Level::Scalar);
+  for (Level lev : allLevels()) {
     const auto& k = dtt::simd::kernels(lev);
     for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
       for (size_t rows : {1, 2, 3, 4, 5, 6, 7, 8, 9, 17}) {
         const size_t stride = 37 + rows % 3;  // not a multiple of 16
-        std::vector<std::vector<uint8_t>> bits(feats, std::vector<uint8_t>(stride * rows + 8)), resp = bits;
-        std::vector<uint8_t> labels(feats);
-        std::vector<const uint8_t*> pb, pr;
-        for (size_t r = 0; r < feats; ++r) {
-          labels[r] = static_cast<uint8_t>(label(rng));
-          for (size_t i = 0; i < bits[r].size(); ++i) {
-            // The first row at every feature's own bit: all 4s, the worst case for 8-bit chunks.
-            bits[r][i] = static_cast<uint8_t>(i < 8 ? 1 << labels[r] : byte(rng));
-            resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
-          }
-          pb.push_back(bits[r].data());
-          pr.push_back(resp[r].data());
-        }
-        std::vector<uint16_t> a(16 * rows + 2, 0xBEEF), b(8 * rows + 2, 0xBEEF);
-        ref.sumWindow16(a.data() + 1, pr.data(), feats, stride, rows);
-        k.sumSpreadWindow8(b.data() + 1, pb.data(), labels.data(), feats, stride, rows);
+        const SpreadRows d(rng, feats, stride * rows + 16, 16);
+        std::vector<uint16_t> want(16 * rows + 2, 0xBEEF), b16 = want, b8(8 * rows + 2, 0xBEEF);
+        ref.sumWindow16(want.data() + 1, d.pr.data(), feats, stride, rows);
+        k.sumSpreadWindow16(b16.data() + 1, d.pb.data(), d.labels.data(), feats, stride, rows);
+        ASSERT_EQ(b16, want) << dtt::simd::name(lev) << " 16 wide, features=" << feats << " rows=" << rows;
+        k.sumSpreadWindow8(b8.data() + 1, d.pb.data(), d.labels.data(), feats, stride, rows);
         for (size_t j = 0; j < rows; ++j)
           for (size_t i = 0; i < 8; ++i)
-            ASSERT_EQ(b[1 + 8 * j + i], a[1 + 16 * j + i]) << dtt::simd::name(lev) << " features=" << feats
-                                                            << " rows=" << rows << " at " << i << "," << j;
-        ASSERT_EQ(b.front(), 0xBEEF) << "wrote before the window";
-        ASSERT_EQ(b.back(), 0xBEEF) << "wrote past the window";
-        for (size_t i = 0; i < 8; ++i) ASSERT_EQ(b[1 + i], 4 * feats);
+            ASSERT_EQ(b8[1 + 8 * j + i], want[1 + 16 * j + i])
+                << dtt::simd::name(lev) << " 8 wide, features=" << feats << " rows=" << rows << " at " << i << "," << j;
+        ASSERT_EQ(b8.front(), 0xBEEF) << "wrote before the window";
+        ASSERT_EQ(b8.back(), 0xBEEF) << "wrote past the window";
+        for (size_t i = 0; i < 16; ++i) ASSERT_EQ(want[1 + i], 4 * feats) << "the reference";
       }
     }
   }
@@ -340,8 +321,7 @@ TEST(Simd, WholePipelineGivesIdenticalMatchesOnEveryLevel) {
 TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
   LevelGuard guard;
   const cv::Mat scene = dtt::test::clutter(cv::Size(203, 157), 3);  // odd: partial grid cells
-  std::vector<Level> levels = simdLevels();
-  levels.insert(levels.begin(), Level::Scalar);
+  const std::vector<Level> levels = allLevels();
   for (const std::vector<int>& Ts : {std::vector<int>{5, 8, 3}, std::vector<int>{4}}) {
     dtt::Params p;
     p.T = Ts;
@@ -386,36 +366,22 @@ TEST(Simd, LinearizedMemoriesHoldEveryPixelsBitmaskAndResponse) {
 // up from the rows' bitmasks by label.
 TEST(Simd, SumSpreadRuns8EqualsResponsesSummed) {
   std::mt19937 rng(17);
-  std::uniform_int_distribution<int> byte(0, 255), label(0, 7), where(0, 40);
-  std::vector<Level> levels = simdLevels();
-  levels.insert(levels.begin(), Level::Scalar);
-  for (Level lev : levels) {
+  std::uniform_int_distribution<int> where(0, 40);
+  for (Level lev : allLevels()) {
     const auto& k = dtt::simd::kernels(lev);
     for (size_t rows : {0, 1, 2, 63, 64, 130}) {
       for (size_t count = 1; count <= 4; ++count) {
-        std::vector<std::vector<uint8_t>> bits(rows, std::vector<uint8_t>(56)), resp = bits;
-        std::vector<uint8_t> labels(rows);
-        std::vector<const uint8_t*> pb, pr;
-        for (size_t r = 0; r < rows; ++r) {
-          labels[r] = static_cast<uint8_t>(label(rng));
-          for (size_t i = 0; i < bits[r].size(); ++i) {
-            // The first 8 at every row's own bit: all 4s, so 63-row chunks are exercised.
-            bits[r][i] = static_cast<uint8_t>(i < 8 ? 1 << labels[r] : byte(rng));
-            resp[r][i] = dtt::simd::responseOf(labels[r], bits[r][i]);
-          }
-          pb.push_back(bits[r].data());
-          pr.push_back(resp[r].data());
-        }
+        const SpreadRows d(rng, rows, 56, 8);
         size_t off[4] = {0, 0, 0, 0};
         for (size_t c = 1; c < count; ++c) off[c] = static_cast<size_t>(where(rng));  // may overlap
         std::vector<std::vector<uint16_t>> out(4, std::vector<uint16_t>(10, 0xBEEF));
         uint16_t* dst[4] = {out[0].data() + 1, out[1].data() + 1, out[2].data() + 1, out[3].data() + 1};
-        k.sumSpreadRuns8(dst, off, count, pb.data(), labels.data(), rows);
+        k.sumSpreadRuns8(dst, off, count, d.pb.data(), d.labels.data(), rows);
         for (size_t c = 0; c < 4; ++c) {
           std::vector<uint16_t> want(10, 0xBEEF);
           for (size_t i = 0; c < count && i < 8; ++i) {
             unsigned v = 0;
-            for (size_t r = 0; r < rows; ++r) v += pr[r][off[c] + i];
+            for (size_t r = 0; r < rows; ++r) v += d.pr[r][off[c] + i];
             want[1 + i] = static_cast<uint16_t>(v);
           }
           ASSERT_EQ(out[c], want) << dtt::simd::name(lev) << " rows=" << rows << " count=" << count << " run " << c;

@@ -119,6 +119,25 @@ void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, si
 
 namespace {
 
+// Label o's nibble tables in both 128-bit lanes.
+struct Tables256 {
+  __m256i lo, hi;
+};
+inline Tables256 tablesOf(const ResponseLut& lut, int o) {
+  return {_mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o]))),
+          _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])))};
+}
+// Responses of 32 spread bitmasks through those tables.
+inline __m256i lookUp(const Tables256& t, __m256i s) {
+  const __m256i low_mask = _mm256_set1_epi8(0x0f);
+  return _mm256_max_epu8(_mm256_shuffle_epi8(t.lo, _mm256_and_si256(s, low_mask)),
+                         _mm256_shuffle_epi8(t.hi, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask)));
+}
+
+}  // namespace
+
+namespace {
+
 // Two window rows per register, NP pairs (up to 3) at once: each 128-bit lane looks its row up
 // through the label's tables broadcast to both lanes. With ODD the last pair is one row (its
 // upper lane reads the same row again and is not stored).
@@ -126,7 +145,6 @@ template <int NP, bool ODD>
 void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t base) {
   const ResponseLut& lut = responseLut();
-  const __m256i low_mask = _mm256_set1_epi8(0x0f);
   __m256i lo[NP], hi[NP];
   for (int j = 0; j < NP; ++j) lo[j] = hi[j] = _mm256_setzero_si256();
   for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
@@ -134,16 +152,13 @@ void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8
     __m256i a[NP];
     for (int j = 0; j < NP; ++j) a[j] = _mm256_setzero_si256();
     for (size_t r = r0; r < r1; ++r) {
-      const int o = labels[r] & 7;
-      const __m256i tl = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o])));
-      const __m256i th = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])));
+      const Tables256 t = tablesOf(lut, labels[r] & 7);
       const uint8_t* p = src[r] + base;
       for (int j = 0; j < NP; ++j) {
         const uint8_t* q = p + 2 * j * stride;
         const uint8_t* q1 = ODD && j == NP - 1 ? q : q + stride;
         const __m256i s = _mm256_loadu2_m128i(reinterpret_cast<const __m128i*>(q1), reinterpret_cast<const __m128i*>(q));
-        a[j] = _mm256_add_epi8(a[j], _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
-                                                     _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
+        a[j] = _mm256_add_epi8(a[j], lookUp(t, s));
       }
     }
     for (int j = 0; j < NP; ++j) {  // at most 63 rows of 4: no 8-bit overflow
@@ -164,7 +179,6 @@ void spreadWindowPairsAVX2(uint16_t* dst, const uint8_t* const* src, const uint8
 void sumSpreadWindow8AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                           size_t stride, size_t rows) {
   const ResponseLut& lut = responseLut();
-  const __m256i low_mask = _mm256_set1_epi8(0x0f);
   for (size_t j = 0; j < rows; j += 4) {
     const size_t nj = rows - j < 4 ? rows - j : 4;
     __m256i w0 = _mm256_setzero_si256(), w1 = w0;  // rows j, j+1 and j+2, j+3 in 16 bits
@@ -178,11 +192,7 @@ void sumSpreadWindow8AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_
           q[k] = k < nj ? _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + k * stride)) : _mm_setzero_si128();
         const __m256i s = _mm256_inserti128_si256(_mm256_castsi128_si256(_mm_unpacklo_epi64(q[0], q[1])),
                                                   _mm_unpacklo_epi64(q[2], q[3]), 1);
-        const int o = labels[r] & 7;
-        const __m256i tl = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o])));
-        const __m256i th = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])));
-        a = _mm256_add_epi8(a, _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
-                                               _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
+        a = _mm256_add_epi8(a, lookUp(tablesOf(lut, labels[r] & 7), s));
       }
       w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a)));
       w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a, 1)));
@@ -207,7 +217,6 @@ void sumSpreadRuns8AVX2(uint16_t* const* dst, const size_t* off, size_t count, c
     return;
   }
   const ResponseLut& lut = responseLut();
-  const __m256i low_mask = _mm256_set1_epi8(0x0f);
   const size_t o0 = off[0], o1 = off[1], o2 = off[2], o3 = count > 3 ? off[3] : off[0];
   __m256i w0 = _mm256_setzero_si256(), w1 = w0;  // runs 0, 1 and 2, 3 in 16 bits
   for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
@@ -220,11 +229,7 @@ void sumSpreadRuns8AVX2(uint16_t* const* dst, const size_t* off, size_t count, c
       const __m128i q23 = _mm_unpacklo_epi64(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + o2)),
                                              _mm_loadl_epi64(reinterpret_cast<const __m128i*>(p + o3)));
       const __m256i s = _mm256_inserti128_si256(_mm256_castsi128_si256(q01), q23, 1);
-      const int o = labels[r] & 7;
-      const __m256i tl = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.lo[o])));
-      const __m256i th = _mm256_broadcastsi128_si256(_mm_load_si128(reinterpret_cast<const __m128i*>(lut.hi[o])));
-      a = _mm256_add_epi8(a, _mm256_max_epu8(_mm256_shuffle_epi8(tl, _mm256_and_si256(s, low_mask)),
-                                             _mm256_shuffle_epi8(th, _mm256_and_si256(_mm256_srli_epi16(s, 4), low_mask))));
+      a = _mm256_add_epi8(a, lookUp(tablesOf(lut, labels[r] & 7), s));
     }
     w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a)));
     w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a, 1)));
