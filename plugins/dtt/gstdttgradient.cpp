@@ -2,7 +2,7 @@
  * SECTION:element-dttgradient
  * @title: dttgradient
  *
- * Computes the quantized gradient-orientation pyramid and response maps of each frame once and
+ * Computes the quantized gradient-orientation pyramid and response memories of each frame once and
  * attaches them as a refcounted meta, which every dttmatch downstream (also behind a tee)
  * reuses. With debug-view=true the picture is replaced by a false-colour view of the
  * orientations.
@@ -256,7 +256,7 @@ static void gst_dtt_gradient_class_init(GstDttGradientClass* klass) {
   gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
   gst_caps_unref(caps);
   gst_element_class_set_static_metadata(element, "DTT gradient pyramid", "Filter/Analyzer/Video",
-      "Computes the quantized gradient orientations and response maps of each frame once and attaches them as "
+      "Computes the quantized gradient orientations and response memories of each frame once and attaches them as "
       "meta for dttmatch. Example: gst-launch-1.0 videotestsrc ! videoconvert ! dttgradient ! dttmatch "
       "model=part.dtt ! fakesink",
       "gst-dtt developers");

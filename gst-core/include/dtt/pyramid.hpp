@@ -1,4 +1,4 @@
-// Per-frame preprocessing: the orientation pyramid, response maps and linearized memories.
+// Per-frame preprocessing: the orientation pyramid, its spread bitmasks and linearized memories.
 #pragma once
 
 #include "dtt/params.hpp"
@@ -11,7 +11,7 @@
 
 namespace dtt {
 
-// Bytes readable past the end of every response map (see computeResponseMaps).
+// Bytes readable past the end of every spread map, linearized memory and response map.
 constexpr int kResponsePadding = 32;
 
 // Everything one pyramid level of one frame provides to the matcher.
@@ -54,7 +54,7 @@ struct FeaturePyramid {
 
 struct PyramidTimings {
   double gradients_ms = 0;  // blur, Sobel, quantization, vote
-  double response_ms = 0;   // spreading, response maps, linearization
+  double response_ms = 0;   // spreading, linearization, response memories
   double color_ms = 0;      // colour map (only when asked for)
 };
 
