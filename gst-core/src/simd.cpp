@@ -46,16 +46,13 @@ void setActive(Level level) {
 }
 
 const Kernels& kernels(Level level) {
-  static const Kernels scalar{detail::accumulateScalar, detail::sumRowsScalar, detail::sumWindow16Scalar,
-                              detail::sumRowsPaddedScalar,
+  static const Kernels scalar{detail::sumRowsPaddedScalar,
                               detail::sumSpreadWindow16Scalar, detail::sumSpreadWindow8Scalar, detail::sumSpreadRuns8Scalar,
                               detail::responsesScalar};
-  static const Kernels sse{detail::accumulateSSE, detail::sumRowsSSE, detail::sumWindow16SSE,
-                           detail::sumRowsPaddedSSE, detail::sumSpreadWindow16SSE,
+  static const Kernels sse{detail::sumRowsPaddedSSE, detail::sumSpreadWindow16SSE,
                            detail::sumSpreadWindow8SSE, detail::sumSpreadRuns8SSE,
                            detail::responsesSSE};
-  static const Kernels avx2{detail::accumulateAVX2, detail::sumRowsAVX2, detail::sumWindow16SSE,
-                            detail::sumRowsPaddedAVX2, detail::sumSpreadWindow16AVX2,
+  static const Kernels avx2{detail::sumRowsPaddedAVX2, detail::sumSpreadWindow16AVX2,
                             detail::sumSpreadWindow8AVX2, detail::sumSpreadRuns8AVX2,
                             detail::responsesAVX2};
   switch (std::min(level, detected())) {

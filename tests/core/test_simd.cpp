@@ -29,6 +29,13 @@ std::vector<Level> simdLevels() {
   return out;
 }
 
+// The scalar reference too, for the kernels checked against their definition.
+std::vector<Level> allLevels() {
+  std::vector<Level> levels = simdLevels();
+  levels.insert(levels.begin(), Level::Scalar);
+  return levels;
+}
+
 TEST(Simd, ReportsDetectedLevel) {
   std::printf("detected SIMD level: %s\n", dtt::simd::name(dtt::simd::detected()));
   if (simdLevels().size() < 2)
@@ -90,120 +97,37 @@ TEST(Simd, ResponsesEqualScalarForAllLengthsAndOffsets) {
   }
 }
 
-TEST(Simd, AccumulateEqualsScalarIncludingSaturation) {
-  std::mt19937 rng(99);
-  std::uniform_int_distribution<int> byte(0, 255);
-  std::uniform_int_distribution<int> word(0, 65535);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
-  for (Level lev : simdLevels()) {
-    const auto& k = dtt::simd::kernels(lev);
-    for (size_t n = 0; n <= 1000; n += (n < 80 ? 1 : 29)) {
-      for (size_t off = 0; off < 3; ++off) {
-        std::vector<uint8_t> src(n + off);
-        for (auto& v : src) v = static_cast<uint8_t>(byte(rng));
-        std::vector<uint16_t> a(n + off + 16), b;
-        // Half the values near the top so saturation is exercised.
-        for (size_t i = 0; i < a.size(); ++i)
-          a[i] = static_cast<uint16_t>(i % 2 ? word(rng) : 65535 - byte(rng));
-        b = a;
-        ref.accumulate(a.data() + off, src.data() + off, n);
-        k.accumulate(b.data() + off, src.data() + off, n);
-        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " n=" << n << " off=" << off;
-      }
-    }
-  }
-  // The reference itself saturates instead of wrapping.
-  uint16_t d[2] = {65530, 100};
-  const uint8_t s[2] = {200, 200};
-  ref.accumulate(d, s, 2);
-  EXPECT_EQ(d[0], 65535);
-  EXPECT_EQ(d[1], 300);
-}
-
-// sumRows adds nsrc response rows (values 0..4) in 8-bit chunks of 63 rows widened to 16 bits.
-TEST(Simd, SumRowsEqualsScalarForManyRowCountsAndLengths) {
-  std::mt19937 rng(7);
-  std::uniform_int_distribution<int> resp(0, 4);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
-  for (Level lev : simdLevels()) {
-    const auto& k = dtt::simd::kernels(lev);
-    for (size_t rows : {0, 1, 2, 62, 63, 64, 126, 127, 200, 1000}) {
-      for (size_t n : {0, 1, 15, 16, 17, 31, 32, 33, 63, 64, 65, 127, 128, 129, 255, 300, 641, 1000}) {
-        const size_t off = (rows + n) % 3;  // unaligned rows
-        std::vector<std::vector<uint8_t>> data(rows, std::vector<uint8_t>(n + off));
-        std::vector<const uint8_t*> ptrs;
-        for (auto& r : data) {
-          for (auto& v : r) v = static_cast<uint8_t>(resp(rng));
-          ptrs.push_back(r.data() + off);
-        }
-        // All rows at the maximum response in the first positions: the chunk boundary must not wrap.
-        for (auto& r : data)
-          for (size_t i = off; i < std::min(off + 8, r.size()); ++i) r[i] = 4;
-        std::vector<uint16_t> a(n + 8, 0xBEEF), b(n + 8, 0xBEEF);
-        ref.sumRows(a.data() + 1, ptrs.data(), rows, n);
-        k.sumRows(b.data() + 1, ptrs.data(), rows, n);
-        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
-        for (size_t i = 0; i < std::min<size_t>(n, 8); ++i) ASSERT_EQ(a[1 + i], 4 * rows) << "scalar reference";
-        ASSERT_EQ(b[0], 0xBEEF) << "wrote before dst";
-        ASSERT_EQ(b[n + 1], 0xBEEF) << "wrote past n";
-      }
-    }
-  }
-}
-
-// sumRowsPadded computes round_up(n, 16) sums from rows readable that far, and writes no further.
-TEST(Simd, SumRowsPaddedEqualsScalarUpToTheNextMultipleOf16) {
+// sumRowsPadded computes round_up(n, 16) sums from rows readable that far, and writes no further;
+// the rows (responses 0..4) are summed in 8-bit chunks of 63 widened to 16 bits.
+TEST(Simd, SumRowsPaddedEqualsTheSumsUpToTheNextMultipleOf16) {
   std::mt19937 rng(11);
   std::uniform_int_distribution<int> resp(0, 4);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
-  for (Level lev : simdLevels()) {
+  for (Level lev : allLevels()) {
     const auto& k = dtt::simd::kernels(lev);
-    for (size_t rows : {0, 1, 3, 63, 64, 130}) {
+    for (size_t rows : {0, 1, 2, 3, 62, 63, 64, 126, 127, 130, 200, 1000}) {
       for (size_t n : {1, 5, 15, 16, 17, 33, 48, 64, 65, 100, 127, 128, 129, 200, 257}) {
         const size_t m = (n + 15) / 16 * 16, off = (rows + n) % 5;
         std::vector<std::vector<uint8_t>> data(rows, std::vector<uint8_t>(m + off));
         std::vector<const uint8_t*> ptrs;
         for (auto& r : data) {
           for (auto& v : r) v = static_cast<uint8_t>(resp(rng));
+          // Every row at the maximum in the first positions: the chunk boundary must not wrap.
+          for (size_t i = off; i < std::min(off + 8, r.size()); ++i) r[i] = 4;
           ptrs.push_back(r.data() + off);
         }
-        std::vector<uint16_t> a(m + 2, 0xBEEF), b(m + 2, 0xBEEF);
-        ref.sumRows(a.data() + 1, ptrs.data(), rows, m);
+        std::vector<uint16_t> want(m + 2, 0xBEEF), b(m + 2, 0xBEEF);
+        for (size_t i = 0; i < m; ++i) {
+          unsigned v = 0;
+          for (size_t r = 0; r < rows; ++r) v += ptrs[r][i];
+          want[1 + i] = static_cast<uint16_t>(v);
+        }
         // The offset is applied to every row: pass the rows one position early.
         std::vector<const uint8_t*> early;
         for (auto& r : data) early.push_back(r.data() + off - 1);
         if (off == 0) early = ptrs;
         k.sumRowsPadded(b.data() + 1, early.data(), rows, off == 0 ? 0 : 1, n);
-        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
-      }
-    }
-  }
-}
-
-// sumWindow16 sums a window of 16-wide rows `stride` apart, reading 16 bytes of each.
-TEST(Simd, SumWindow16EqualsScalarForAnyRowCount) {
-  std::mt19937 rng(13);
-  std::uniform_int_distribution<int> resp(0, 4);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
-  for (Level lev : simdLevels()) {
-    const auto& k = dtt::simd::kernels(lev);
-    for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
-      for (size_t rows : {1, 2, 3, 4, 5, 7, 8, 9, 17}) {
-        const size_t stride = 37 + rows % 3;  // not a multiple of 16
-        std::vector<std::vector<uint8_t>> data(feats, std::vector<uint8_t>(stride * rows + 16));
-        std::vector<const uint8_t*> ptrs;
-        for (auto& r : data) {
-          for (auto& v : r) v = static_cast<uint8_t>(resp(rng));
-          ptrs.push_back(r.data());
-        }
-        // The worst case for the 8-bit chunks: every feature at the maximum in the first row.
-        for (auto& r : data) std::fill_n(r.begin(), 16, uint8_t{4});
-        std::vector<uint16_t> a(16 * rows + 2, 0xBEEF), b(16 * rows + 2, 0xBEEF);
-        ref.sumWindow16(a.data() + 1, ptrs.data(), feats, stride, rows);
-        k.sumWindow16(b.data() + 1, ptrs.data(), feats, stride, rows);
-        ASSERT_EQ(a, b) << dtt::simd::name(lev) << " features=" << feats << " rows=" << rows;
-        for (size_t i = 0; i < 16; ++i) ASSERT_EQ(a[1 + i], 4 * feats) << "scalar reference";
-        ASSERT_EQ(b.back(), 0xBEEF) << "wrote past the window";
+        ASSERT_EQ(b, want) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n;
+        for (size_t i = 0; i < std::min<size_t>(n, 8); ++i) ASSERT_EQ(b[1 + i], 4 * rows);
       }
     }
   }
@@ -231,17 +155,10 @@ struct SpreadRows {
   }
 };
 
-std::vector<Level> allLevels() {
-  std::vector<Level> levels = simdLevels();
-  levels.insert(levels.begin(), Level::Scalar);
-  return levels;
-}
-
 // sumSpreadWindow16 and sumSpreadWindow8: the window sums of the responses looked up from the
-// bitmasks by label, against sumWindow16's reference over the responses themselves.
+// bitmasks by label, against the sums of the responses themselves.
 TEST(Simd, SumSpreadWindowsEqualResponsesSummed) {
   std::mt19937 rng(19);
-  const auto& ref = dtt::simd::kernels(Level::Scalar);
   for (Level lev : allLevels()) {
     const auto& k = dtt::simd::kernels(lev);
     for (size_t feats : {0, 1, 2, 63, 64, 127, 300}) {
@@ -249,7 +166,12 @@ TEST(Simd, SumSpreadWindowsEqualResponsesSummed) {
         const size_t stride = 37 + rows % 3;  // not a multiple of 16
         const SpreadRows d(rng, feats, stride * rows + 16, 16);
         std::vector<uint16_t> want(16 * rows + 2, 0xBEEF), b16 = want, b8(8 * rows + 2, 0xBEEF);
-        ref.sumWindow16(want.data() + 1, d.pr.data(), feats, stride, rows);
+        for (size_t j = 0; j < rows; ++j)
+          for (size_t i = 0; i < 16; ++i) {
+            unsigned v = 0;
+            for (size_t r = 0; r < feats; ++r) v += d.pr[r][j * stride + i];
+            want[1 + 16 * j + i] = static_cast<uint16_t>(v);
+          }
         k.sumSpreadWindow16(b16.data() + 1, d.pb.data(), d.labels.data(), feats, stride, rows);
         ASSERT_EQ(b16, want) << dtt::simd::name(lev) << " 16 wide, features=" << feats << " rows=" << rows;
         k.sumSpreadWindow8(b8.data() + 1, d.pb.data(), d.labels.data(), feats, stride, rows);

@@ -12,22 +12,16 @@ constexpr size_t roundUp16(size_t n) { return (n + 15) & ~static_cast<size_t>(15
 enum class Level { Scalar = 0, SSE = 1, AVX2 = 2 };
 
 struct Kernels {
-  // dst[i] += src[i] for i < n (uint8 widened to uint16, saturating).
-  void (*accumulate)(uint16_t* dst, const uint8_t* src, size_t n);
-  // dst[i] = sum over r < nsrc of src[r][i], for i < n. Sums up to 63 rows in 8 bits in
-  // registers (63 * 4 <= 255), then widens to 16 bits: the hot loop of template matching.
-  void (*sumRows)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
-  // dst[j*16 + i] = sum over r < nsrc of src[r][j*stride + i], for i < 16 and j < rows: a window
-  // of 16-wide rows in one pass, so every row pointer is read once (the pixel search).
-  void (*sumWindow16)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows);
-  // sumRows from src[r] + offset, rounded up: reads and writes round_up(n, 16) positions, so
-  // short spans need no scalar tail and no pointer array of their own. The caller makes that
-  // many bytes readable and that many entries writable.
+  // dst[i] = sum over r < nsrc of src[r][offset + i] for i < round_up(n, 16): reads and writes
+  // that many positions, so short spans need no scalar tail and no pointer array of their own
+  // (the caller makes them readable and writable). Sums up to 63 rows in 8 bits in registers
+  // (63 * 4 <= 255), then widens to 16 bits, saturating: the coarse levels' hot loop.
   void (*sumRowsPadded)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
-  // sumWindow16 over spread bitmasks instead of responses: row r adds
-  // responseOf(labels[r], src[r][j*stride + i]), looked up on the fly (SIMD shuffles). For levels
-  // whose eight precomputed response memories would not fit in cache: the bitmask is one byte a
-  // pixel for all orientations (the pixel search).
+  // dst[j*16 + i] = sum over r < nsrc of responseOf(labels[r], src[r][j*stride + i]), i < 16,
+  // j < rows: a window of 16-wide rows of spread bitmasks, the responses looked up on the fly
+  // (SIMD shuffles), every row pointer read once (the pixel search). For levels whose eight
+  // precomputed response memories would not fit in cache: the bitmask is one byte a pixel for all
+  // orientations.
   void (*sumSpreadWindow16)(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                             size_t stride, size_t rows);
   // The same over 8 columns (dst[j*8 + i], i < 8, reading 8 bytes a row): windows up to 8 wide

@@ -10,13 +10,7 @@ namespace dtt::simd::detail {
 
 using dtt::simd::roundUp16;
 
-void accumulateScalar(uint16_t* dst, const uint8_t* src, size_t n);
 void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]);
-void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
-void sumRowsSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
-void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n);
-void sumWindow16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows);
-void sumWindow16SSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows);
 void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
@@ -40,9 +34,7 @@ void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8
                            size_t stride, size_t rows);
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
 constexpr size_t kChunkRows = 63;
-void accumulateSSE(uint16_t* dst, const uint8_t* src, size_t n);
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]);
-void accumulateAVX2(uint16_t* dst, const uint8_t* src, size_t n);
 void responsesAVX2(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 
 // Nibble lookup tables: response of orientation o to the low (orientations 0-3) and high

@@ -3,62 +3,8 @@
 
 #include <immintrin.h>
 
-#include <vector>
 
 namespace dtt::simd::detail {
-
-void accumulateAVX2(uint16_t* dst, const uint8_t* src, size_t n) {
-  size_t i = 0;
-  for (; i + 32 <= n; i += 32) {
-    const __m128i s0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i));
-    const __m128i s1 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i + 16));
-    __m256i* d = reinterpret_cast<__m256i*>(dst + i);
-    _mm256_storeu_si256(d, _mm256_adds_epu16(_mm256_loadu_si256(d), _mm256_cvtepu8_epi16(s0)));
-    _mm256_storeu_si256(d + 1,
-                        _mm256_adds_epu16(_mm256_loadu_si256(d + 1), _mm256_cvtepu8_epi16(s1)));
-  }
-  if (i + 16 <= n) {
-    const __m128i s0 = _mm_loadu_si128(reinterpret_cast<const __m128i*>(src + i));
-    __m256i* d = reinterpret_cast<__m256i*>(dst + i);
-    _mm256_storeu_si256(d, _mm256_adds_epu16(_mm256_loadu_si256(d), _mm256_cvtepu8_epi16(s0)));
-    i += 16;
-  }
-  accumulateScalar(dst + i, src + i, n - i);
-}
-
-void sumRowsAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n) {
-  size_t i = 0;
-  // 128 positions at a time: four byte accumulators stay in registers over a chunk of rows.
-  for (; i + 128 <= n; i += 128) {
-    __m256i w[8];
-    for (auto& v : w) v = _mm256_setzero_si256();
-    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
-      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
-      __m256i a0 = _mm256_setzero_si256(), a1 = a0, a2 = a0, a3 = a0;
-      for (size_t r = r0; r < r1; ++r) {
-        const uint8_t* p = src[r] + i;
-        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
-        a2 = _mm256_add_epi8(a2, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 64)));
-        a3 = _mm256_add_epi8(a3, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 96)));
-      }
-      const __m256i a[4] = {a0, a1, a2, a3};
-      for (int k = 0; k < 4; ++k) {
-        w[2 * k] = _mm256_adds_epu16(w[2 * k], _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a[k])));
-        w[2 * k + 1] = _mm256_adds_epu16(w[2 * k + 1], _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a[k], 1)));
-      }
-    }
-    for (int k = 0; k < 8; ++k) _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 16 * k), w[k]);
-  }
-  if (i < n) {
-    const size_t rest = n - i;
-    // Remaining positions: SSE handles 64 at a time, then scalar.
-    thread_local std::vector<const uint8_t*> t;
-    t.resize(nsrc);
-    for (size_t r = 0; r < nsrc; ++r) t[r] = src[r] + i;
-    sumRowsSSE(dst + i, t.data(), nsrc, rest);
-  }
-}
 
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
   const size_t m = roundUp16(n);

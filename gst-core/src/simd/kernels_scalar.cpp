@@ -41,30 +41,6 @@ const ResponseLut& responseLut() {
   return lut;
 }
 
-void accumulateScalar(uint16_t* dst, const uint8_t* src, size_t n) {
-  for (size_t i = 0; i < n; ++i) {
-    const unsigned v = dst[i] + src[i];
-    dst[i] = static_cast<uint16_t>(std::min(v, 65535u));
-  }
-}
-
-void sumRowsScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t n) {
-  for (size_t i = 0; i < n; ++i) {
-    unsigned v = 0;
-    for (size_t r = 0; r < nsrc; ++r) v += src[r][i];
-    dst[i] = static_cast<uint16_t>(std::min(v, 65535u));
-  }
-}
-
-void sumWindow16Scalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t stride, size_t rows) {
-  for (size_t j = 0; j < rows; ++j)
-    for (size_t i = 0; i < 16; ++i) {
-      unsigned v = 0;
-      for (size_t r = 0; r < nsrc; ++r) v += src[r][j * stride + i];
-      dst[j * 16 + i] = static_cast<uint16_t>(std::min(v, 65535u));
-    }
-}
-
 void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
   for (size_t i = 0; i < roundUp16(n); ++i) {
     unsigned v = 0;
