@@ -3,7 +3,6 @@
 
 #include <immintrin.h>
 
-
 namespace dtt::simd::detail {
 
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
