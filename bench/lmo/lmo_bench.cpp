@@ -43,8 +43,7 @@ struct Settings {
   // Both engines. With LINE-2D's cosine table clutter scores high: at 75 both engines spend
   // seconds a frame on it for the same AP as at 85 (BENCHMARKS.md).
   float threshold = 85;
-  float nms_iou = 0.4f;
-  dtt::NmsMode nms_mode = dtt::NmsMode::PerObject;
+  dtt::NmsOptions nms;  // the shared defaults (dtt/defaults.hpp): per object, IoU 0.4
   int per_object = 5;          // detections kept per object and frame after NMS
   int frames = 0;              // 0 = all
   int threads = 0;             // "all threads" (0 = hardware)
@@ -127,7 +126,7 @@ std::vector<Frame> loadFrames(const fs::path& rgb, int limit) {
 
 // NMS and the per-object cap, the same for both engines.
 std::vector<dtt::Match> postprocess(std::vector<dtt::Match> raw, const Settings& s) {
-  std::vector<dtt::Match> kept = dtt::nms(std::move(raw), s.nms_iou, s.nms_mode);
+  std::vector<dtt::Match> kept = dtt::nms(raw, s.nms);
   std::map<int, int> count;
   std::vector<dtt::Match> out;
   for (const dtt::Match& m : kept)
@@ -208,22 +207,22 @@ int main(int argc, char** argv) {
   if (args.has("elevation") &&
       std::sscanf(args.get("elevation").c_str(), "%f:%f", &s.views.elevation_min, &s.views.elevation_max) != 2)
     return cli::usageError(kTool, "--elevation must be MIN:MAX");
-  if (args.has("inplane") && !Range::parse(args.get("inplane"), s.views.inplane))
+  if (args.has("inplane") && !cli::parseRange(args.get("inplane"), s.views.inplane))
     return cli::usageError(kTool, "--inplane must be MIN:MAX:STEP");
   if (args.has("distances") && !parseDistances(args.get("distances"), s.views.distances))
     return cli::usageError(kTool, "--distances must be a comma list of millimetres");
   s.features.num_features = args.integer("features", s.features.num_features, 8, 8192);
-  if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), s.nms_mode))
+  if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), s.nms.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
   s.threshold = static_cast<float>(args.number("threshold", s.threshold, 1, 100));
-  s.nms_iou = static_cast<float>(args.number("nms", s.nms_iou, 0, 1));
+  s.nms.iou = static_cast<float>(args.number("nms", s.nms.iou, 0, 1));
   s.per_object = args.integer("per-object", s.per_object, 1, 1000);
   s.frames = args.integer("frames", 0, 0, 1000000);
   s.threads = args.integer("threads", static_cast<int>(std::max(1u, std::thread::hardware_concurrency())), 1, 256);
   s.linemod = !args.has("no-linemod");
   s.color_check = static_cast<float>(args.number("color-check", s.color_check, 0, 1));
   s.coarse_threshold = static_cast<float>(args.number("coarse-threshold", s.coarse_threshold, -1, 100));
-  if (args.has("pyramid") && !cli::parseIntList(args.get("pyramid"), s.pyramid))
+  if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
     return cli::usageError(kTool, "--pyramid must be a comma list of integers, e.g. 5,8,8");
   s.linemod_timing_frames = args.integer("linemod-timing-frames", s.linemod_timing_frames, 1, 1000000);
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -362,7 +361,7 @@ int main(int argc, char** argv) {
                            {"color_check", s.color_check},
                            {"coarse_threshold", s.coarse_threshold},
                            {"pyramid", s.pyramid},
-                           {"nms", {{"mode", nmsModeName(s.nms_mode)}, {"iou", s.nms_iou}}},
+                           {"nms", {{"mode", nmsModeName(s.nms.mode)}, {"iou", s.nms.iou}}},
                            {"per_object", s.per_object},
                            {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},
                                        {"strong", model->params.strong_threshold}}}};

@@ -135,8 +135,8 @@ int main(int argc, char** argv) {
   dtt::Model model;
   const int id = model.addObject("pin", data + "/train.png");
   dtt::TrainOptions opt;
-  dtt::Range::parse("0:355:5", opt.rotations);
-  dtt::Range::parse("0.9:1.1:0.1", opt.scales);
+  opt.rotations = {0, 355, 5};
+  opt.scales = {0.9f, 1.1f, 0.1f};
   dtt::trainFromImage(model, id, train, dtt::autoMask(train), opt);
   const std::string model_path = scratch + "/pin.dtt";
   dtt::saveModel(model, model_path);
@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
     for (int p = 0; p < passes; ++p)
       for (const cv::Mat& f : frames) {
         auto pyr = builder.build(f);
-        detections += dtt::nms(matcher.match(*pyr, mo), 0.5f, dtt::NmsMode::PerObject).size();
+        detections += dtt::nms(matcher.match(*pyr, mo), dtt::NmsOptions()).size();  // dttnms's defaults
       }
     t.wall = now() - t0;
     t.cpu = cpuNow() - c0;

@@ -17,6 +17,54 @@ std::string Params::validate() const {
   return e.str();
 }
 
+namespace {
+
+// `s` without the spaces and tabs around it.
+std::string trimmed(const std::string& s) {
+  const auto b = s.find_first_not_of(" \t"), e = s.find_last_not_of(" \t");
+  return b == std::string::npos ? std::string() : s.substr(b, e - b + 1);
+}
+
+}  // namespace
+
+bool Params::parseSpreading(const std::string& text, std::vector<int>& out) {
+  std::vector<int> v;
+  std::stringstream in(text);
+  std::string part;
+  while (std::getline(in, part, ',')) {
+    part = trimmed(part);
+    if (part.empty() || part.find_first_not_of("0123456789") != std::string::npos || part.size() > 6) return false;
+    v.push_back(std::stoi(part));
+  }
+  if (v.empty() || (!text.empty() && text.back() == ',')) return false;
+  out = v;
+  return true;
+}
+
+std::string Params::spreadingText() const {
+  std::string s;
+  for (size_t i = 0; i < T.size(); ++i) s += (i ? "," : "") + std::to_string(T[i]);
+  return s;
+}
+
+bool Model::objectIds(const std::string& names, std::vector<int>& ids, std::string& error) const {
+  std::vector<int> out;
+  std::stringstream in(names);
+  std::string name;
+  while (std::getline(in, name, ',')) {
+    name = trimmed(name);
+    if (name.empty()) continue;
+    const int id = findObject(name);
+    if (id < 0) {
+      error = "the model has no object \"" + name + "\"";
+      return false;
+    }
+    out.push_back(id);
+  }
+  ids = out;
+  return true;
+}
+
 int Model::findObject(const std::string& name) const {
   for (size_t i = 0; i < objects.size(); ++i)
     if (objects[i].name == name) return static_cast<int>(i);

@@ -33,6 +33,19 @@ constexpr uint32_t kCamera = fourcc("CAMR");
 constexpr uint32_t kColors = fourcc("COLR");  // colour-check samples (optional)
 constexpr uint32_t kMaxColorSamples = 4096;
 
+// The version of each chunk this build writes and reads. A reader refuses a known chunk at a newer
+// version (its layout may have changed), and skips chunks it does not know.
+constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR
+
+std::string tagName(uint32_t tag) {
+  std::string s(4, ' ');
+  for (int i = 0; i < 4; ++i) {
+    const char c = static_cast<char>((tag >> (8 * i)) & 0xff);
+    s[i] = c >= 32 && c < 127 ? c : '?';
+  }
+  return s;
+}
+
 class Writer {
  public:
   template <typename T>
@@ -101,7 +114,7 @@ class Reader {
 
 std::vector<char> serialize(const Model& m) {
   Writer w;
-  size_t c = w.beginChunk(kParams, 1);
+  size_t c = w.beginChunk(kParams, kChunkVersion);
   w.put<float>(m.params.weak_threshold);
   w.put<float>(m.params.strong_threshold);
   w.put<int32_t>(m.params.vote_min);
@@ -110,7 +123,7 @@ std::vector<char> serialize(const Model& m) {
   for (int t : m.params.T) w.put<int32_t>(t);
   w.endChunk(c);
 
-  c = w.beginChunk(kObjects, 1);
+  c = w.beginChunk(kObjects, kChunkVersion);
   w.put<uint32_t>(static_cast<uint32_t>(m.objects.size()));
   for (const ObjectInfo& o : m.objects) {
     w.str(o.name);
@@ -118,7 +131,7 @@ std::vector<char> serialize(const Model& m) {
   }
   w.endChunk(c);
 
-  c = w.beginChunk(kTemplates, 1);
+  c = w.beginChunk(kTemplates, kChunkVersion);
   w.put<uint32_t>(static_cast<uint32_t>(m.templates.size()));
   for (const Template& t : m.templates) {
     w.put<int32_t>(t.object_id);
@@ -152,7 +165,7 @@ std::vector<char> serialize(const Model& m) {
   const bool any_colors =
       std::any_of(m.templates.begin(), m.templates.end(), [](const Template& t) { return !t.colors.empty(); });
   if (any_colors) {
-    c = w.beginChunk(kColors, 1);
+    c = w.beginChunk(kColors, kChunkVersion);
     uint32_t with = 0;
     for (const Template& t : m.templates) with += t.colors.empty() ? 0 : 1;
     w.put<uint32_t>(with);
@@ -171,7 +184,7 @@ std::vector<char> serialize(const Model& m) {
   }
 
   if (m.camera.valid) {
-    c = w.beginChunk(kCamera, 1);
+    c = w.beginChunk(kCamera, kChunkVersion);
     w.put<double>(m.camera.fx);
     w.put<double>(m.camera.fy);
     w.put<double>(m.camera.cx);
@@ -368,9 +381,14 @@ Model loadModel(const std::string& path) {
   Reader chunks(payload, payload_size, path, "chunk table");
   while (chunks.left() > 0) {
     const uint32_t tag = chunks.get<uint32_t>();
-    chunks.get<uint32_t>();  // chunk version: every chunk here is at version 1
+    const uint32_t chunk_version = chunks.get<uint32_t>();
     const uint64_t size = chunks.get<uint64_t>();
     if (size > chunks.left()) chunks.fail("chunk larger than the file");
+    const bool known = tag == kParams || tag == kObjects || tag == kTemplates || tag == kColors || tag == kCamera;
+    if (known && (chunk_version == 0 || chunk_version > kChunkVersion))
+      throw ModelError(path + ": " + tagName(tag) + " chunk version " + std::to_string(chunk_version) +
+                       " is not supported (this build reads up to " + std::to_string(kChunkVersion) +
+                       "); the model was written by a newer gst-dtt");
     const char* body = payload + (payload_size - chunks.left());
     if (tag == kParams) {
       Reader r(body, size, path, "parameters");

@@ -38,27 +38,41 @@ float overlap(const cv::Rect& a, const cv::Rect& b, NmsMode mode) {
 
 }  // namespace
 
-std::vector<Match> nms(std::vector<Match> m, float iou_threshold, NmsMode mode) {
-  auto byScore = [](const Match& a, const Match& b) {
-    if (a.score != b.score) return a.score > b.score;
-    return a.template_id < b.template_id;
+std::vector<size_t> nmsKeep(const std::vector<Match>& m, const NmsOptions& o) {
+  std::vector<size_t> order(m.size());
+  for (size_t i = 0; i < order.size(); ++i) order[i] = i;
+  auto byScore = [&](size_t a, size_t b) {
+    if (m[a].score != m[b].score) return m[a].score > m[b].score;
+    return m[a].template_id < m[b].template_id;
   };
-  if (mode == NmsMode::LargestWins)
-    std::stable_sort(m.begin(), m.end(), [&](const Match& a, const Match& b) {
-      if (a.box.area() != b.box.area()) return a.box.area() > b.box.area();
+  if (o.mode == NmsMode::LargestWins)
+    std::stable_sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+      if (m[a].box.area() != m[b].box.area()) return m[a].box.area() > m[b].box.area();
       return byScore(a, b);
     });
   else
-    std::stable_sort(m.begin(), m.end(), byScore);
-  std::vector<Match> kept;
-  for (const Match& c : m) {
+    std::stable_sort(order.begin(), order.end(), byScore);
+  const size_t cap = o.max_detections > 0 ? static_cast<size_t>(o.max_detections) : order.size();
+  if (o.iou >= 1.0f) {  // no suppression: the order and the cap only
+    order.resize(std::min(order.size(), cap));
+    return order;
+  }
+  std::vector<size_t> kept;
+  for (size_t c : order) {
+    if (kept.size() == cap) break;
     bool suppressed = false;
-    for (const Match& k : kept) {
-      if (mode == NmsMode::PerObject && k.object_id != c.object_id) continue;
-      if (overlap(k.box, c.box, mode) > iou_threshold) { suppressed = true; break; }
+    for (size_t k : kept) {
+      if (o.mode == NmsMode::PerObject && m[k].object_id != m[c].object_id) continue;
+      if (overlap(m[k].box, m[c].box, o.mode) > o.iou) { suppressed = true; break; }
     }
     if (!suppressed) kept.push_back(c);
   }
+  return kept;
+}
+
+std::vector<Match> nms(const std::vector<Match>& matches, const NmsOptions& options) {
+  std::vector<Match> kept;
+  for (size_t i : nmsKeep(matches, options)) kept.push_back(matches[i]);
   return kept;
 }
 

@@ -100,13 +100,16 @@ void linearize(const cv::Mat& spread_map, int T, LevelMaps& level, bool response
 
 namespace {
 
-void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, FeaturePyramid& pyr,
+// `color`: the BGR image to take the colour map from (empty = none).
+void fillPyramid(const cv::Mat& image, const Params& params, const cv::Mat& color, FeaturePyramid& pyr,
                  PyramidTimings* timings) {
   const std::string err = params.validate();
   if (!err.empty()) throw std::invalid_argument(err);
   if (image.empty() || image.cols < 1 || image.rows < 1) throw std::invalid_argument("empty image");
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("image must be 8-bit GRAY or BGR");
+  if (!color.empty() && (color.type() != CV_8UC3 || color.size() != image.size()))
+    throw std::invalid_argument("the colour image must be 8-bit BGR of the image's size");
 
   pyr.params = params;
   pyr.levels.resize(params.levels());
@@ -142,9 +145,9 @@ void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, Fea
     t.response_ms += msSince(t0);
   }
   pyr.color_map.release();
-  if (color_map && image.channels() == 3) {
+  if (!color.empty()) {
     const auto t0 = std::chrono::steady_clock::now();
-    pyr.color_map = colorMap(image);
+    pyr.color_map = colorMap(color);
     t.color_ms = msSince(t0);
   }
   if (timings) *timings = t;
@@ -155,7 +158,7 @@ void fillPyramid(const cv::Mat& image, const Params& params, bool color_map, Fea
 std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
                                                    PyramidTimings* timings, bool color_map) {
   auto pyr = std::make_shared<FeaturePyramid>();
-  fillPyramid(image, params, color_map, *pyr, timings);
+  fillPyramid(image, params, color_map && image.channels() == 3 ? image : cv::Mat(), *pyr, timings);
   return pyr;
 }
 
@@ -164,7 +167,8 @@ PyramidBuilder::PyramidBuilder(Params params) : params_(std::move(params)) {
   if (!err.empty()) throw std::invalid_argument(err);
 }
 
-std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image, PyramidTimings* timings) {
+std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image, PyramidTimings* timings,
+                                                            const cv::Mat& color) {
   // use_count 1 means only this builder still holds a pyramid, so it can be refilled.
   constexpr size_t kPoolSize = 4;
   std::shared_ptr<FeaturePyramid> pyr;
@@ -174,7 +178,8 @@ std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image
     pyr = std::make_shared<FeaturePyramid>();
     if (pool_.size() < kPoolSize) pool_.push_back(pyr);
   }
-  fillPyramid(image, params_, color_maps_, *pyr, timings);
+  const cv::Mat& source = !color.empty() ? color : color_maps_ && image.channels() == 3 ? image : cv::Mat();
+  fillPyramid(image, params_, source, *pyr, timings);
   return pyr;
 }
 

@@ -198,25 +198,6 @@ std::optional<Template> makeTemplate(const cv::Mat& image, const cv::Mat& mask, 
   return v->tpl;
 }
 
-bool Range::parse(const std::string& s, Range& out) {
-  std::istringstream in(s);
-  std::vector<float> v;
-  std::string part;
-  while (std::getline(in, part, ':')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stof(part, &used));
-      if (used != part.size()) return false;
-    } catch (...) {
-      return false;
-    }
-  }
-  if (v.size() == 1) v = {v[0], v[0], 1};
-  if (v.size() != 3 || !(v[2] > 0) || v[1] < v[0] || !std::isfinite(v[0]) || !std::isfinite(v[1])) return false;
-  out = {v[0], v[1], v[2]};
-  return true;
-}
-
 std::vector<float> Range::values() const {
   std::vector<float> v;
   for (int i = 0;; ++i) {

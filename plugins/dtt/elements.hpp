@@ -53,7 +53,3 @@ void dttGuardVoid(GObject* object, F&& body) {
     GST_WARNING_OBJECT(object, "unknown C++ exception");
   }
 }
-
-// "4,8" -> {4, 8}; false on anything else.
-bool dttParseIntList(const std::string& text, std::vector<int>& out);
-std::string dttFormatIntList(const std::vector<int>& v);

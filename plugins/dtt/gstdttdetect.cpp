@@ -3,7 +3,8 @@
  * @title: dttdetect
  *
  * A bin of dttgradient ! dttmatch ! dttnms for one-element pipelines. The gradient takes its
- * pyramid parameters from the model, so the maps always fit it.
+ * pyramid parameters from the model, so the maps always fit it. Its settings and their defaults
+ * are dtt-detect's: the same model on the same frames gives the same detections.
  *
  * ## Example launch line
  * |[
@@ -11,6 +12,7 @@
  * ]|
  */
 #include "elements.hpp"
+#include "video_mat.hpp"
 
 #include <gst/video/video.h>
 
@@ -37,10 +39,16 @@ struct Proxy {
   int child;  // 0 gradient, 1 match, 2 nms
   const char* child_name;
 };
-const Proxy kProxies[] = {{"model", 1, "model"},       {"threshold", 1, "threshold"},
-                          {"max-detections", 1, "max-detections"}, {"interval", 1, "interval"},
-                          {"threads", 1, "threads"},   {"objects", 1, "objects"},
-                          {"iou-threshold", 2, "iou-threshold"},   {"nms-mode", 2, "mode"}};
+// Every setting of dtt-detect has its property here, with the same default (dtt/defaults.hpp).
+const Proxy kProxies[] = {{"model", 1, "model"},
+                          {"threshold", 1, "threshold"},
+                          {"color-check", 1, "color-check"},
+                          {"interval", 1, "interval"},
+                          {"threads", 1, "threads"},
+                          {"objects", 1, "objects"},
+                          {"iou-threshold", 2, "iou-threshold"},
+                          {"nms-mode", 2, "mode"},
+                          {"max-detections", 2, "max-detections"}};
 constexpr guint kNumProxies = sizeof(kProxies) / sizeof(kProxies[0]);
 
 GstElement* child(GstDttDetect* self, int which) {
@@ -55,7 +63,9 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
   }
   const Proxy& p = kProxies[id - 1];
   g_object_set_property(G_OBJECT(child(self, p.child)), p.child_name, value);
-  if (p.child == 1 && g_str_equal(p.name, "model")) {
+  if (g_str_equal(p.name, "color-check"))  // the gradient builds the colour map the check needs
+    g_object_set(self->gradient, "color-map", static_cast<gboolean>(g_value_get_float(value) > 0), nullptr);
+  if (g_str_equal(p.name, "model")) {
     // The gradient reads its parameters from the model when it starts.
     GstState state = GST_STATE_NULL;
     gst_element_get_state(self->gradient, &state, nullptr, 0);
@@ -116,7 +126,7 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
   }
   for (GObjectClass* c : classes) g_type_class_unref(c);
 
-  GstCaps* caps = gst_caps_from_string(GST_VIDEO_CAPS_MAKE("{ GRAY8, BGR, BGRx, RGB, RGBx, I420, NV12 }"));
+  GstCaps* caps = gst_caps_from_string(GST_VIDEO_CAPS_MAKE(DTT_ANALYSIS_FORMATS));
   gst_element_class_add_pad_template(element, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));
   gst_caps_unref(caps);
   caps = gst_caps_from_string("video/x-raw(ANY)");

@@ -23,7 +23,6 @@
 #include <opencv2/imgproc.hpp>
 
 #include <atomic>
-#include <sstream>
 
 GST_DEBUG_CATEGORY_STATIC(dtt_gradient_debug);
 #define GST_CAT_DEFAULT dtt_gradient_debug
@@ -32,6 +31,7 @@ struct DttGradientImpl {
   dtt::Params params;      // under the object lock
   std::string model_path;  // when set, the params come from this model at start
   bool debug_view = false;
+  bool color_map = false;
   std::atomic<guint64> computed{0};
   std::unique_ptr<dtt::PyramidBuilder> builder;  // streaming thread only; reuses frame buffers
 };
@@ -49,32 +49,7 @@ G_DEFINE_TYPE(GstDttGradient, gst_dtt_gradient, GST_TYPE_VIDEO_FILTER)
 
 GST_ELEMENT_REGISTER_DEFINE(dttgradient, "dttgradient", GST_RANK_NONE, gst_dtt_gradient_get_type())
 
-enum { PROP_0, PROP_WEAK_THRESHOLD, PROP_VOTE_MIN, PROP_BLUR, PROP_SPREADING, PROP_MODEL, PROP_DEBUG_VIEW, PROP_COMPUTED };
-
-bool dttParseIntList(const std::string& text, std::vector<int>& out) {
-  std::vector<int> v;
-  std::stringstream in(text);
-  std::string part;
-  while (std::getline(in, part, ',')) {
-    try {
-      size_t used = 0;
-      v.push_back(std::stoi(part, &used));
-      while (used < part.size() && part[used] == ' ') ++used;
-      if (used != part.size()) return false;
-    } catch (...) {
-      return false;
-    }
-  }
-  if (v.empty()) return false;
-  out = v;
-  return true;
-}
-
-std::string dttFormatIntList(const std::vector<int>& v) {
-  std::string s;
-  for (size_t i = 0; i < v.size(); ++i) s += (i ? "," : "") + std::to_string(v[i]);
-  return s;
-}
+enum { PROP_0, PROP_WEAK_THRESHOLD, PROP_VOTE_MIN, PROP_BLUR, PROP_SPREADING, PROP_MODEL, PROP_DEBUG_VIEW, PROP_COLOR_MAP, PROP_COMPUTED };
 
 namespace {
 
@@ -102,10 +77,10 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     case PROP_BLUR: p.blur_ksize = g_value_get_int(value); break;
     case PROP_SPREADING: {
       const char* s = g_value_get_string(value);
-      if (!s || !dttParseIntList(s, p.T)) {
+      if (!s || !dtt::Params::parseSpreading(s, p.T)) {
         GST_OBJECT_UNLOCK(object);
         GST_WARNING_OBJECT(object, "spreading \"%s\" is not a comma list of integers; kept \"%s\"", s ? s : "",
-                           dttFormatIntList(impl->params.T).c_str());
+                           impl->params.spreadingText().c_str());
         return;
       }
       break;
@@ -116,6 +91,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       break;
     }
     case PROP_DEBUG_VIEW: impl->debug_view = g_value_get_boolean(value); break;
+    case PROP_COLOR_MAP: impl->color_map = g_value_get_boolean(value); break;
     default:
       GST_OBJECT_UNLOCK(object);
       G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec);
@@ -134,9 +110,10 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_WEAK_THRESHOLD: g_value_set_float(value, impl->params.weak_threshold); break;
     case PROP_VOTE_MIN: g_value_set_int(value, impl->params.vote_min); break;
     case PROP_BLUR: g_value_set_int(value, impl->params.blur_ksize); break;
-    case PROP_SPREADING: g_value_set_string(value, dttFormatIntList(impl->params.T).c_str()); break;
+    case PROP_SPREADING: g_value_set_string(value, impl->params.spreadingText().c_str()); break;
     case PROP_MODEL: g_value_set_string(value, impl->model_path.empty() ? nullptr : impl->model_path.c_str()); break;
     case PROP_DEBUG_VIEW: g_value_set_boolean(value, impl->debug_view); break;
+    case PROP_COLOR_MAP: g_value_set_boolean(value, impl->color_map); break;
     case PROP_COMPUTED: g_value_set_uint64(value, impl->computed.load()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
@@ -157,7 +134,7 @@ gboolean start(GstBaseTransform* trans) {
     impl->params = model->params;
     GST_OBJECT_UNLOCK(trans);
     GST_INFO_OBJECT(trans, "pyramid parameters from %s: spreading %s", path.c_str(),
-                    dttFormatIntList(model->params.T).c_str());
+                    model->params.spreadingText().c_str());
     return TRUE;
   } catch (const std::exception& e) {
     GST_ELEMENT_ERROR(el, RESOURCE, OPEN_READ, ("Could not load model \"%s\".", path.c_str()), ("%s", e.what()));
@@ -171,33 +148,22 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
   return dttGuard(GST_ELEMENT(trans), GST_FLOW_ERROR, [&]() {
     GST_OBJECT_LOCK(trans);
     const dtt::Params params = impl->params;
-    const bool debug_view = impl->debug_view;
+    const bool debug_view = impl->debug_view, color = impl->color_map;
     GST_OBJECT_UNLOCK(trans);
-    const cv::Size size(GST_VIDEO_INFO_WIDTH(&filter->in_info), GST_VIDEO_INFO_HEIGHT(&filter->in_info));
-    auto pyramid = dttFindPyramid(buf, params, size);  // an upstream dttgradient may have done it
+    bool built = false;  // an upstream dttgradient may have done it
+    auto pyramid = dttPyramidFor(buf, &filter->in_info, params, color, impl->builder, &built);
     if (!pyramid) {
-      GstVideoFrame frame;
-      if (!gst_video_frame_map(&frame, &filter->in_info, buf, GST_MAP_READ)) {
-        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
-        return GST_FLOW_ERROR;
-      }
-      try {
-        if (!impl->builder || !impl->builder->params().sameMaps(params))
-          impl->builder = std::make_unique<dtt::PyramidBuilder>(params);
-        pyramid = impl->builder->build(dttAnalysisImage(frame));
-      } catch (...) {
-        gst_video_frame_unmap(&frame);
-        throw;
-      }
-      gst_video_frame_unmap(&frame);
+      GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
+      return GST_FLOW_ERROR;
+    }
+    if (built) {
       ++impl->computed;
       dttAttachPyramid(buf, pyramid);
     }
     if (debug_view) {
-      GstVideoFrame frame;
-      if (!gst_video_frame_map(&frame, &filter->in_info, buf, GST_MAP_READWRITE)) return GST_FLOW_ERROR;
-      DttCanvas(frame).blit(falseColour(pyramid->levels[0].quantized));
-      gst_video_frame_unmap(&frame);
+      DttMappedFrame frame(&filter->in_info, buf, GST_MAP_READWRITE);
+      if (!frame.ok()) return GST_FLOW_ERROR;
+      DttCanvas(frame.frame()).blit(falseColour(pyramid->levels[0].quantized));
     }
     return GST_FLOW_OK;
   });
@@ -239,7 +205,7 @@ static void gst_dtt_gradient_class_init(GstDttGradientClass* klass) {
   g_object_class_install_property(gobject, PROP_SPREADING,
       g_param_spec_string("spreading", "Spreading",
                           "Spreading size T per pyramid level, comma separated, level 0 first (must match the model)",
-                          dttFormatIntList(d.T).c_str(), DTT_PARAM_PLAYING));
+                          d.spreadingText().c_str(), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_MODEL,
       g_param_spec_string("model", "Model", "Optional model file whose pyramid parameters override the ones above",
                           nullptr, DTT_PARAM_READY));
@@ -247,6 +213,11 @@ static void gst_dtt_gradient_class_init(GstDttGradientClass* klass) {
       g_param_spec_boolean("debug-view", "Debug view",
                            "Replace the picture with a false-colour view of the quantized orientations", FALSE,
                            DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_COLOR_MAP,
+      g_param_spec_boolean("color-map", "Colour map",
+                           "Also compute the colour classes of each frame, for dttmatch color-check (frames with "
+                           "colour only: not GRAY8, nor I420/NV12 of odd width or height)",
+                           FALSE, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_COMPUTED,
       g_param_spec_uint64("pyramids-computed", "Pyramids computed", "Frames whose pyramid this element computed", 0,
                           G_MAXUINT64, 0, DTT_PARAM_STATS));

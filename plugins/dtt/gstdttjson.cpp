@@ -6,7 +6,8 @@
  * each object has the fields of dtt-detect's detections (object, score, box [x, y, w, h] in
  * pixels, template_id, rotation, scale, view_id and pose when there is one). Passes the
  * buffers through untouched. With post-messages=true it also posts a "dtt-detections" element
- * message per frame.
+ * message per frame, whose "objects" list holds the same records as structures (field names as in
+ * the JSON, "box" and the pose's "R" and "t" as arrays, the pose as a nested structure).
  *
  * ## Example launch line
  * |[
@@ -116,16 +117,46 @@ gboolean setCaps(GstBaseTransform* trans, GstCaps* in, GstCaps*) {
   return TRUE;
 }
 
-GstStructure* objectStructure(const DttDetection& d) {
-  GstStructure* s = gst_structure_new("object", "object", G_TYPE_STRING, d.object ? d.object : "?", "score",
-                                      G_TYPE_DOUBLE, d.score, "x", G_TYPE_INT, d.x, "y", G_TYPE_INT, d.y, "width",
-                                      G_TYPE_INT, d.width, "height", G_TYPE_INT, d.height, "template-id", G_TYPE_INT,
-                                      d.template_id, "rotation", G_TYPE_DOUBLE, d.rotation, "scale", G_TYPE_DOUBLE,
-                                      d.scale, "view-id", G_TYPE_INT, d.view_id, nullptr);
+// The message's objects are the JSON records as structures, so both carry the same fields.
+GstStructure* jsonToStructure(const char* name, const nlohmann::json& j);
+
+void jsonToValue(const std::string& key, const nlohmann::json& j, GValue* v) {
+  if (j.is_string()) {
+    g_value_init(v, G_TYPE_STRING);
+    g_value_set_string(v, j.get_ref<const std::string&>().c_str());
+  } else if (j.is_number_integer()) {
+    g_value_init(v, G_TYPE_INT);
+    g_value_set_int(v, j.get<int>());
+  } else if (j.is_number()) {
+    g_value_init(v, G_TYPE_DOUBLE);
+    g_value_set_double(v, j.get<double>());
+  } else if (j.is_array()) {
+    gst_value_array_init(v, static_cast<guint>(j.size()));
+    for (const auto& e : j) {
+      GValue ev = G_VALUE_INIT;
+      jsonToValue(key, e, &ev);
+      gst_value_array_append_and_take_value(v, &ev);
+    }
+  } else if (j.is_object()) {
+    g_value_init(v, GST_TYPE_STRUCTURE);
+    g_value_take_boxed(v, jsonToStructure(key.c_str(), j));
+  } else {
+    g_value_init(v, G_TYPE_BOOLEAN);
+    g_value_set_boolean(v, j.is_boolean() && j.get<bool>());
+  }
+}
+
+GstStructure* jsonToStructure(const char* name, const nlohmann::json& j) {
+  GstStructure* s = gst_structure_new_empty(name);
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    GValue v = G_VALUE_INIT;
+    jsonToValue(it.key(), it.value(), &v);
+    gst_structure_take_value(s, it.key().c_str(), &v);
+  }
   return s;
 }
 
-void postMessage(GstBaseTransform* trans, GstBuffer* buf, guint64 frame, const std::vector<DttDetection>& dets,
+void postMessage(GstBaseTransform* trans, GstBuffer* buf, guint64 frame, const nlohmann::json& objects,
                  const std::string& line) {
   const GstClockTime ts = GST_BUFFER_PTS(buf);
   GST_OBJECT_LOCK(trans);
@@ -134,10 +165,10 @@ void postMessage(GstBaseTransform* trans, GstBuffer* buf, guint64 frame, const s
   GST_OBJECT_UNLOCK(trans);
   GValue list = G_VALUE_INIT;
   g_value_init(&list, GST_TYPE_LIST);
-  for (const DttDetection& d : dets) {
+  for (const auto& o : objects) {
     GValue v = G_VALUE_INIT;
     g_value_init(&v, GST_TYPE_STRUCTURE);
-    g_value_take_boxed(&v, objectStructure(d));
+    g_value_take_boxed(&v, jsonToStructure("object", o));
     gst_value_list_append_and_take_value(&list, &v);
   }
   GstStructure* s = gst_structure_new("dtt-detections", "timestamp", G_TYPE_UINT64, ts, "stream-time", G_TYPE_UINT64,
@@ -155,14 +186,13 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     const bool post = impl->post_messages;
     GST_OBJECT_UNLOCK(trans);
     const guint64 frame = impl->frame++;
-    const std::vector<DttDetection> dets = dtt::gst::dttDetections(buf);
     nlohmann::json j;
     j["frame"] = frame;
     j["pts"] = GST_BUFFER_PTS_IS_VALID(buf) ? nlohmann::json(GST_BUFFER_PTS(buf)) : nlohmann::json(nullptr);
     j["width"] = impl->have_info ? GST_VIDEO_INFO_WIDTH(&impl->info) : 0;
     j["height"] = impl->have_info ? GST_VIDEO_INFO_HEIGHT(&impl->info) : 0;
     j["objects"] = nlohmann::json::array();
-    for (const DttDetection& d : dets) j["objects"].push_back(dtt::gst::toJson(d));
+    for (const DttDetection& d : dtt::gst::dttDetections(buf)) j["objects"].push_back(dtt::toJson(dtt::gst::toRecord(d)));
     const std::string line = j.dump();
     if (impl->out) {
       if (std::fprintf(impl->out, "%s\n", line.c_str()) < 0 || std::fflush(impl->out) != 0) {
@@ -170,7 +200,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
         return GST_FLOW_ERROR;
       }
     }
-    if (post) postMessage(trans, buf, frame, dets, line);
+    if (post) postMessage(trans, buf, frame, j["objects"], line);
     return GST_FLOW_OK;
   });
 }

@@ -20,13 +20,12 @@
 #include "video_mat.hpp"
 
 #include "dtt/gst/detections.hpp"
-#include "dtt/color.hpp"
+#include "dtt/defaults.hpp"
 #include "dtt/matcher.hpp"
 
 #include <gst/video/gstvideofilter.h>
 
 #include <atomic>
-#include <sstream>
 
 GST_DEBUG_CATEGORY_STATIC(dtt_match_debug);
 #define GST_CAT_DEFAULT dtt_match_debug
@@ -43,11 +42,11 @@ struct Loaded {
 struct DttMatchImpl {
   // Settings, under the object lock.
   std::string model_path;
-  float threshold = 80.0f;
-  float color_check = 0.0f;
-  int max_detections = 0;
+  float threshold = dtt::defaults::kThreshold;
+  float color_check = dtt::defaults::kColorCheck;
+  int max_detections = 0;        // raw matches, before any NMS
   guint interval = 1;
-  int threads = 1;
+  int threads = dtt::defaults::kThreads;
   std::string objects;           // comma list of names, empty = all
   Loaded loaded;                 // swapped as a whole under the lock
   std::vector<int> object_ids;   // `objects` resolved against loaded.model
@@ -83,26 +82,6 @@ enum {
 
 namespace {
 
-// Object ids of the comma list `names` in `model`; false with `error` set on an unknown name.
-bool resolveObjects(const dtt::Model& model, const std::string& names, std::vector<int>& ids, std::string& error) {
-  std::vector<int> out;
-  std::stringstream in(names);
-  std::string name;
-  while (std::getline(in, name, ',')) {
-    const auto b = name.find_first_not_of(' '), e = name.find_last_not_of(' ');
-    if (b == std::string::npos) continue;
-    name = name.substr(b, e - b + 1);
-    const int id = model.findObject(name);
-    if (id < 0) {
-      error = "the model has no object \"" + name + "\"";
-      return false;
-    }
-    out.push_back(id);
-  }
-  ids = out;
-  return true;
-}
-
 Loaded load(const std::string& path) {
   Loaded l;
   l.model = dttLoadModelShared(path);
@@ -119,7 +98,7 @@ void swapModel(GstDttMatch* self, const std::string& path) {
     GST_OBJECT_LOCK(self);
     std::vector<int> ids;
     std::string err;
-    if (!resolveObjects(*l.model, impl->objects, ids, err)) {
+    if (!l.model->objectIds(impl->objects, ids, err)) {
       GST_OBJECT_UNLOCK(self);
       GST_ELEMENT_WARNING(self, RESOURCE, SETTINGS, ("Kept the previous model: \"%s\" does not fit.", path.c_str()),
                           ("%s (objects=%s)", err.c_str(), impl->objects.c_str()));
@@ -163,7 +142,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
         const std::string names = s ? s : "";
         std::vector<int> ids;
         std::string err;
-        if (impl->loaded.model && !resolveObjects(*impl->loaded.model, names, ids, err)) {
+        if (impl->loaded.model && !impl->loaded.model->objectIds(names, ids, err)) {
           GST_OBJECT_UNLOCK(object);
           GST_ELEMENT_WARNING(object, RESOURCE, SETTINGS, ("Ignored objects=\"%s\".", names.c_str()),
                               ("%s", err.c_str()));
@@ -222,7 +201,7 @@ gboolean start(GstBaseTransform* trans) {
     }
     std::vector<int> ids;
     std::string err;
-    if (!resolveObjects(*l.model, names, ids, err)) {
+    if (!l.model->objectIds(names, ids, err)) {
       GST_ELEMENT_ERROR(trans, RESOURCE, SETTINGS, ("Model \"%s\" does not fit objects=\"%s\".", path.c_str(),
                                                     names.c_str()), ("%s", err.c_str()));
       return FALSE;
@@ -269,60 +248,26 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     if (!l.matcher || (interval > 1 && frame % interval != 0)) return GST_FLOW_OK;
 
     const int w = GST_VIDEO_INFO_WIDTH(&filter->in_info), h = GST_VIDEO_INFO_HEIGHT(&filter->in_info);
-    auto pyramid = dttFindPyramid(buf, l.model->params, cv::Size(w, h));
-    if (pyramid) {
-      ++impl->shared_pyramids;
-    } else {
-      if (!impl->warned_own_maps) {
-        impl->warned_own_maps = true;
-        GST_WARNING_OBJECT(trans, "no dttgradient meta with the model's parameters (spreading %s): computing the maps "
-                           "here", dttFormatIntList(l.model->params.T).c_str());
-      }
-      GstVideoFrame vf;
-      if (!gst_video_frame_map(&vf, &filter->in_info, buf, GST_MAP_READ)) {
-        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
-        return GST_FLOW_ERROR;
-      }
-      try {
-        if (!impl->builder || !impl->builder->params().sameMaps(l.model->params))
-          impl->builder = std::make_unique<dtt::PyramidBuilder>(l.model->params);
-        pyramid = impl->builder->build(dttAnalysisImage(vf));
-      } catch (...) {
-        gst_video_frame_unmap(&vf);
-        throw;
-      }
-      gst_video_frame_unmap(&vf);
-      ++impl->own_pyramids;
+    bool built = false;
+    auto pyramid = dttPyramidFor(buf, &filter->in_info, l.model->params, opt.color_check > 0, impl->builder, &built);
+    if (!pyramid) {
+      GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
+      return GST_FLOW_ERROR;
     }
-    if (opt.color_check > 0) {
-      // The colour map joins a shallow copy of the pyramid (shared maps, no pixel copies).
-      GstVideoFrame vf;
-      if (!gst_video_frame_map(&vf, &filter->in_info, buf, GST_MAP_READ)) {
-        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
-        return GST_FLOW_ERROR;
+    ++(built ? impl->own_pyramids : impl->shared_pyramids);
+    if (built && !impl->warned_own_maps) {
+      impl->warned_own_maps = true;
+      GST_WARNING_OBJECT(trans, "no dttgradient meta with the model's parameters (spreading %s): computing the maps "
+                         "here", l.model->params.spreadingText().c_str());
+    }
+    if (opt.color_check > 0 && pyramid->color_map.empty()) {
+      if (!impl->warned_no_color) {
+        impl->warned_no_color = true;
+        GST_ELEMENT_WARNING(trans, STREAM, FORMAT, ("color-check is set but %dx%d %s frames carry no usable colour: "
+                            "matching without the check.", w, h,
+                            gst_video_format_to_string(GST_VIDEO_INFO_FORMAT(&filter->in_info))), (nullptr));
       }
-      cv::Mat bgr;
-      try {
-        bgr = dttColorImage(vf);
-        if (!bgr.empty()) {
-          auto with_color = std::make_shared<dtt::FeaturePyramid>(*pyramid);
-          with_color->color_map = dtt::colorMap(bgr);
-          pyramid = with_color;
-        }
-      } catch (...) {
-        gst_video_frame_unmap(&vf);
-        throw;
-      }
-      gst_video_frame_unmap(&vf);
-      if (bgr.empty()) {
-        if (!impl->warned_no_color) {
-          impl->warned_no_color = true;
-          GST_ELEMENT_WARNING(trans, STREAM, FORMAT, ("color-check is set but %s frames carry no usable colour: "
-                              "matching without the check.", gst_video_format_to_string(GST_VIDEO_INFO_FORMAT(&filter->in_info))),
-                              (nullptr));
-        }
-        opt.color_check = 0;
-      }
+      opt.color_check = 0;
     }
     const std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
     for (const dtt::Match& m : matches) {
@@ -359,22 +304,25 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                           nullptr, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_THRESHOLD,
       g_param_spec_float("threshold", "Threshold", "Minimum score of a detection, in percent (full resolution)", 0.0f,
-                         100.0f, 80.0f, DTT_PARAM_PLAYING));
+                         100.0f, dtt::defaults::kThreshold, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_COLOR_CHECK,
       g_param_spec_float("color-check", "Colour check",
                          "Drop candidates whose colours agree with the template's colour samples at fewer than this "
                          "fraction of them (0 = off; needs colour frames and a model learnt from colour images or "
                          "meshes)",
-                         0.0f, 1.0f, 0.0f, DTT_PARAM_PLAYING));
+                         0.0f, 1.0f, dtt::defaults::kColorCheck, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_MAX_DETECTIONS,
-      g_param_spec_int("max-detections", "Max detections", "Keep the best N detections per frame (0 = all)", 0,
-                       G_MAXINT, 0, DTT_PARAM_PLAYING));
+      g_param_spec_int("max-detections", "Max detections",
+                       "Attach only the best N raw matches per frame, before any NMS (0 = all); to cap the "
+                       "detections after NMS use dttnms max-detections",
+                       0, G_MAXINT, 0, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_INTERVAL,
       g_param_spec_uint("interval", "Interval",
                         "Match every Nth frame; the frames in between pass without detections", 1, G_MAXUINT, 1,
                         DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_THREADS,
-      g_param_spec_int("threads", "Threads", "Matcher worker threads", 1, 256, 1, DTT_PARAM_PLAYING));
+      g_param_spec_int("threads", "Threads", "Matcher worker threads", 1, 256, dtt::defaults::kThreads,
+                       DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_OBJECTS,
       g_param_spec_string("objects", "Objects", "Comma-separated object names to look for (empty = all)", "",
                           DTT_PARAM_PLAYING));

@@ -19,15 +19,15 @@
 #include <gst/base/gstbasetransform.h>
 #include <gst/video/video.h>
 
-#include <set>
+#include <new>
+#include <unordered_set>
 
 GST_DEBUG_CATEGORY_STATIC(dtt_nms_debug);
 #define GST_CAT_DEFAULT dtt_nms_debug
 
 struct GstDttNms {
   GstBaseTransform parent;
-  gfloat iou_threshold;
-  gint mode;  // DttNmsMode
+  dtt::NmsOptions options;  // under the object lock
 };
 struct GstDttNmsClass {
   GstBaseTransformClass parent_class;
@@ -38,11 +38,11 @@ G_DEFINE_TYPE(GstDttNms, gst_dtt_nms, GST_TYPE_BASE_TRANSFORM)
 
 GST_ELEMENT_REGISTER_DEFINE(dttnms, "dttnms", GST_RANK_NONE, gst_dtt_nms_get_type())
 
-enum { PROP_0, PROP_IOU, PROP_MODE };
+enum { PROP_0, PROP_IOU, PROP_MODE, PROP_MAX_DETECTIONS };
 
 namespace {
 
-// The enum nicks are exactly the names dtt::parseNmsMode understands.
+// The enum values are dtt::NmsMode's, the nicks the names dtt::parseNmsMode understands.
 GType nmsModeType() {
   static GType type = 0;
   static const GEnumValue values[] = {
@@ -61,8 +61,9 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
   GstDttNms* self = DTT_NMS(object);
   GST_OBJECT_LOCK(object);
   switch (id) {
-    case PROP_IOU: self->iou_threshold = g_value_get_float(value); break;
-    case PROP_MODE: self->mode = g_value_get_enum(value); break;
+    case PROP_IOU: self->options.iou = g_value_get_float(value); break;
+    case PROP_MODE: self->options.mode = static_cast<dtt::NmsMode>(g_value_get_enum(value)); break;
+    case PROP_MAX_DETECTIONS: self->options.max_detections = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(object);
@@ -72,54 +73,39 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
   GstDttNms* self = DTT_NMS(object);
   GST_OBJECT_LOCK(object);
   switch (id) {
-    case PROP_IOU: g_value_set_float(value, self->iou_threshold); break;
-    case PROP_MODE: g_value_set_enum(value, self->mode); break;
+    case PROP_IOU: g_value_set_float(value, self->options.iou); break;
+    case PROP_MODE: g_value_set_enum(value, static_cast<gint>(self->options.mode)); break;
+    case PROP_MAX_DETECTIONS: g_value_set_int(value, self->options.max_detections); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(object);
-}
-
-bool sameMatch(const dtt::Match& a, const dtt::Match& b) {
-  return a.x == b.x && a.y == b.y && a.score == b.score && a.template_id == b.template_id &&
-         a.object_id == b.object_id && a.box == b.box;
 }
 
 GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
   GstDttNms* self = DTT_NMS(trans);
   return dttGuard(GST_ELEMENT(trans), GST_FLOW_ERROR, [&]() {
     GST_OBJECT_LOCK(trans);
-    const float iou = self->iou_threshold;
-    const GEnumValue* ev = g_enum_get_value(G_ENUM_CLASS(g_type_class_peek(nmsModeType())), self->mode);
+    const dtt::NmsOptions options = self->options;
     GST_OBJECT_UNLOCK(trans);
-    dtt::NmsMode mode = dtt::NmsMode::PerObject;
-    if (ev) dtt::parseNmsMode(ev->value_nick, mode);
-
     const std::vector<DttDetection> dets = dtt::gst::dttDetections(buf);
-    if (dets.size() < 2) return GST_FLOW_OK;
+    if (dets.empty()) return GST_FLOW_OK;
     std::vector<dtt::Match> matches;
+    matches.reserve(dets.size());
     for (const DttDetection& d : dets) matches.push_back(dtt::gst::toMatch(d));
-    const std::vector<dtt::Match> kept = dtt::nms(matches, iou, mode);
-    // Which ROI metas survive: pair each kept match with one equal detection.
-    std::vector<bool> used(dets.size(), false);
-    std::set<GstMeta*> keep;
-    for (const dtt::Match& k : kept)
-      for (size_t i = 0; i < dets.size(); ++i)
-        if (!used[i] && sameMatch(matches[i], k)) {
-          used[i] = true;
-          keep.insert(reinterpret_cast<GstMeta*>(dets[i].meta));
-          break;
-        }
-    std::set<GstMeta*> drop;
-    for (const DttDetection& d : dets)
-      if (!keep.count(reinterpret_cast<GstMeta*>(d.meta))) drop.insert(reinterpret_cast<GstMeta*>(d.meta));
-    gst_buffer_foreach_meta(
-        buf,
-        [](GstBuffer*, GstMeta** meta, gpointer ud) -> gboolean {
-          if (static_cast<std::set<GstMeta*>*>(ud)->count(*meta)) *meta = nullptr;  // removes it
-          return TRUE;
-        },
-        &drop);
-    GST_LOG_OBJECT(trans, "kept %zu of %zu detections", keep.size(), dets.size());
+    // Remove the ROI metas of the detections NMS does not keep.
+    std::unordered_set<GstMeta*> drop;
+    for (const DttDetection& d : dets) drop.insert(reinterpret_cast<GstMeta*>(d.meta));
+    for (size_t i : dtt::nmsKeep(matches, options)) drop.erase(reinterpret_cast<GstMeta*>(dets[i].meta));
+    const size_t dropped = drop.size();
+    if (dropped)
+      gst_buffer_foreach_meta(
+          buf,
+          [](GstBuffer*, GstMeta** meta, gpointer ud) -> gboolean {
+            if (static_cast<std::unordered_set<GstMeta*>*>(ud)->count(*meta)) *meta = nullptr;  // removes it
+            return TRUE;
+          },
+          &drop);
+    GST_LOG_OBJECT(trans, "kept %zu of %zu detections", dets.size() - dropped, dets.size());
     return GST_FLOW_OK;
   });
 }
@@ -133,13 +119,18 @@ static void gst_dtt_nms_class_init(GstDttNmsClass* klass) {
   GST_DEBUG_CATEGORY_INIT(dtt_nms_debug, "dttnms", 0, "dtt non-maximum suppression");
   gobject->set_property = setProperty;
   gobject->get_property = getProperty;
+  const dtt::NmsOptions d;
   g_object_class_install_property(gobject, PROP_IOU,
       g_param_spec_float("iou-threshold", "IoU threshold",
-                         "Overlap above which the weaker (or, for largest-wins, smaller) detection is removed", 0.0f,
-                         1.0f, 0.5f, DTT_PARAM_PLAYING));
+                         "Overlap above which the weaker (or, for largest-wins, smaller) detection is removed (1 = "
+                         "no suppression)",
+                         0.0f, 1.0f, d.iou, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_MODE,
-      g_param_spec_enum("mode", "Mode", "Which detections suppress which", nmsModeType(),
-                        static_cast<gint>(dtt::NmsMode::PerObject), DTT_PARAM_PLAYING));
+      g_param_spec_enum("mode", "Mode", "Which detections suppress which", nmsModeType(), static_cast<gint>(d.mode),
+                        DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_MAX_DETECTIONS,
+      g_param_spec_int("max-detections", "Max detections", "Keep the best N detections after NMS (0 = all)", 0,
+                       G_MAXINT, d.max_detections, DTT_PARAM_PLAYING));
   GstCaps* caps = gst_caps_from_string("video/x-raw(ANY)");
   gst_element_class_add_pad_template(element, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));
   gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
@@ -153,7 +144,6 @@ static void gst_dtt_nms_class_init(GstDttNmsClass* klass) {
 }
 
 static void gst_dtt_nms_init(GstDttNms* self) {
-  self->iou_threshold = 0.5f;
-  self->mode = static_cast<gint>(dtt::NmsMode::PerObject);
+  new (&self->options) dtt::NmsOptions();
   gst_base_transform_set_in_place(GST_BASE_TRANSFORM(self), TRUE);
 }

@@ -5,6 +5,8 @@
 #ifndef PACKAGE
 #define PACKAGE "gst-dtt"
 #endif
+// The project has no public home page yet: GStreamer's own wording for a plugin without one.
+#define GST_DTT_ORIGIN "Unknown package origin"
 
 static gboolean plugin_init(GstPlugin* plugin) {
   dtt_pyramid_meta_get_info();
@@ -20,4 +22,4 @@ static gboolean plugin_init(GstPlugin* plugin) {
 
 GST_PLUGIN_DEFINE(GST_VERSION_MAJOR, GST_VERSION_MINOR, dtt,
                   "Real-time object detection with gradient-orientation templates (LINE-2D, DTT)", plugin_init,
-                  DTT_VERSION, "LGPL", "gst-dtt", "https://example.invalid/gst-dtt")
+                  DTT_VERSION, "LGPL", "gst-dtt", GST_DTT_ORIGIN)

@@ -1,5 +1,9 @@
 #include "pyramid_meta.hpp"
 
+#include "video_mat.hpp"
+
+#include "dtt/color.hpp"
+
 #include <gst/video/video.h>
 
 #include <new>
@@ -57,12 +61,29 @@ void dttAttachPyramid(GstBuffer* buffer, std::shared_ptr<const dtt::FeaturePyram
   if (meta) meta->pyramid = std::move(pyramid);
 }
 
-std::shared_ptr<const dtt::FeaturePyramid> dttFindPyramid(GstBuffer* buffer, const dtt::Params& params,
-                                                          cv::Size size) {
+std::shared_ptr<const dtt::FeaturePyramid> dttPyramidFor(GstBuffer* buffer, const GstVideoInfo* info,
+                                                         const dtt::Params& params, bool color,
+                                                         std::unique_ptr<dtt::PyramidBuilder>& builder, bool* built) {
+  const cv::Size size(GST_VIDEO_INFO_WIDTH(info), GST_VIDEO_INFO_HEIGHT(info));
+  std::shared_ptr<const dtt::FeaturePyramid> found;
   gpointer state = nullptr;
   while (GstMeta* m = gst_buffer_iterate_meta_filtered(buffer, &state, dtt_pyramid_meta_api_get_type())) {
     const auto& p = reinterpret_cast<DttPyramidMeta*>(m)->pyramid;
-    if (p && p->size() == size && p->params.sameMaps(params)) return p;
+    if (!p || p->size() != size || !p->params.sameMaps(params)) continue;
+    found = p;
+    if (!color || !p->color_map.empty()) break;  // else look on for one with a colour map
   }
-  return nullptr;
+  if (built) *built = !found;
+  if (found && (!color || !found->color_map.empty())) return found;
+  DttMappedFrame frame(info, buffer, GST_MAP_READ);
+  if (!frame.ok()) return nullptr;
+  const cv::Mat bgr = color ? dttColorImage(frame.frame()) : cv::Mat();
+  if (found) {
+    if (bgr.empty()) return found;  // no colour to add
+    auto with_color = std::make_shared<dtt::FeaturePyramid>(*found);  // shares the maps, copies no pixels
+    with_color->color_map = dtt::colorMap(bgr);
+    return with_color;
+  }
+  if (!builder || !builder->params().sameMaps(params)) builder = std::make_unique<dtt::PyramidBuilder>(params);
+  return builder->build(dttAnalysisImage(frame.frame()), nullptr, bgr);
 }

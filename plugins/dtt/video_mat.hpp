@@ -8,6 +8,24 @@
 #include <functional>
 #include <vector>
 
+// A video frame mapped for as long as this object lives. ok() is false when mapping failed.
+class DttMappedFrame {
+ public:
+  DttMappedFrame(const GstVideoInfo* info, GstBuffer* buffer, GstMapFlags flags)
+      : ok_(gst_video_frame_map(&frame_, const_cast<GstVideoInfo*>(info), buffer, flags)) {}
+  ~DttMappedFrame() {
+    if (ok_) gst_video_frame_unmap(&frame_);
+  }
+  DttMappedFrame(const DttMappedFrame&) = delete;
+  DttMappedFrame& operator=(const DttMappedFrame&) = delete;
+  bool ok() const { return ok_; }
+  GstVideoFrame& frame() { return frame_; }
+
+ private:
+  GstVideoFrame frame_;
+  bool ok_;
+};
+
 // Caps formats dttgradient and dttmatch analyse.
 #define DTT_ANALYSIS_FORMATS "{ GRAY8, BGR, BGRx, RGB, RGBx, I420, NV12 }"
 // Caps formats dttoverlay draws on.

@@ -80,14 +80,14 @@ TrainView arrowTrainView(float size) {
   return v;
 }
 
-Model arrowModel(float size, const std::string& rotations, const std::string& scales,
+Model arrowModel(float size, const Range& rotations, const Range& scales,
                  const Params& params, int num_features) {
   Model model;
   model.params = params;
   const int obj = model.addObject("arrow", "synthetic");
   TrainOptions opt;
-  if (!Range::parse(rotations, opt.rotations) || !Range::parse(scales, opt.scales))
-    throw std::invalid_argument("bad range in test");
+  opt.rotations = rotations;
+  opt.scales = scales;
   opt.features.num_features = num_features;
   const TrainView v = arrowTrainView(size);
   trainFromImage(model, obj, v.image, v.mask, opt);

@@ -30,7 +30,7 @@ struct TrainView {
 TrainView arrowTrainView(float size);
 
 // A model learnt from the arrow view with the given ranges.
-Model arrowModel(float size, const std::string& rotations, const std::string& scales,
+Model arrowModel(float size, const Range& rotations, const Range& scales,
                  const Params& params = Params(), int num_features = 63);
 
 // Absolute difference of two angles in degrees, folded to 0..180.

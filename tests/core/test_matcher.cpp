@@ -24,7 +24,7 @@ class ArrowMatch : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
     const auto t0 = std::chrono::steady_clock::now();
-    model_ = std::make_shared<dtt::Model>(dtt::test::arrowModel(kArrow, "-180:180:15", "0.8:1.2:0.1"));
+    model_ = std::make_shared<dtt::Model>(dtt::test::arrowModel(kArrow, {-180, 180, 15}, {0.8f, 1.2f, 0.1f}));
     std::printf("arrow model: %zu templates, trained in %.0f ms\n", model_->templates.size(),
                 std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }

@@ -17,7 +17,7 @@ namespace {
 constexpr float kArrow = 60;
 
 std::shared_ptr<dtt::Model> uprightArrow(const dtt::Params& params = dtt::Params()) {
-  return std::make_shared<dtt::Model>(dtt::test::arrowModel(kArrow, "0", "1", params));
+  return std::make_shared<dtt::Model>(dtt::test::arrowModel(kArrow, {0, 0, 1}, {1, 1, 1}, params));
 }
 
 const dtt::Match* bestOverlapping(const std::vector<dtt::Match>& ms, const cv::Rect& box, float min_iou) {

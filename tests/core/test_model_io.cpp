@@ -306,6 +306,37 @@ TEST_F(ModelFile, WrongMagicAndFutureVersion) {
   EXPECT_THROW(dtt::loadModel(path("long.dtt")), dtt::ModelError);
 }
 
+// Each chunk is tag u32, version u32, size u64, body. A known chunk at a newer version than this
+// build reads is refused with its name; an unknown chunk at any version is skipped.
+TEST_F(ModelFile, NewerChunkVersionsAreRefusedByName) {
+  const std::string good = path("good.dtt");
+  dtt::saveModel(sampleModel(), good);
+  const auto data = readFile(good);
+  int chunks = 0;
+  for (size_t at = kHeader; at + 16 <= data.size(); ++chunks) {
+    const std::string tag(data.data() + at, 4);
+    uint64_t size = 0;
+    std::memcpy(&size, data.data() + at + 8, 8);
+    auto d = data;
+    const uint32_t newer = 2;
+    std::memcpy(d.data() + at + 4, &newer, 4);
+    fixCrc(d);
+    writeFile(path("newer.dtt"), d);
+    expectLoadError(path("newer.dtt"), tag + " chunk version 2", "chunk " + tag);
+    at += 16 + size;
+  }
+  EXPECT_EQ(chunks, 5);  // PARM OBJS TMPL COLR CAMR
+  // An unknown chunk appended at version 9 is skipped.
+  auto d = data;
+  const char extra[16] = {'X', 'T', 'R', 'A', 9, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+  d.insert(d.end(), extra, extra + 16);
+  const uint64_t payload = d.size() - kHeader;
+  std::memcpy(d.data() + 16, &payload, 8);
+  fixCrc(d);
+  writeFile(path("extra.dtt"), d);
+  EXPECT_EQ(dtt::loadModel(path("extra.dtt")).templates.size(), 3u);
+}
+
 // Offset of the first feature's label in the single template of sampleModel(1, F): found by
 // saving a model whose only difference is that label, so the test does not hard-code the layout.
 size_t firstLabelOffset(const std::string& dir) {

@@ -92,6 +92,33 @@ TEST(Nms, ChainsSuppressOnlyAgainstKeptBoxes) {
   EXPECT_EQ(kept[1].score, 70);
 }
 
+TEST(Nms, KeptIndicesPointIntoTheInputAndTheCapComesAfterSuppression) {
+  const std::vector<dtt::Match> in = {det(0, 70, {100, 0, 10, 10}), det(0, 90, {0, 0, 10, 10}),
+                                      det(0, 85, {1, 0, 10, 10}), det(1, 80, {0, 0, 10, 10}),
+                                      det(0, 60, {200, 0, 10, 10})};
+  dtt::NmsOptions o;
+  o.iou = 0.5f;
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{1, 3, 0, 4})) << "per object: 85 is suppressed by 90";
+  o.max_detections = 2;
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{1, 3})) << "the best two of the kept, not of the raw";
+  o.mode = dtt::NmsMode::AcrossObjects;
+  o.max_detections = 0;
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{1, 0, 4}));
+  o.iou = 1.0f;  // off: every detection, best first, still capped
+  o.max_detections = 3;
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{1, 2, 3}));
+  const auto kept = dtt::nms(in, o);
+  ASSERT_EQ(kept.size(), 3u);
+  EXPECT_EQ(kept[1].score, 85);
+}
+
+TEST(Nms, DefaultsAreTheSharedOnes) {
+  const dtt::NmsOptions o;
+  EXPECT_EQ(o.iou, dtt::defaults::kNmsIou);
+  EXPECT_EQ(o.mode, dtt::NmsMode::PerObject);
+  EXPECT_EQ(o.max_detections, dtt::defaults::kMaxDetections);
+}
+
 TEST(Nms, ModeNames) {
   for (auto mode : {dtt::NmsMode::PerObject, dtt::NmsMode::AcrossObjects, dtt::NmsMode::LargestWins}) {
     dtt::NmsMode back;

@@ -76,7 +76,7 @@ TEST(RealData, Case1PartIsFoundAtItsRotation) {
   cv::Mat mask = cv::Mat::zeros(train.size(), CV_8U);
   mask(box).setTo(255);
   dtt::TrainOptions opt;
-  ASSERT_TRUE(dtt::Range::parse("-180:175:5", opt.rotations));
+  opt.rotations = {-180, 175, 5};
   auto t0 = std::chrono::steady_clock::now();
   const auto st = dtt::trainFromImage(*model, obj, train, mask, opt);
   std::printf("case1: %d views, %d templates kept, trained in %.0f ms\n", st.generated, st.kept, msSince(t0));
@@ -125,8 +125,8 @@ class Case5 : public ::testing::Test {
     model_ = std::make_shared<dtt::Model>();
     const int obj = model_->addObject("pin", dir + "/train.png");
     dtt::TrainOptions opt;
-    dtt::Range::parse("-180:170:10", opt.rotations);
-    dtt::Range::parse("0.8:1.2:0.1", opt.scales);
+    opt.rotations = {-180, 170, 10};
+    opt.scales = {0.8f, 1.2f, 0.1f};
     const auto t0 = std::chrono::steady_clock::now();
     const auto st = dtt::trainFromImage(*model_, obj, rgba_, alpha, opt);
     std::printf("case5: %d views, %d templates kept, trained in %.0f ms\n", st.generated, st.kept, msSince(t0));

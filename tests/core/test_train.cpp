@@ -14,46 +14,29 @@
 
 namespace {
 
-TEST(Range, ParsesGoodText) {
-  dtt::Range r;
-  ASSERT_TRUE(dtt::Range::parse("0:360:10", r));
-  EXPECT_EQ(r.min, 0);
-  EXPECT_EQ(r.max, 360);
-  EXPECT_EQ(r.step, 10);
-  EXPECT_EQ(r.values().size(), 37u);
-  EXPECT_FLOAT_EQ(r.values().back(), 360);
-  ASSERT_TRUE(dtt::Range::parse("1", r));
-  EXPECT_EQ(r.values(), std::vector<float>{1.0f});
-  ASSERT_TRUE(dtt::Range::parse("-180:180:7.5", r));
-  EXPECT_EQ(r.values().size(), 49u);
-  ASSERT_TRUE(dtt::Range::parse("0.8:1.2:0.1", r));
-  ASSERT_EQ(r.values().size(), 5u) << "float steps must not lose the last value";
-  EXPECT_NEAR(r.values().back(), 1.2f, 1e-5f);
-  ASSERT_TRUE(dtt::Range::parse("0:0:1", r));
-  EXPECT_EQ(r.values().size(), 1u);
+TEST(Range, ValuesIncludeBothEnds) {
+  EXPECT_EQ((dtt::Range{0, 360, 10}).values().size(), 37u);
+  EXPECT_FLOAT_EQ((dtt::Range{0, 360, 10}).values().back(), 360);
+  EXPECT_EQ((dtt::Range{1, 1, 1}).values(), std::vector<float>{1.0f});
+  EXPECT_EQ((dtt::Range{-180, 180, 7.5f}).values().size(), 49u);
+  const auto v = (dtt::Range{0.8f, 1.2f, 0.1f}).values();
+  ASSERT_EQ(v.size(), 5u) << "float steps must not lose the last value";
+  EXPECT_NEAR(v.back(), 1.2f, 1e-5f);
+  EXPECT_EQ((dtt::Range{0, 0, 1}).values().size(), 1u);
 }
 
-TEST(Range, RejectsBadText) {
-  dtt::Range r{5, 6, 1};
-  for (const char* bad : {"a:b", "a:b:c", "1:0:1", "0:10:0", "0:10:-1", "", ":", "1:2", "1:2:3:4", "0:10:x",
-                          "1x", "0:inf:1", "0:10:nan"}) {
-    EXPECT_FALSE(dtt::Range::parse(bad, r)) << "'" << bad << "' accepted";
-    EXPECT_EQ(r.min, 5) << "a failed parse changed the output";
-  }
-}
-
-dtt::TrainStats trainArrow(const std::string& rotations, dtt::Model& model) {
+dtt::TrainStats trainArrow(const dtt::Range& rotations, dtt::Model& model) {
   model = dtt::Model();
   const int obj = model.addObject("arrow");
   dtt::TrainOptions opt;
-  EXPECT_TRUE(dtt::Range::parse(rotations, opt.rotations));
+  opt.rotations = rotations;
   const auto v = dtt::test::arrowTrainView(80);
   return dtt::trainFromImage(model, obj, v.image, v.mask, opt);
 }
 
 TEST(Training, SingleViewKeepsExactlyOneTemplate) {
   dtt::Model m;
-  const auto st = trainArrow("0:0:1", m);
+  const auto st = trainArrow({0, 0, 1}, m);
   EXPECT_EQ(st.generated, 1);
   EXPECT_EQ(st.kept, 1);
   ASSERT_EQ(m.templates.size(), 1u);
@@ -77,7 +60,7 @@ TEST(Training, SingleViewKeepsExactlyOneTemplate) {
 
 TEST(Training, SixPercentRuleDropsNearDuplicateViews) {
   dtt::Model m;
-  const auto st = trainArrow("0:10:0.5", m);
+  const auto st = trainArrow({0, 10, 0.5f}, m);
   std::printf("0:10:0.5 -> %d views, %d kept, %d similar, %d weak\n", st.generated, st.kept,
               st.rejected_similar, st.rejected_weak);
   EXPECT_EQ(st.generated, 21);
@@ -93,15 +76,15 @@ TEST(Training, KeptCountDependsOnTheViewsNotOnTheSamplingStep) {
   // The same 10 degrees sampled twice as densely hold the same distinct views, so the 6% rule
   // should keep about as many templates.
   dtt::Model a, b;
-  const auto coarse = trainArrow("0:10:0.5", a);
-  const auto fine = trainArrow("0:10:0.25", b);
+  const auto coarse = trainArrow({0, 10, 0.5f}, a);
+  const auto fine = trainArrow({0, 10, 0.25f}, b);
   std::printf("kept over 0..10 deg: %d at 0.5 deg steps, %d at 0.25 deg steps\n", coarse.kept, fine.kept);
   EXPECT_LE(fine.kept, coarse.kept + 2);
 }
 
 TEST(Training, FullCircleKeepsManyDistinctViews) {
   dtt::Model m;
-  const auto st = trainArrow("-180:180:20", m);
+  const auto st = trainArrow({-180, 180, 20}, m);
   // -180 and 180 are the same view: one of them is a duplicate.
   EXPECT_EQ(st.generated, 19);
   EXPECT_GE(st.kept, 17);

@@ -20,7 +20,9 @@ foreach t : [['gst-elements', 'test_elements.cpp', 120],
     cpp_args : test_data_args + ['-DDTT_TEST_BINARY="' + t[0] + '"'],
     link_with : gst_test_util,
     dependencies : gst_test_deps)
-  test(t[0], exe, env : gst_test_env, timeout : t[2], depends : dtt_plugin, suite : 'gst')
+  # gst-pipelines also runs dtt-train and dtt-detect (the tool-versus-bin test).
+  test(t[0], exe, env : gst_test_env, timeout : t[2], suite : 'gst',
+    depends : [dtt_plugin, tool_targets['dtt-train'], tool_targets['dtt-detect']])
 endforeach
 
 # The embedding example (examples/app) and the demo the README starts with.

@@ -227,7 +227,7 @@ TEST(Match, SameDetectionsAsTheEngine) {
   ASSERT_EQ(dets.size(), expected.size());
   ASSERT_GE(expected.size(), 2u);
   for (size_t i = 0; i < dets.size(); ++i) {
-    EXPECT_EQ(dtt::gst::toJson(dets[i]), dtt::detectionToJson(*model, expected[i])) << i;
+    EXPECT_EQ(dtt::toJson(dtt::gst::toRecord(dets[i])), dtt::detectionToJson(*model, expected[i])) << i;
     EXPECT_EQ(dets[i].origin_x, expected[i].x);
     EXPECT_EQ(dets[i].origin_y, expected[i].y);
   }
@@ -485,7 +485,7 @@ TEST(Json, OneLinePerFrameWithEngineFieldsAndMessages) {
     EXPECT_EQ(js["width"], 320);
     EXPECT_EQ(js["height"], 240);
     ASSERT_GE(js["objects"].size(), 1u);
-    const auto rec = dtt::detectionFromJson(js["objects"][0]);
+    const auto rec = dtt::recordFromJson(js["objects"][0]);
     EXPECT_EQ(rec.object, "arrow");
     EXPECT_GT(iou(rec.box, objectBox(0, kAt + cv::Point(10 * n, 0))), 0.7f) << line;
     ++n;
@@ -580,7 +580,7 @@ TEST(MetaLibrary, RoundTripWithPoseAndForeignRois) {
   ASSERT_TRUE(r.has_pose);
   EXPECT_DOUBLE_EQ(r.t[2], 600);
   EXPECT_DOUBLE_EQ(r.R[4], 1);
-  const auto j = dtt::gst::toJson(r);
+  const auto j = dtt::toJson(dtt::gst::toRecord(r));
   EXPECT_EQ(j["pose"]["t"][2], 600.0);
   EXPECT_FALSE(all[1].from_dtt);
   EXPECT_STREQ(all[1].object, "face");
@@ -607,6 +607,6 @@ TEST(MetaLibrary, RoundTripWithPoseAndForeignRois) {
   p.valid = true;
   p.t = cv::Vec3d(1, 2, 600);
   const DttDetection fm = dtt::gst::fromMatch(model, m, &p);
-  EXPECT_EQ(dtt::gst::toJson(fm), dtt::detectionToJson(model, m, &p));
+  EXPECT_EQ(dtt::toJson(dtt::gst::toRecord(fm)), dtt::detectionToJson(model, m, &p));
   gst_buffer_unref(buf);
 }

@@ -92,7 +92,7 @@ void checkAgainstTruth(const nlohmann::json& line) {
     return;
   }
   ASSERT_EQ(objs.size(), 1u) << "frame " << i << ": " << line.dump();
-  const auto rec = dtt::detectionFromJson(objs[0]);
+  const auto rec = dtt::recordFromJson(objs[0]);
   EXPECT_EQ(rec.object, "arrow");
   EXPECT_GE(iou(rec.box, objectBox(0, arrowAt(i))), 0.8f) << "frame " << i << ": " << line.dump();
 }
@@ -280,7 +280,64 @@ TEST(Pipeline, ResolutionChangeMidStream) {
   for (int i = 0; i < 6; ++i) {
     EXPECT_EQ(lines[i]["width"], i < 3 ? 320 : 640);
     ASSERT_EQ(lines[i]["objects"].size(), 1u) << lines[i].dump();
-    const auto rec = dtt::detectionFromJson(lines[i]["objects"][0]);
+    const auto rec = dtt::recordFromJson(lines[i]["objects"][0]);
     EXPECT_GE(iou(rec.box, objectBox(0, arrowAt(i) * (i < 3 ? 1 : 2))), 0.8f) << lines[i].dump();
   }
 }
+
+// The tool and the bin share one set of defaults and one detection record: the same model on the
+// same real frames gives the same detections, field for field, at the defaults and with every
+// setting changed. The frames are lossless PNGs (sbm case5), so both read the same pixels.
+static std::vector<nlohmann::json> jsonLines(const std::string& path) {
+  std::vector<nlohmann::json> out;
+  std::ifstream in(path);
+  std::string line;
+  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
+  return out;
+}
+
+TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
+  const std::string build = DTT_BUILD_ROOT, frames = dataDir() + "/sbm/case5/test";
+  ASSERT_TRUE(g_file_test((frames + "/segseg_i0.png").c_str(), G_FILE_TEST_EXISTS)) << "missing real data in " << frames;
+  const std::string model = scratchDir() + "/pin.dtt";
+  const std::string train = build + "/tools/dtt-train/dtt-train --image " + std::string(DTT_SOURCE_ROOT) +
+                            "/examples/data/pin/train.png --auto-mask --name pin --rotations 0:350:10 --output " +
+                            model + " --overwrite 2>/dev/null";
+  ASSERT_EQ(std::system(train.c_str()), 0) << train;
+  constexpr int kFrames = 6;
+  std::string images;
+  for (int i = 0; i < kFrames; ++i) images += " " + frames + "/segseg_i" + std::to_string(i) + ".png";
+  struct Setting {
+    std::string tool_flags, bin_props;
+  };
+  const Setting settings[] = {
+      {"", ""},
+      {"--threshold 70 --nms 0.2 --nms-mode across-objects --max-detections 3 --color-check 0.5",
+       "threshold=70 iou-threshold=0.2 nms-mode=across-objects max-detections=3 color-check=0.5"}};
+  for (const Setting& s : settings) {
+    SCOPED_TRACE(s.tool_flags.empty() ? "defaults" : s.tool_flags);
+    const std::string tool_out = scratchDir() + "/tool.jsonl", bin_out = scratchDir() + "/bin.jsonl";
+    const std::string detect = build + "/tools/dtt-detect/dtt-detect --model " + model + " " + s.tool_flags +
+                               images + " > " + tool_out;
+    ASSERT_EQ(std::system(detect.c_str()), 0) << detect;
+    GstElement* pipe = launch("multifilesrc location=" + frames + "/segseg_i%d.png index=0 stop-index=" +
+                              std::to_string(kFrames - 1) + " caps=image/png,framerate=1/1 ! pngdec ! videoconvert ! "
+                              "video/x-raw,format=BGR ! dttdetect model=" + model + " " + s.bin_props +
+                              " ! dttjson location=" + bin_out + " ! fakesink sync=false");
+    ASSERT_NE(pipe, nullptr);
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    EXPECT_EQ(runToEos(pipe), "");
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    gst_object_unref(pipe);
+    const auto tool = jsonLines(tool_out), bin = jsonLines(bin_out);
+    ASSERT_EQ(tool.size(), static_cast<size_t>(kFrames));
+    ASSERT_EQ(bin.size(), static_cast<size_t>(kFrames));
+    size_t total = 0;
+    for (int i = 0; i < kFrames; ++i) {
+      EXPECT_EQ(tool[i]["detections"], bin[i]["objects"]) << "frame " << i;
+      total += tool[i]["detections"].size();
+    }
+    EXPECT_GE(total, static_cast<size_t>(kFrames)) << "the pin is in every frame";
+  }
+}
+

@@ -59,7 +59,7 @@ TEST(VotReplay, Ball1FromFirstFrameBox) {
   const cv::Rect box0 = cv::Rect(truth[0]) & cv::Rect(0, 0, first.cols, first.rows);
   mask(box0).setTo(255);
   dtt::TrainOptions opt;
-  ASSERT_TRUE(dtt::Range::parse("0:345:15", opt.rotations));
+  opt.rotations = {0, 345, 15};
   const auto stats = dtt::trainFromImage(model, id, first, mask, opt);
   ASSERT_GT(stats.kept, 0);
   const std::string model_path = scratchDir() + "/ball.dtt";
@@ -90,7 +90,7 @@ TEST(VotReplay, Ball1FromFirstFrameBox) {
     ASSERT_LT(i, truth.size());
     double best_score = -1, best_iou = 0;
     for (const auto& o : j["objects"]) {
-      const auto d = dtt::detectionFromJson(o);
+      const auto d = dtt::recordFromJson(o);
       if (d.score > best_score) {
         best_score = d.score;
         best_iou = iou(d.box, truth[i]);

@@ -124,22 +124,25 @@ int usageError(const char* tool, const std::string& msg) {
   return kUsage;
 }
 
-bool parseIntList(const std::string& s, std::vector<int>& out) {
-  out.clear();
+bool parseRange(const std::string& s, Range& out) {
+  std::vector<float> v;
   size_t start = 0;
   while (start <= s.size()) {
-    const size_t end = std::min(s.find(',', start), s.size());
+    const size_t end = std::min(s.find(':', start), s.size());
     const std::string part = s.substr(start, end - start);
     try {
       size_t used = 0;
-      out.push_back(std::stoi(part, &used));
+      v.push_back(std::stof(part, &used));
       if (used != part.size()) return false;
     } catch (...) {
       return false;
     }
     start = end + 1;
   }
-  return !out.empty();
+  if (v.size() == 1) v = {v[0], v[0], 1};
+  if (v.size() != 3 || !(v[2] > 0) || v[1] < v[0] || !std::isfinite(v[0]) || !std::isfinite(v[1])) return false;
+  out = {v[0], v[1], v[2]};
+  return true;
 }
 
 }  // namespace dtt::cli

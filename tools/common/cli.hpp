@@ -1,6 +1,8 @@
 // Small command-line helpers shared by the tools: flag parsing, exit codes, progress lines.
 #pragma once
 
+#include "dtt/train.hpp"
+
 #include <cstdio>
 #include <functional>
 #include <map>
@@ -47,7 +49,8 @@ class Progress {
 
 int usageError(const char* tool, const std::string& msg);
 
-// Parses a comma list of integers ("4,8"); false on bad text or an empty list.
-bool parseIntList(const std::string& s, std::vector<int>& out);
+// Parses "MIN:MAX:STEP" (or a single value) into `out`; false on bad text, MAX < MIN or STEP <= 0,
+// leaving `out` untouched.
+bool parseRange(const std::string& s, Range& out);
 
 }  // namespace dtt::cli

@@ -18,35 +18,39 @@
 #include <chrono>
 #include <cstdio>
 #include <iostream>
-#include <sstream>
 
 namespace {
 
 const char* kTool = "dtt-detect";
 
 void help() {
+  const dtt::NmsOptions nms;
   std::printf(
       "Usage: dtt-detect --model MODEL [options] IMAGE...\n"
       "Detects the model's objects in each image and writes one JSON line per image to stdout:\n"
       "  {\"image\": \"a.png\", \"width\": 640, \"height\": 480, \"detections\": [{\"object\": \"part\",\n"
-      "   \"score\": 91.5, \"box\": [x, y, w, h], \"template_id\": 17, \"rotation\": 30.0, \"scale\": 1.0}]}\n"
-      "Detections of posed templates (learnt from meshes) also carry \"pose\": {\"R\": [...], \"t\": [...]}.\n\n"
+      "   \"score\": 91.5, \"box\": [x, y, w, h], \"template_id\": 17, \"rotation\": 30.0, \"scale\": 1.0,\n"
+      "   \"view_id\": 0}]}\n"
+      "Detections of posed templates (learnt from meshes) also carry \"pose\": {\"R\": [...], \"t\": [...]}.\n"
+      "The defaults are the dttdetect element's: the same model on the same frames gives the same\n"
+      "detections through either.\n\n"
       "  --model MODEL         model file from dtt-train\n"
-      "  --threshold PCT       minimum score in percent, 0..100 (default 80)\n"
-      "  --nms IOU             overlap above which the weaker detection is dropped (default 0.3; 1 = off)\n"
-      "  --nms-mode MODE       per-object | across-objects | largest-wins (default across-objects)\n"
+      "  --threshold PCT       minimum score in percent, 0..100 (default %g)\n"
+      "  --nms IOU             overlap above which the weaker detection is dropped (default %g; 1 = off)\n"
+      "  --nms-mode MODE       per-object | across-objects | largest-wins (default %s)\n"
       "  --color-check MIN     drop matches whose colours agree with the template's colour samples at\n"
       "                        fewer than MIN (0..1) of them (default 0 = off; needs colour images and a\n"
       "                        model learnt from colour images or meshes)\n"
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
       "  --objects A,B         only look for these objects\n"
-      "  --threads N           matching threads (default 1)\n"
+      "  --threads N           matching threads (default %d)\n"
       "  --camera FILE         intrinsics JSON for the poses (default: the model's own camera)\n"
       "  --annotate DIR        write each image with boxes and template features to DIR\n"
       "  --repeat K            match each image K times and print the median milliseconds per stage\n"
       "                        (gradients, response, matching, nms, total) as a JSON line on stderr\n"
       "  -h, --help            this help\n\n"
-      "Exit codes: 0 ok, 1 failure (unreadable model or image), 2 usage error.\n");
+      "Exit codes: 0 ok, 1 failure (unreadable model or image), 2 usage error.\n",
+      dtt::defaults::kThreshold, nms.iou, dtt::nmsModeName(nms.mode), dtt::defaults::kThreads);
 }
 
 double median(std::vector<double> v) {
@@ -104,14 +108,14 @@ int main(int argc, char** argv) {
   if (!args.has("model")) return cli::usageError(kTool, "--model is required");
   if (args.positional().empty()) return cli::usageError(kTool, "give at least one image");
   MatchOptions opt;
-  opt.threshold = static_cast<float>(args.number("threshold", 80, 0, 100));
-  opt.color_check = static_cast<float>(args.number("color-check", 0, 0, 1));
-  const float nms_iou = static_cast<float>(args.number("nms", 0.3, 0, 1));
-  const int max_det = args.integer("max-detections", 0, 0, 1000000);
-  opt.threads = args.integer("threads", 1, 1, 256);
+  opt.threshold = static_cast<float>(args.number("threshold", opt.threshold, 0, 100));
+  opt.color_check = static_cast<float>(args.number("color-check", opt.color_check, 0, 1));
+  NmsOptions nms_opt;
+  nms_opt.iou = static_cast<float>(args.number("nms", nms_opt.iou, 0, 1));
+  nms_opt.max_detections = args.integer("max-detections", nms_opt.max_detections, 0, 1000000);
+  opt.threads = args.integer("threads", opt.threads, 1, 256);
   const int repeat = args.integer("repeat", 1, 1, 100000);
-  NmsMode mode = NmsMode::AcrossObjects;
-  if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), mode))
+  if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
   if (!args.ok()) return cli::usageError(kTool, args.error());
 
@@ -122,15 +126,9 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
     return cli::kFailure;
   }
-  if (args.has("objects")) {
-    std::stringstream in(args.get("objects"));
-    std::string name;
-    while (std::getline(in, name, ',')) {
-      const int id = model->findObject(name);
-      if (id < 0) return cli::usageError(kTool, "--objects: the model has no object '" + name + "'");
-      opt.objects.push_back(id);
-    }
-  }
+  std::string objects_error;
+  if (!model->objectIds(args.get("objects"), opt.objects, objects_error))
+    return cli::usageError(kTool, "--objects: " + objects_error);
   // Intrinsics of the images, when they differ from those the model was rendered with.
   Camera camera = model->camera;
   if (args.has("camera")) {
@@ -168,8 +166,7 @@ int main(int argc, char** argv) {
         MatchTimings mt;
         std::vector<Match> raw = matcher.match(*pyr, opt, &mt);
         const auto t1 = std::chrono::steady_clock::now();
-        dets = nms_iou < 1 ? nms(std::move(raw), nms_iou, mode) : std::move(raw);
-        if (max_det > 0 && dets.size() > static_cast<size_t>(max_det)) dets.resize(max_det);
+        dets = nms(raw, nms_opt);
         const auto t2 = std::chrono::steady_clock::now();
         tg.push_back(pt.gradients_ms + pt.color_ms);
         tr.push_back(pt.response_ms);

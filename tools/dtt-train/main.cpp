@@ -76,7 +76,7 @@ int writeModel(const dtt::Model& model, const std::string& output) {
 
 // Parameters of a new model from the flags (shared by the image and the mesh paths).
 bool modelParams(dtt::cli::Args& args, dtt::Params& params, std::string& err) {
-  if (args.has("pyramid") && !dtt::cli::parseIntList(args.get("pyramid"), params.T)) {
+  if (args.has("pyramid") && !dtt::Params::parseSpreading(args.get("pyramid"), params.T)) {
     err = "--pyramid must be a comma list of integers, e.g. 4,8";
     return false;
   }
@@ -113,7 +113,7 @@ int trainMesh(dtt::cli::Args& args) {
     return cli::usageError(kTool, "--elevation must be MIN:MAX in degrees with MIN <= MAX");
   if (args.has("azimuth") && !parsePair(args.get("azimuth"), vs.azimuth_min, vs.azimuth_max))
     return cli::usageError(kTool, "--azimuth must be MIN:MAX in degrees with MIN <= MAX");
-  if (args.has("inplane") && !Range::parse(args.get("inplane"), vs.inplane))
+  if (args.has("inplane") && !cli::parseRange(args.get("inplane"), vs.inplane))
     return cli::usageError(kTool, "--inplane must be MIN:MAX:STEP with MIN <= MAX and STEP > 0");
   if (args.has("distances") && !parseDistances(args.get("distances"), vs.distances))
     return cli::usageError(kTool, "--distances must be a comma list of positive millimetres, e.g. 400,600,900");
@@ -192,15 +192,15 @@ int main(int argc, char** argv) {
   }
 
   TrainOptions opt;
-  if (args.has("rotations") && !Range::parse(args.get("rotations"), opt.rotations))
+  if (args.has("rotations") && !cli::parseRange(args.get("rotations"), opt.rotations))
     return cli::usageError(kTool, "--rotations must be MIN:MAX:STEP with MIN <= MAX and STEP > 0");
-  if (args.has("scales") && !Range::parse(args.get("scales"), opt.scales))
+  if (args.has("scales") && !cli::parseRange(args.get("scales"), opt.scales))
     return cli::usageError(kTool, "--scales must be MIN:MAX:STEP with MIN <= MAX and STEP > 0");
   if (opt.scales.min <= 0) return cli::usageError(kTool, "--scales must be positive");
   opt.features.num_features = args.integer("features", 63, 8, 8192);
   opt.min_difference = static_cast<float>(args.number("min-difference", 6, 0, 100));
   Params params;
-  if (args.has("pyramid") && !cli::parseIntList(args.get("pyramid"), params.T))
+  if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), params.T))
     return cli::usageError(kTool, "--pyramid must be a comma list of integers, e.g. 4,8");
   params.weak_threshold = static_cast<float>(args.number("weak-threshold", params.weak_threshold, 0, 1e5));
   params.strong_threshold = static_cast<float>(args.number("strong-threshold", params.strong_threshold, 0, 1e5));

@@ -41,17 +41,9 @@ DetectionsFile parseDetections(std::istream& in, const std::string& name) {
     const auto& list = j[list_name];
     if (!list.is_array()) throw EvalError(where + ": \"" + list_name + "\" must be an array");
     for (size_t k = 0; k < list.size(); ++k) {
-      // detectionFromJson does not check the pose entries are numbers; name the field here.
-      if (list[k].is_object() && list[k].contains("pose") && list[k]["pose"].is_object())
-        for (const char* f : {"R", "t"})
-          if (list[k]["pose"].contains(f) && list[k]["pose"][f].is_array())
-            for (const auto& v : list[k]["pose"][f])
-              if (!v.is_number())
-                throw EvalError(where + ": " + list_name + "[" + std::to_string(k) + "]: \"pose\" \"" + f +
-                                "\" must hold numbers");
       try {
-        f.detections.push_back(detectionFromJson(list[k]));
-      } catch (const std::exception& e) {  // detectionFromJson names the field
+        f.detections.push_back(recordFromJson(list[k]));
+      } catch (const std::exception& e) {  // recordFromJson names the field
         throw EvalError(where + ": " + list_name + "[" + std::to_string(k) + "]: " + e.what());
       }
       const cv::Rect2d& b = f.detections.back().box;

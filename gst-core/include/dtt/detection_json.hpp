@@ -1,4 +1,5 @@
-// The one JSON shape of a detection, shared by dtt-detect, the dttjson element and dtt-eval.
+// The one record of a detection, and its one JSON shape: dtt-detect, the dttjson element, the
+// metadata API and dtt-eval all write and read it through these functions.
 #pragma once
 
 #include "dtt/model.hpp"
@@ -9,18 +10,29 @@ namespace dtt {
 
 // {"object": "part", "score": 91.5, "box": [x, y, w, h], "template_id": 17, "rotation": 30.0,
 //  "scale": 1.0, "view_id": 3} plus "pose": {"R": [9 numbers, row-major], "t": [x, y, z]} when the
-// detection carries a pose.
-nlohmann::json detectionToJson(const Model& model, const Match& m, const Pose* pose = nullptr);
-
-// Parsed form of that shape (for evaluators). Throws std::runtime_error naming the field.
+// detection carries a pose. The writer rounds score and rotation to 0.1 and scale to 0.001.
 struct DetectionRecord {
   std::string object;
-  float score = 0;
-  cv::Rect2d box;
-  int template_id = -1;
-  float rotation = 0, scale = 1;
-  Pose pose;
+  float score = 0;        // percent
+  cv::Rect2d box;         // pixels; may reach over the frame border
+  int template_id = -1;   // -1 when unknown
+  float rotation = 0;     // degrees
+  float scale = 1;
+  int view_id = 0;
+  Pose pose;              // valid when the template was posed
 };
-DetectionRecord detectionFromJson(const nlohmann::json& j);
+
+// The record of `m` in `model` (object name, the template's rotation, scale and view), with
+// `pose` when it is valid. Unknown ids give object "?" and the template fields' defaults.
+DetectionRecord makeRecord(const Model& model, const Match& m, const Pose* pose = nullptr);
+
+nlohmann::json toJson(const DetectionRecord& r);
+// Throws std::runtime_error naming the field that is missing or malformed.
+DetectionRecord recordFromJson(const nlohmann::json& j);
+
+// Shorthand for toJson(makeRecord(model, m, pose)).
+inline nlohmann::json detectionToJson(const Model& model, const Match& m, const Pose* pose = nullptr) {
+  return toJson(makeRecord(model, m, pose));
+}
 
 }  // namespace dtt

@@ -2,6 +2,7 @@
 // memories, then windows around its candidates level by level down to full resolution.
 #pragma once
 
+#include "dtt/defaults.hpp"
 #include "dtt/model.hpp"
 #include "dtt/pyramid.hpp"
 
@@ -11,7 +12,7 @@
 namespace dtt {
 
 struct MatchOptions {
-  float threshold = 80.0f;        // percent, on the full-resolution score
+  float threshold = defaults::kThreshold;  // percent, on the full-resolution score
   // Gate on the coarser levels, in percent; negative = automatic, 50 + threshold / 2 (90 for a
   // threshold of 80). Coarse scores run higher than fine ones (a coarse cell covers twice the
   // distance), and random clutter scores about 50 % there, so the automatic gate scales between
@@ -25,9 +26,9 @@ struct MatchOptions {
   // fraction (0..1) of its template's colour samples, checked before the pixel search; 0 = off.
   // Needs a pyramid built with its colour map (PyramidBuilder::setColorMaps); templates without
   // samples always pass.
-  float color_check = 0.0f;
+  float color_check = defaults::kColorCheck;
   int max_detections = 0;         // keep the best N after matching (0 = all)
-  int threads = 1;                // worker threads (1 = the single-threaded reference)
+  int threads = defaults::kThreads;  // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all)
 
   float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }

@@ -18,6 +18,10 @@ struct Model {
 
   // Index of the object called `name`, or -1.
   int findObject(const std::string& name) const;
+  // The ids of a comma list of names ("ape, can"; spaces around names and empty entries are
+  // ignored; an empty list gives no ids, meaning all). False with `error` naming the first name
+  // the model lacks.
+  bool objectIds(const std::string& names, std::vector<int>& ids, std::string& error) const;
   // Index of the object called `name`, created when missing.
   int addObject(const std::string& name, const std::string& source = "");
   // Appends a template, fixing its id; returns the id.

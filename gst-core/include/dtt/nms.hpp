@@ -1,6 +1,7 @@
 // Non-maximum suppression of detections.
 #pragma once
 
+#include "dtt/defaults.hpp"
 #include "dtt/types.hpp"
 
 #include <string>
@@ -8,10 +9,17 @@
 
 namespace dtt {
 
+// The values are the dttnms element's enum values too.
 enum class NmsMode {
-  PerObject,      // a detection suppresses overlapping ones of the same object only
-  AcrossObjects,  // the best-scoring detection suppresses overlapping ones of every object
-  LargestWins,    // DTT paper: the largest box wins; overlap is intersection over the smaller box
+  PerObject = 0,      // a detection suppresses overlapping ones of the same object only
+  AcrossObjects = 1,  // the best-scoring detection suppresses overlapping ones of every object
+  LargestWins = 2,    // DTT paper: the largest box wins; overlap is intersection over the smaller box
+};
+
+struct NmsOptions {
+  float iou = defaults::kNmsIou;  // overlap above which the weaker detection goes; >= 1 = no NMS
+  NmsMode mode = NmsMode::PerObject;
+  int max_detections = defaults::kMaxDetections;  // keep the best N after NMS (0 = all)
 };
 
 // Parses "per-object", "across-objects" or "largest-wins"; returns false otherwise.
@@ -20,7 +28,14 @@ const char* nmsModeName(NmsMode mode);
 
 float iou(const cv::Rect& a, const cv::Rect& b);
 
-// Returns the kept detections, best first (by score; by area then score for LargestWins).
-std::vector<Match> nms(std::vector<Match> matches, float iou_threshold, NmsMode mode);
+// Indices into `matches` of the kept detections, best first (by score; by area then score for
+// LargestWins), at most options.max_detections of them when that is set.
+std::vector<size_t> nmsKeep(const std::vector<Match>& matches, const NmsOptions& options);
+
+// The kept detections themselves, in nmsKeep's order.
+std::vector<Match> nms(const std::vector<Match>& matches, const NmsOptions& options);
+inline std::vector<Match> nms(const std::vector<Match>& matches, float iou_threshold, NmsMode mode) {
+  return nms(matches, NmsOptions{iou_threshold, mode, 0});
+}
 
 }  // namespace dtt

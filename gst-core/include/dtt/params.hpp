@@ -19,6 +19,10 @@ struct Params {
   std::vector<int> T = {4, 8};
 
   int levels() const { return static_cast<int>(T.size()); }
+  // The spreading list as text, "5,8,8" (tools' --pyramid, dttgradient's spreading): parsing
+  // allows spaces around the numbers and fails, leaving `T` untouched, on anything else.
+  static bool parseSpreading(const std::string& text, std::vector<int>& T);
+  std::string spreadingText() const;
   // Empty when valid; otherwise a sentence saying what is wrong.
   std::string validate() const;
   bool sameMaps(const Params& o) const {

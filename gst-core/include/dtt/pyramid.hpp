@@ -75,7 +75,11 @@ class PyramidBuilder {
   // Also build the colour map of BGR frames (for MatchOptions::color_check); off by default.
   void setColorMaps(bool on) { color_maps_ = on; }
   bool colorMaps() const { return color_maps_; }
-  std::shared_ptr<const FeaturePyramid> build(const cv::Mat& image, PyramidTimings* timings = nullptr);
+  // The colour map comes from `color` when given (8-bit BGR of the image's size: for frames whose
+  // analysed image is not BGR, such as the luma plane of YUV), else from `image` itself when
+  // colour maps are on and it is BGR.
+  std::shared_ptr<const FeaturePyramid> build(const cv::Mat& image, PyramidTimings* timings = nullptr,
+                                              const cv::Mat& color = cv::Mat());
 
  private:
   Params params_;

@@ -26,10 +26,9 @@ std::vector<Feature> selectFeatures(const cv::Mat& quantized, const cv::Mat& mag
 std::optional<Template> makeTemplate(const cv::Mat& image, const cv::Mat& mask,
                                      const Params& params, const FeatureParams& fp);
 
+// Values from `min` to `max` (included) in steps of `step` (the tools read "MIN:MAX:STEP").
 struct Range {
   float min = 0, max = 0, step = 1;
-  // Parses "MIN:MAX:STEP" (or a single value); returns false on bad text or step <= 0.
-  static bool parse(const std::string& s, Range& out);
   std::vector<float> values() const;
 };
 

@@ -1,12 +1,10 @@
-// C++ side of the detection metadata: vectors, conversion from engine matches, and the JSON
-// shape shared with dtt::detectionToJson.
+// C++ side of the detection metadata: vectors, and conversions between the buffers' detections,
+// engine matches and the one detection record (dtt/detection_json.hpp).
 #pragma once
 
 #include "dtt/detection_json.hpp"
 #include "dtt/gst/detection_meta.h"
 #include "dtt/model.hpp"
-
-#include <nlohmann/json.hpp>
 
 #include <vector>
 
@@ -18,14 +16,14 @@ std::vector<DttDetection> detections(GstBuffer* buffer);
 // Only the ROIs that dttmatch attached.
 std::vector<DttDetection> dttDetections(GstBuffer* buffer);
 
-// The detection of `match` (object name, template details, pose when valid). `object` points into
-// the model, so keep the model alive until the detection is attached.
+// The detection of `match`: the fields of its record (makeRecord) plus ids and origin. `object`
+// points into the model, so keep the model alive until the detection is attached.
 DttDetection fromMatch(const Model& model, const Match& match, const Pose* pose);
 
 // The engine match a detection describes (box, score, template and object ids, origin).
 Match toMatch(const DttDetection& d);
 
-// Same fields and rounding as dtt::detectionToJson.
-nlohmann::json toJson(const DttDetection& d);
+// The detection's record; dtt::toJson(toRecord(d)) is its JSON, as dtt-detect writes it.
+DetectionRecord toRecord(const DttDetection& d);
 
 }  // namespace dtt::gst
