@@ -5,7 +5,8 @@
 //   3. the same with a queue between dttgradient and dttmatch (two streaming threads);
 //   4. filesrc of an MJPEG/AVI clip ! decodebin ! videoconvert ! the same elements, against
 //      the decode-only pipeline.
-// Prints one line per measurement (best of --repeat runs).
+// Prints one line per measurement (best of --repeat runs), and the plugin overhead also as the
+// median of the interleaved runs' own ratios.
 //   usage: dtt-bench-pipeline [--passes N] [--repeat N]   (data from $DTT_DATA)
 #include "dtt/matcher.hpp"
 #include "dtt/nms.hpp"
@@ -192,11 +193,16 @@ int main(int argc, char** argv) {
     check(runPipeline(decode + middle + "fakesink sync=false", nullptr, 0, &t));
     return t;
   };
-  // Interleaved repeats, so that load from elsewhere hits every variant alike.
+  // Interleaved repeats, so that load from elsewhere hits every variant alike. The overhead is
+  // the median over the repeats of each repeat's own pipeline-versus-engine ratio.
   Timing engine, plain, queued, threaded, decode_only, file_dtt;
+  std::vector<double> cpu_overhead, wall_overhead;
   for (int r = 0; r < repeat; ++r) {
-    engine.keepBest(engineRun());
-    plain.keepBest(appsrcRun(false, 1));
+    const Timing e = engineRun(), p = appsrcRun(false, 1);
+    cpu_overhead.push_back(100 * (p.cpu - e.cpu) / e.cpu);
+    wall_overhead.push_back(100 * (p.wall - e.wall) / e.wall);
+    engine.keepBest(e);
+    plain.keepBest(p);
     queued.keepBest(appsrcRun(true, 1));
     threaded.keepBest(appsrcRun(false, 2));
     decode_only.keepBest(fileRun(""));
@@ -209,8 +215,15 @@ int main(int argc, char** argv) {
   row("engine direct (1 thread)", engine);
   std::printf("  (%zu detections over the run)\n", detections);
   row("appsrc ! dtt ! fakesink (1 thread)", plain);
-  std::printf("  plugin overhead over the engine: %+.1f%% CPU, %+.1f%% wall\n", 100 * (plain.cpu - engine.cpu) / engine.cpu,
-              100 * (plain.wall - engine.wall) / engine.wall);
+  auto median = [](std::vector<double> v) {
+    std::sort(v.begin(), v.end());
+    const size_t k = v.size();
+    return k % 2 ? v[k / 2] : 0.5 * (v[k / 2 - 1] + v[k / 2]);
+  };
+  std::printf("  plugin overhead over the engine: %+.1f%% CPU, %+.1f%% wall (best runs); median of the %d "
+              "interleaved runs' ratios %+.1f%% CPU, %+.1f%% wall\n",
+              100 * (plain.cpu - engine.cpu) / engine.cpu, 100 * (plain.wall - engine.wall) / engine.wall, repeat,
+              median(cpu_overhead), median(wall_overhead));
   row("  with queue gradient | match", queued);
   std::printf("  queue speed-up (wall): %.2fx\n", plain.wall / queued.wall);
   row("  no queue, dttmatch threads=2", threaded);

@@ -7,11 +7,23 @@ namespace dtt {
 namespace {
 
 double round1(double v) { return std::round(v * 10.0) / 10.0; }
+// Whole pixels print as integers.
+nlohmann::json pixel(double v) { return v == std::floor(v) ? nlohmann::json(static_cast<int64_t>(v)) : nlohmann::json(v); }
 
-// j[key] as a number, or throws naming the key.
-double number(const nlohmann::json& j, const char* key, const char* what) {
-  if (!j.is_number()) throw std::runtime_error(std::string("detection \"") + key + "\" " + what);
-  return j.get<double>();
+// j[key] when it has the type `ok` checks, else throws naming the key.
+const nlohmann::json& field(const nlohmann::json& j, const char* key, bool (nlohmann::json::*ok)() const noexcept,
+                            const char* what) {
+  if (!j.contains(key) || !(j[key].*ok)()) throw std::runtime_error(std::string("detection \"") + key + "\" " + what);
+  return j[key];
+}
+// `n` numbers from the array j[key], or throws naming `name`, the field they belong to.
+void numbers(const nlohmann::json& j, const char* key, size_t n, double* out, const char* name, const char* what) {
+  const std::string err = std::string("detection \"") + name + "\" ";
+  if (!j.contains(key) || !j[key].is_array() || j[key].size() != n) throw std::runtime_error(err + what);
+  for (size_t i = 0; i < n; ++i) {
+    if (!j[key][i].is_number()) throw std::runtime_error(err + "must hold numbers only");
+    out[i] = j[key][i].get<double>();
+  }
 }
 
 }  // namespace
@@ -34,56 +46,36 @@ DetectionRecord makeRecord(const Model& model, const Match& m, const Pose* pose)
 }
 
 nlohmann::json toJson(const DetectionRecord& r) {
-  nlohmann::json j;
-  j["object"] = r.object;
-  j["score"] = round1(r.score);
-  // Whole pixels print as integers, as they always have.
-  auto px = [](double v) { return v == std::floor(v) && std::abs(v) < 1e9 ? nlohmann::json(static_cast<int64_t>(v))
-                                                                           : nlohmann::json(v); };
-  j["box"] = {px(r.box.x), px(r.box.y), px(r.box.width), px(r.box.height)};
-  j["template_id"] = r.template_id;
-  j["rotation"] = round1(r.rotation);
-  j["scale"] = std::round(r.scale * 1000.0) / 1000.0;
-  j["view_id"] = r.view_id;
-  if (r.pose.valid) {
-    nlohmann::json R = nlohmann::json::array(), t = nlohmann::json::array();
-    for (int i = 0; i < 9; ++i) R.push_back(r.pose.R.val[i]);
-    for (int i = 0; i < 3; ++i) t.push_back(r.pose.t[i]);
-    j["pose"] = {{"R", R}, {"t", t}};
-  }
+  nlohmann::json j = {{"object", r.object}, {"score", round1(r.score)}, {"template_id", r.template_id},
+                      {"rotation", round1(r.rotation)}, {"scale", std::round(r.scale * 1000.0) / 1000.0},
+                      {"view_id", r.view_id}};
+  j["box"] = {pixel(r.box.x), pixel(r.box.y), pixel(r.box.width), pixel(r.box.height)};
+  if (r.pose.valid)
+    j["pose"] = {{"R", std::vector<double>(r.pose.R.val, r.pose.R.val + 9)},
+                 {"t", std::vector<double>(r.pose.t.val, r.pose.t.val + 3)}};
   return j;
 }
 
 DetectionRecord recordFromJson(const nlohmann::json& j) {
   if (!j.is_object()) throw std::runtime_error("a detection must be a JSON object");
   DetectionRecord r;
-  if (!j.contains("object") || !j["object"].is_string()) throw std::runtime_error("detection lacks \"object\"");
-  r.object = j["object"].get<std::string>();
-  if (!j.contains("score") || !j["score"].is_number()) throw std::runtime_error("detection lacks a numeric \"score\"");
-  r.score = j["score"].get<float>();
-  if (!j.contains("box") || !j["box"].is_array() || j["box"].size() != 4)
-    throw std::runtime_error("detection \"box\" must be [x, y, w, h]");
+  r.object = field(j, "object", &nlohmann::json::is_string, "must be a string").get<std::string>();
+  r.score = field(j, "score", &nlohmann::json::is_number, "must be a number").get<float>();
   double b[4];
-  for (int i = 0; i < 4; ++i) b[i] = number(j["box"][i], "box", "must hold numbers");
+  numbers(j, "box", 4, b, "box", "must be [x, y, w, h]");
   r.box = cv::Rect2d(b[0], b[1], b[2], b[3]);
   // The template fields are optional (other detectors' records lack them), but typed when given.
-  if (j.contains("template_id")) {
-    if (!j["template_id"].is_number_integer()) throw std::runtime_error("detection \"template_id\" must be an integer");
-    r.template_id = j["template_id"].get<int>();
-  }
-  if (j.contains("view_id")) {
-    if (!j["view_id"].is_number_integer()) throw std::runtime_error("detection \"view_id\" must be an integer");
-    r.view_id = j["view_id"].get<int>();
-  }
-  if (j.contains("rotation")) r.rotation = static_cast<float>(number(j["rotation"], "rotation", "must be a number"));
-  if (j.contains("scale")) r.scale = static_cast<float>(number(j["scale"], "scale", "must be a number"));
+  if (j.contains("template_id"))
+    r.template_id = field(j, "template_id", &nlohmann::json::is_number_integer, "must be an integer").get<int>();
+  if (j.contains("view_id"))
+    r.view_id = field(j, "view_id", &nlohmann::json::is_number_integer, "must be an integer").get<int>();
+  if (j.contains("rotation")) r.rotation = field(j, "rotation", &nlohmann::json::is_number, "must be a number").get<float>();
+  if (j.contains("scale")) r.scale = field(j, "scale", &nlohmann::json::is_number, "must be a number").get<float>();
   if (j.contains("pose")) {
-    const auto& p = j["pose"];
-    if (!p.is_object() || !p.contains("R") || !p.contains("t") || !p["R"].is_array() || p["R"].size() != 9 ||
-        !p["t"].is_array() || p["t"].size() != 3)
-      throw std::runtime_error("detection \"pose\" must be {\"R\": [9 numbers], \"t\": [3 numbers]}");
-    for (int i = 0; i < 9; ++i) r.pose.R.val[i] = number(p["R"][i], "pose", "must hold numbers only");
-    for (int i = 0; i < 3; ++i) r.pose.t[i] = number(p["t"][i], "pose", "must hold numbers only");
+    const char* shape = "must be {\"R\": [9 numbers], \"t\": [3 numbers]}";
+    const auto& p = field(j, "pose", &nlohmann::json::is_object, shape);
+    numbers(p, "R", 9, r.pose.R.val, "pose", shape);
+    numbers(p, "t", 3, r.pose.t.val, "pose", shape);
     r.pose.valid = true;
   }
   return r;

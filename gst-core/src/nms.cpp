@@ -53,10 +53,6 @@ std::vector<size_t> nmsKeep(const std::vector<Match>& m, const NmsOptions& o) {
   else
     std::stable_sort(order.begin(), order.end(), byScore);
   const size_t cap = o.max_detections > 0 ? static_cast<size_t>(o.max_detections) : order.size();
-  if (o.iou >= 1.0f) {  // no suppression: the order and the cap only
-    order.resize(std::min(order.size(), cap));
-    return order;
-  }
   std::vector<size_t> kept;
   for (size_t c : order) {
     if (kept.size() == cap) break;

@@ -145,10 +145,10 @@ TEST_F(ColorTemplate, MatcherKeepsOnlyTheRightColours) {
   auto pyr = builder.build(scene);
   ASSERT_EQ(pyr->color_map.size(), scene.size());
   dtt::MatchOptions opt;
-  auto found = dtt::nms(matcher.match(*pyr, opt), 0.3f, dtt::NmsMode::AcrossObjects);
+  auto found = dtt::nms(matcher.match(*pyr, opt), {0.3f, dtt::NmsMode::AcrossObjects});
   ASSERT_EQ(found.size(), 2u) << "the shape alone matches both discs";
   opt.color_check = 0.6f;
-  found = dtt::nms(matcher.match(*pyr, opt), 0.3f, dtt::NmsMode::AcrossObjects);
+  found = dtt::nms(matcher.match(*pyr, opt), {0.3f, dtt::NmsMode::AcrossObjects});
   ASSERT_EQ(found.size(), 1u);
   EXPECT_LT(found[0].box.x, 240) << "kept the disc in the wrong colours";
   // A pyramid without a colour map cannot be checked: a clear error, not a silent pass.
@@ -158,7 +158,7 @@ TEST_F(ColorTemplate, MatcherKeepsOnlyTheRightColours) {
   EXPECT_THROW(matcher.match(*pyr, opt), std::invalid_argument);
   // detect() builds the colour map itself when the check is on.
   opt.color_check = 0.6f;
-  EXPECT_EQ(dtt::nms(matcher.detect(scene, opt), 0.3f, dtt::NmsMode::AcrossObjects).size(), 1u);
+  EXPECT_EQ(dtt::nms(matcher.detect(scene, opt), {0.3f, dtt::NmsMode::AcrossObjects}).size(), 1u);
   // Grey frames get no map even when asked for.
   cv::Mat grey;
   cv::cvtColor(scene, grey, cv::COLOR_BGR2GRAY);

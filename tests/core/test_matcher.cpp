@@ -76,7 +76,7 @@ TEST_F(ArrowMatch, FindsRotatedScaledCopiesAtTheRightPose) {
   dtt::MatchOptions opt;
   opt.threshold = 65;  // off-grid copies lie up to half a step from the nearest view
   const auto raw = matcher.detect(scene, opt);
-  const auto kept = dtt::nms(raw, 0.3f, dtt::NmsMode::PerObject);
+  const auto kept = dtt::nms(raw, {0.3f, dtt::NmsMode::PerObject});
   for (const auto& k : kept) {
     const auto& t = model_->templates[k.template_id];
     std::printf("  kept: score %.1f rot %.0f scale %.2f box %d,%d %dx%d\n", k.score, t.rotation, t.scale, k.box.x,

@@ -30,13 +30,13 @@ TEST(Iou, HandCases) {
 
 TEST(Nms, EmptyInput) {
   for (auto mode : {dtt::NmsMode::PerObject, dtt::NmsMode::AcrossObjects, dtt::NmsMode::LargestWins})
-    EXPECT_TRUE(dtt::nms({}, 0.5f, mode).empty());
+    EXPECT_TRUE(dtt::nms({}, {0.5f, mode}).empty());
 }
 
 TEST(Nms, PerObjectKeepsOverlappingDetectionsOfDifferentObjects) {
   const auto kept = dtt::nms({det(0, 90, {0, 0, 50, 50}), det(1, 80, {5, 5, 50, 50}),
                               det(0, 85, {3, 2, 50, 50}), det(1, 70, {6, 4, 50, 50})},
-                             0.5f, dtt::NmsMode::PerObject);
+                             {0.5f, dtt::NmsMode::PerObject});
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_EQ(kept[0].object_id, 0);
   EXPECT_EQ(kept[0].score, 90);
@@ -47,7 +47,7 @@ TEST(Nms, PerObjectKeepsOverlappingDetectionsOfDifferentObjects) {
 TEST(Nms, AcrossObjectsKeepsOnlyTheBest) {
   const auto kept = dtt::nms({det(1, 80, {5, 5, 50, 50}), det(0, 90, {0, 0, 50, 50}),
                               det(2, 95, {300, 300, 40, 40})},
-                             0.5f, dtt::NmsMode::AcrossObjects);
+                             {0.5f, dtt::NmsMode::AcrossObjects});
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_EQ(kept[0].score, 95) << "best first";
   EXPECT_EQ(kept[1].object_id, 0);
@@ -57,28 +57,28 @@ TEST(Nms, LargestWinsKeepsTheBigBoxOverASmallerOneInsideIt) {
   // IoU of the two is only 0.16, yet the small one lies inside the big one.
   const auto kept = dtt::nms({det(0, 95, {20, 20, 40, 40}), det(1, 70, {0, 0, 100, 100}),
                               det(0, 60, {300, 0, 10, 10})},
-                             0.5f, dtt::NmsMode::LargestWins);
+                             {0.5f, dtt::NmsMode::LargestWins});
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_EQ(kept[0].box, cv::Rect(0, 0, 100, 100)) << "the larger box must win despite its lower score";
   EXPECT_EQ(kept[1].box, cv::Rect(300, 0, 10, 10));
   // The same pair under IoU rules: both survive (IoU 0.16).
-  EXPECT_EQ(dtt::nms({det(0, 95, {20, 20, 40, 40}), det(0, 70, {0, 0, 100, 100})}, 0.5f,
-                     dtt::NmsMode::PerObject).size(), 2u);
+  EXPECT_EQ(dtt::nms({det(0, 95, {20, 20, 40, 40}), det(0, 70, {0, 0, 100, 100})}, {0.5f,
+                     dtt::NmsMode::PerObject}).size(), 2u);
 }
 
 TEST(Nms, ThresholdEdges) {
   // IoU exactly 0.5: suppression needs more than the threshold.
   const std::vector<dtt::Match> pair = {det(0, 90, {0, 0, 10, 10}), det(0, 80, {0, 0, 10, 20})};
-  EXPECT_EQ(dtt::nms(pair, 0.5f, dtt::NmsMode::PerObject).size(), 2u);
-  EXPECT_EQ(dtt::nms(pair, 0.49f, dtt::NmsMode::PerObject).size(), 1u);
+  EXPECT_EQ(dtt::nms(pair, {0.5f, dtt::NmsMode::PerObject}).size(), 2u);
+  EXPECT_EQ(dtt::nms(pair, {0.49f, dtt::NmsMode::PerObject}).size(), 1u);
   // Threshold 0: any overlap suppresses, touching does not.
-  EXPECT_EQ(dtt::nms({det(0, 90, {0, 0, 10, 10}), det(0, 80, {9, 9, 10, 10})}, 0.0f, dtt::NmsMode::PerObject).size(), 1u);
-  EXPECT_EQ(dtt::nms({det(0, 90, {0, 0, 10, 10}), det(0, 80, {10, 0, 10, 10})}, 0.0f, dtt::NmsMode::PerObject).size(), 2u);
+  EXPECT_EQ(dtt::nms({det(0, 90, {0, 0, 10, 10}), det(0, 80, {9, 9, 10, 10})}, {0.0f, dtt::NmsMode::PerObject}).size(), 1u);
+  EXPECT_EQ(dtt::nms({det(0, 90, {0, 0, 10, 10}), det(0, 80, {10, 0, 10, 10})}, {0.0f, dtt::NmsMode::PerObject}).size(), 2u);
   // Threshold 1: nothing is suppressed, not even exact duplicates (IoU is never above 1).
-  EXPECT_EQ(dtt::nms(pair, 1.0f, dtt::NmsMode::PerObject).size(), 2u);
+  EXPECT_EQ(dtt::nms(pair, {1.0f, dtt::NmsMode::PerObject}).size(), 2u);
   // Equal scores: the lower template id wins, deterministically.
-  const auto tie = dtt::nms({det(0, 80, {1, 0, 10, 10}, 7), det(0, 80, {0, 0, 10, 10}, 3)}, 0.3f,
-                            dtt::NmsMode::PerObject);
+  const auto tie = dtt::nms({det(0, 80, {1, 0, 10, 10}, 7), det(0, 80, {0, 0, 10, 10}, 3)}, {0.3f,
+                            dtt::NmsMode::PerObject});
   ASSERT_EQ(tie.size(), 1u);
   EXPECT_EQ(tie[0].template_id, 3);
 }
@@ -86,7 +86,7 @@ TEST(Nms, ThresholdEdges) {
 TEST(Nms, ChainsSuppressOnlyAgainstKeptBoxes) {
   // A suppresses B, B would suppress C, but C does not overlap A enough: C survives.
   const auto kept = dtt::nms({det(0, 90, {0, 0, 10, 10}), det(0, 80, {4, 0, 10, 10}), det(0, 70, {8, 0, 10, 10})},
-                             0.3f, dtt::NmsMode::PerObject);
+                             {0.3f, dtt::NmsMode::PerObject});
   ASSERT_EQ(kept.size(), 2u);
   EXPECT_EQ(kept[0].score, 90);
   EXPECT_EQ(kept[1].score, 70);

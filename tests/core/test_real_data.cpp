@@ -86,7 +86,7 @@ TEST(RealData, Case1PartIsFoundAtItsRotation) {
   dtt::MatchOptions mo;
   mo.threshold = 80;
   t0 = std::chrono::steady_clock::now();
-  const auto ms = dtt::nms(matcher.detect(test, mo), 0.3f, dtt::NmsMode::PerObject);
+  const auto ms = dtt::nms(matcher.detect(test, mo), {0.3f, dtt::NmsMode::PerObject});
   std::printf("case1: matched in %.0f ms, %zu detections after NMS\n", msSince(t0), ms.size());
   ASSERT_FALSE(ms.empty()) << "the part was not found in " << dir << "/test.png";
   const auto& best = ms[0];
@@ -163,7 +163,7 @@ TEST_F(Case5, PinIsFoundInMostFrames) {
     const cv::Mat img = mustRead(f);
     ASSERT_FALSE(img.empty());
     const auto t0 = std::chrono::steady_clock::now();
-    const auto ms = dtt::nms(matcher.detect(img, mo), 0.3f, dtt::NmsMode::PerObject);
+    const auto ms = dtt::nms(matcher.detect(img, mo), {0.3f, dtt::NmsMode::PerObject});
     total_ms += msSince(t0);
     found += !ms.empty();
     if (!ms.empty())
@@ -193,7 +193,7 @@ TEST_F(Case5, ThresholdActsOnTheFinalScoreOnly) {
     lo.threshold = 60;
     hi.threshold = 80;
     lo.coarse_threshold = hi.coarse_threshold = 80;
-    const auto low = dtt::nms(matcher.match(*pyr, lo), 0.3f, dtt::NmsMode::PerObject);
+    const auto low = dtt::nms(matcher.match(*pyr, lo), {0.3f, dtt::NmsMode::PerObject});
     const auto high = matcher.match(*pyr, hi);
     for (const auto& m : low) {
       if (m.score < 80) continue;

@@ -131,7 +131,7 @@ TEST(MeshTrain, DetectionOnARenderedSceneGivesBackThePose) {
     r.colour.copyTo(scene, r.mask);
     dtt::MatchOptions opt;
     opt.threshold = 70;
-    const auto matches = dtt::nms(matcher.detect(scene, opt), 0.3f, dtt::NmsMode::AcrossObjects);
+    const auto matches = dtt::nms(matcher.detect(scene, opt), {0.3f, dtt::NmsMode::AcrossObjects});
     ASSERT_FALSE(matches.empty()) << "view " << pick;
     const dtt::Match& best = matches.front();
     const cv::Rect truth_box = cv::boundingRect(r.mask);

@@ -22,7 +22,7 @@ struct NmsOptions {
   int max_detections = defaults::kMaxDetections;  // keep the best N after NMS (0 = all)
 };
 
-// Parses "per-object", "across-objects" or "largest-wins"; returns false otherwise.
+// "per-object", "across-objects" or "largest-wins"; false otherwise.
 bool parseNmsMode(const std::string& s, NmsMode& mode);
 const char* nmsModeName(NmsMode mode);
 
@@ -31,11 +31,7 @@ float iou(const cv::Rect& a, const cv::Rect& b);
 // Indices into `matches` of the kept detections, best first (by score; by area then score for
 // LargestWins), at most options.max_detections of them when that is set.
 std::vector<size_t> nmsKeep(const std::vector<Match>& matches, const NmsOptions& options);
-
 // The kept detections themselves, in nmsKeep's order.
 std::vector<Match> nms(const std::vector<Match>& matches, const NmsOptions& options);
-inline std::vector<Match> nms(const std::vector<Match>& matches, float iou_threshold, NmsMode mode) {
-  return nms(matches, NmsOptions{iou_threshold, mode, 0});
-}
 
 }  // namespace dtt
