@@ -146,15 +146,16 @@ int main(int argc, char** argv) {
               frames.size(), passes, model.templates.size(), repeat);
 
   // 1. Engine directly.
-  auto shared = std::make_shared<const dtt::Model>(model);
-  const dtt::Matcher matcher(shared);
   dtt::MatchOptions mo;  // the element defaults: threshold 80, one thread
   size_t detections = 0;
+  // Like the pipeline, which loads the model and builds its matcher when it starts, the engine
+  // run loads the file and builds its Matcher inside the timed region.
   auto engineRun = [&]() {
     detections = 0;
     Timing t;
     const double t0 = now(), c0 = cpuNow();
-    dtt::PyramidBuilder builder(shared->params);  // what the elements use too
+    const dtt::Matcher matcher(std::make_shared<const dtt::Model>(dtt::loadModel(model_path)));
+    dtt::PyramidBuilder builder(matcher.model().params);  // what the elements use too
     for (int p = 0; p < passes; ++p)
       for (const cv::Mat& f : frames) {
         auto pyr = builder.build(f);

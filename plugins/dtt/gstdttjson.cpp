@@ -117,20 +117,10 @@ gboolean setCaps(GstBaseTransform* trans, GstCaps* in, GstCaps*) {
   return TRUE;
 }
 
-// The message's objects are the JSON records as structures, so both carry the same fields.
-GstStructure* jsonToStructure(const char* name, const nlohmann::json& j);
-
+// The message's objects are the JSON records as structures, so both carry the same fields:
+// strings, integers and doubles as such, arrays as GstValueArray, objects as structures.
 void jsonToValue(const std::string& key, const nlohmann::json& j, GValue* v) {
-  if (j.is_string()) {
-    g_value_init(v, G_TYPE_STRING);
-    g_value_set_string(v, j.get_ref<const std::string&>().c_str());
-  } else if (j.is_number_integer()) {
-    g_value_init(v, G_TYPE_INT);
-    g_value_set_int(v, j.get<int>());
-  } else if (j.is_number()) {
-    g_value_init(v, G_TYPE_DOUBLE);
-    g_value_set_double(v, j.get<double>());
-  } else if (j.is_array()) {
+  if (j.is_array()) {
     gst_value_array_init(v, static_cast<guint>(j.size()));
     for (const auto& e : j) {
       GValue ev = G_VALUE_INIT;
@@ -138,22 +128,24 @@ void jsonToValue(const std::string& key, const nlohmann::json& j, GValue* v) {
       gst_value_array_append_and_take_value(v, &ev);
     }
   } else if (j.is_object()) {
+    GstStructure* s = gst_structure_new_empty(key.c_str());
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      GValue fv = G_VALUE_INIT;
+      jsonToValue(it.key(), it.value(), &fv);
+      gst_structure_take_value(s, it.key().c_str(), &fv);
+    }
     g_value_init(v, GST_TYPE_STRUCTURE);
-    g_value_take_boxed(v, jsonToStructure(key.c_str(), j));
+    g_value_take_boxed(v, s);
+  } else if (j.is_string()) {
+    g_value_init(v, G_TYPE_STRING);
+    g_value_set_string(v, j.get_ref<const std::string&>().c_str());
+  } else if (j.is_number_integer()) {
+    g_value_init(v, G_TYPE_INT);
+    g_value_set_int(v, j.get<int>());
   } else {
-    g_value_init(v, G_TYPE_BOOLEAN);
-    g_value_set_boolean(v, j.is_boolean() && j.get<bool>());
+    g_value_init(v, G_TYPE_DOUBLE);
+    g_value_set_double(v, j.is_number() ? j.get<double>() : 0.0);
   }
-}
-
-GstStructure* jsonToStructure(const char* name, const nlohmann::json& j) {
-  GstStructure* s = gst_structure_new_empty(name);
-  for (auto it = j.begin(); it != j.end(); ++it) {
-    GValue v = G_VALUE_INIT;
-    jsonToValue(it.key(), it.value(), &v);
-    gst_structure_take_value(s, it.key().c_str(), &v);
-  }
-  return s;
 }
 
 void postMessage(GstBaseTransform* trans, GstBuffer* buf, guint64 frame, const nlohmann::json& objects,
@@ -167,8 +159,7 @@ void postMessage(GstBaseTransform* trans, GstBuffer* buf, guint64 frame, const n
   g_value_init(&list, GST_TYPE_LIST);
   for (const auto& o : objects) {
     GValue v = G_VALUE_INIT;
-    g_value_init(&v, GST_TYPE_STRUCTURE);
-    g_value_take_boxed(&v, jsonToStructure("object", o));
+    jsonToValue("object", o, &v);
     gst_value_list_append_and_take_value(&list, &v);
   }
   GstStructure* s = gst_structure_new("dtt-detections", "timestamp", G_TYPE_UINT64, ts, "stream-time", G_TYPE_UINT64,

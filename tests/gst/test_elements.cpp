@@ -502,7 +502,19 @@ TEST(Json, OneLinePerFrameWithEngineFieldsAndMessages) {
       EXPECT_EQ(ts, messages * GST_SECOND / 30);
       const GValue* objs = gst_structure_get_value(s, "objects");
       ASSERT_TRUE(GST_VALUE_HOLDS_LIST(objs));
-      EXPECT_GE(gst_value_list_get_size(objs), 1u);
+      ASSERT_GE(gst_value_list_get_size(objs), 1u);
+      // The objects are the JSON records as structures: same field names, the box as an array.
+      const GstStructure* o = gst_value_get_structure(gst_value_list_get_value(objs, 0));
+      EXPECT_STREQ(gst_structure_get_string(o, "object"), "arrow");
+      gint tid = -1;
+      EXPECT_TRUE(gst_structure_get_int(o, "template_id", &tid));
+      EXPECT_GE(tid, 0);
+      const GValue* box = gst_structure_get_value(o, "box");
+      ASSERT_TRUE(box && GST_VALUE_HOLDS_ARRAY(box));
+      EXPECT_EQ(gst_value_array_get_size(box), 4u);
+      const gchar* json = gst_structure_get_string(s, "json");
+      ASSERT_NE(json, nullptr);
+      EXPECT_EQ(nlohmann::json::parse(json)["objects"][0]["template_id"], tid);
       ++messages;
     }
     gst_message_unref(m);
