@@ -40,6 +40,17 @@ DttDetection fromMatch(const Model& model, const Match& m, const Pose* pose) {
   return d;
 }
 
+void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Match>& matches, guint width,
+                   guint height, const std::vector<size_t>* keep) {
+  const size_t n = keep ? keep->size() : matches.size();
+  for (size_t k = 0; k < n; ++k) {
+    const Match& m = matches[keep ? (*keep)[k] : k];
+    const Pose pose = estimatePose(model, m);
+    const DttDetection d = fromMatch(model, m, &pose);
+    dtt_buffer_add_detection(buffer, &d, width, height);
+  }
+}
+
 Match toMatch(const DttDetection& d) {
   Match m;
   m.x = d.origin_x;

@@ -8,6 +8,9 @@
  * rotation, scale, view and pose. It reuses the pyramid meta of an upstream dttgradient when
  * its parameters fit the model, and computes the maps itself otherwise. Works in place and only
  * maps frames for reading. The model can be swapped while PLAYING without dropping frames.
+ * Linked straight to a dttnms, it hands its raw matches over in one internal meta instead, and
+ * dttnms attaches the ROI metas of the detections it keeps (a pad probe on that one link sees
+ * no ROIs).
  *
  * ## Example launch line
  * |[
@@ -17,6 +20,7 @@
 #include "elements.hpp"
 #include "model_cache.hpp"
 #include "pyramid_meta.hpp"
+#include "raw_matches_meta.hpp"
 #include "video_mat.hpp"
 
 #include "dtt/gst/detections.hpp"
@@ -269,13 +273,12 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
       }
       opt.color_check = 0;
     }
-    const std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
-    for (const dtt::Match& m : matches) {
-      const dtt::Pose pose = dtt::estimatePose(*l.model, m);
-      const DttDetection d = dtt::gst::fromMatch(*l.model, m, &pose);
-      dtt_buffer_add_detection(buf, &d, static_cast<guint>(w), static_cast<guint>(h));
-    }
+    std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
     GST_LOG_OBJECT(trans, "frame %" G_GUINT64_FORMAT ": %zu detections", frame, matches.size());
+    if (dttPeerTakesRawMatches(GST_BASE_TRANSFORM_SRC_PAD(trans)))  // a dttnms right after: one meta
+      dttAttachRawMatches(buf, l.model, std::move(matches), static_cast<guint>(w), static_cast<guint>(h));
+    else
+      dtt::gst::attachMatches(buf, *l.model, matches, static_cast<guint>(w), static_cast<guint>(h));
     return GST_FLOW_OK;
   });
 }

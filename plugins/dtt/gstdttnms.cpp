@@ -12,6 +12,7 @@
  * ]|
  */
 #include "elements.hpp"
+#include "raw_matches_meta.hpp"
 
 #include "dtt/gst/detections.hpp"
 #include "dtt/nms.hpp"
@@ -87,6 +88,13 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     GST_OBJECT_LOCK(trans);
     const dtt::NmsOptions options = self->options;
     GST_OBJECT_UNLOCK(trans);
+    if (DttRawMatchesMeta* raw = dttFindRawMatches(buf)) {  // from a dttmatch linked right before
+      const std::vector<size_t> keep = dtt::nmsKeep(raw->matches, options);
+      dtt::gst::attachMatches(buf, *raw->model, raw->matches, raw->width, raw->height, &keep);
+      GST_LOG_OBJECT(trans, "kept %zu of %zu raw matches", keep.size(), raw->matches.size());
+      gst_buffer_remove_meta(buf, &raw->meta);
+      return GST_FLOW_OK;
+    }
     const std::vector<DttDetection> dets = dtt::gst::dttDetections(buf);
     if (dets.empty()) return GST_FLOW_OK;
     std::vector<dtt::Match> matches;

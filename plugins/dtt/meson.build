@@ -1,6 +1,6 @@
 # The dtt GStreamer plugin (one .so with all elements).
 dtt_plugin = shared_module('gstdtt',
-  'plugin.cpp', 'pyramid_meta.cpp', 'model_cache.cpp', 'video_mat.cpp',
+  'plugin.cpp', 'pyramid_meta.cpp', 'raw_matches_meta.cpp', 'model_cache.cpp', 'video_mat.cpp',
   'gstdttgradient.cpp', 'gstdttmatch.cpp', 'gstdttnms.cpp', 'gstdttoverlay.cpp', 'gstdttjson.cpp',
   'gstdttdetect.cpp',
   cpp_args : ['-DDTT_VERSION="' + meson.project_version() + '"', '-DGST_USE_UNSTABLE_API'],

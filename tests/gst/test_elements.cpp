@@ -9,6 +9,8 @@
 #include <gst/check/gstharness.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include <fstream>
 
 using namespace dtt::test;
@@ -358,6 +360,33 @@ TEST(Match, IntervalThresholdAndObjectsWhilePlaying) {
   EXPECT_STREQ(objects, "");
   g_free(objects);
   gst_harness_teardown(h);
+}
+
+// dttmatch linked straight to dttnms hands its raw matches over in one meta; with anything in
+// between they travel as ROI metas. Both give the same detections, and no raw meta leaks out.
+TEST(Nms, RawMatchHandoffGivesTheDetectionsOfTheRoiPath) {
+  const cv::Mat frame = makeFrame(kSize, {kAt, {200, 120}}, 11);
+  std::vector<std::string> results[2];
+  for (int via_identity = 0; via_identity < 2; ++via_identity) {
+    GstHarness* h = gst_harness_new_parse(("dttmatch model=" + modelPath() + " threshold=45 " +
+                                           (via_identity ? "! identity " : "") + "! dttnms iou-threshold=0.3")
+                                              .c_str());
+    gst_harness_set_src_caps_str(h, rawCaps(GST_VIDEO_FORMAT_BGR, 320, 240).c_str());
+    gst_harness_push(h, frameBuffer(frame, GST_VIDEO_FORMAT_BGR));
+    GstBuffer* out = gst_harness_pull(h);
+    for (const auto& d : dtt::gst::dttDetections(out)) results[via_identity].push_back(dtt::toJson(dtt::gst::toRecord(d)).dump());
+    gpointer state = nullptr;
+    int other = 0;  // metas besides the ROIs and the pyramid: none (the raw meta is consumed)
+    while (GstMeta* m = gst_buffer_iterate_meta(out, &state))
+      other += m->info->api != GST_VIDEO_REGION_OF_INTEREST_META_API_TYPE &&
+               !g_str_has_prefix(g_type_name(m->info->api), "DttPyramid");
+    EXPECT_EQ(other, 0);
+    gst_buffer_unref(out);
+    gst_harness_teardown(h);
+    std::sort(results[via_identity].begin(), results[via_identity].end());
+  }
+  ASSERT_GE(results[0].size(), 2u) << "both arrows";
+  EXPECT_EQ(results[0], results[1]);
 }
 
 TEST(Nms, RemovesSuppressedMetasPerMode) {

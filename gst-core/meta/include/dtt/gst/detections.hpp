@@ -20,6 +20,11 @@ std::vector<DttDetection> dttDetections(GstBuffer* buffer);
 // points into the model, so keep the model alive until the detection is attached.
 DttDetection fromMatch(const Model& model, const Match& match, const Pose* pose);
 
+// Attaches the detections of `matches` (those at the indices `keep`, in that order, when given)
+// with their poses (estimatePose) to a writable buffer, for a frame of width x height.
+void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Match>& matches, guint width,
+                   guint height, const std::vector<size_t>* keep = nullptr);
+
 // The engine match a detection describes (box, score, template and object ids, origin).
 Match toMatch(const DttDetection& d);
 
