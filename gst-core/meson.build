@@ -13,6 +13,7 @@ core_sources = files(
   'src/model.cpp',
   'src/model_io.cpp',
   'src/nms.cpp',
+  'src/atomic_file.cpp',
   'src/color.cpp',
   'src/detection_json.cpp',
   'src/pyramid.cpp',

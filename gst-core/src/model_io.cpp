@@ -1,6 +1,7 @@
 // Model file: a fixed header (magic, version, payload size, CRC-32) followed by tagged chunks.
 // Readers skip chunks they do not know, so later versions can add chunks (SVM weights,
 // clusters, cascades) without breaking older files.
+#include "dtt/atomic_file.hpp"
 #include "dtt/model.hpp"
 
 #include <zlib.h>
@@ -9,12 +10,9 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
-#include <fcntl.h>
 #include <fstream>
-#include <random>
 #include <sstream>
 #include <sys/stat.h>
-#include <unistd.h>
 
 namespace dtt {
 namespace {
@@ -305,38 +303,10 @@ void saveModel(const Model& model, const std::string& path) {
   header.put<uint32_t>(crc);
   header.put<uint32_t>(0);
 
-  std::mt19937_64 rng(std::random_device{}());
-  const std::string tmp = path + ".tmp." + std::to_string(getpid()) + "." + std::to_string(rng() % 1000000);
-  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0644);
-  if (fd < 0) throw ModelError(path + ": cannot create " + tmp + ": " + errnoText());
-  auto writeAll = [&](const std::vector<char>& b) {
-    size_t off = 0;
-    while (off < b.size()) {
-      const ssize_t k = ::write(fd, b.data() + off, b.size() - off);
-      if (k < 0 && errno == EINTR) continue;
-      if (k <= 0) return false;
-      off += static_cast<size_t>(k);
-    }
-    return true;
-  };
-  const bool ok = writeAll(header.bytes()) && writeAll(payload) && ::fsync(fd) == 0;
-  const std::string err = ok ? "" : errnoText();
-  if (::close(fd) != 0 || !ok) {
-    ::unlink(tmp.c_str());
-    throw ModelError(path + ": write failed: " + (err.empty() ? errnoText() : err));
-  }
-  if (::rename(tmp.c_str(), path.c_str()) != 0) {
-    const std::string e = errnoText();
-    ::unlink(tmp.c_str());
-    throw ModelError(path + ": cannot rename the temporary file into place: " + e);
-  }
-  // Make the rename durable too.
-  const size_t slash = path.find_last_of('/');
-  const std::string dir = slash == std::string::npos ? "." : (slash == 0 ? "/" : path.substr(0, slash));
-  const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
-  if (dfd >= 0) {
-    ::fsync(dfd);
-    ::close(dfd);
+  try {
+    writeFileAtomically(path, {&header.bytes(), &payload});
+  } catch (const std::runtime_error& e) {
+    throw ModelError(e.what());
   }
 }
 
