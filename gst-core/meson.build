@@ -20,6 +20,7 @@ core_sources = files(
   'src/simd.cpp',
   'src/simd/kernels_scalar.cpp',
   'src/train.cpp',
+  'src/learn/negatives.cpp',
 )
 
 core_deps = [opencv_dep, zlib_dep, tbb_dep, thread_dep, json_dep]
