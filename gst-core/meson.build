@@ -21,9 +21,12 @@ core_sources = files(
   'src/simd/kernels_scalar.cpp',
   'src/train.cpp',
   'src/learn/negatives.cpp',
+  'src/learn/feature_svm.cpp',
 )
 
-core_deps = [opencv_dep, zlib_dep, tbb_dep, thread_dep, json_dep]
+# liblinear ships no pkg-config file on Debian 12.
+liblinear_dep = cxx.find_library('linear', has_headers : ['linear.h'])
+core_deps = [opencv_dep, zlib_dep, tbb_dep, thread_dep, json_dep, liblinear_dep]
 dttcore_lib = static_library('dttcore', core_sources,
   include_directories : core_inc,
   dependencies : core_deps,
