@@ -34,7 +34,7 @@ std::string stripedBackgrounds() {
 // The orientation label that fills most of the pool, and the one that fills least.
 std::pair<int, int> commonAndRareLabels(const NegativePool& pool) {
   std::array<double, 8> count{};
-  for (const cv::Mat& s : pool.spread)
+  for (const cv::Mat& s : pool.spread[0])
     for (int y = 0; y < s.rows; ++y)
       for (int x = 0; x < s.cols; ++x)
         for (int l = 0; l < 8; ++l) count[l] += (s.at<uint8_t>(y, x) >> l) & 1;
@@ -67,7 +67,6 @@ TEST(FeatureSvm, DropsTheFeaturesThatFireOnTheNegatives) {
     positives.push_back(andTemplates(t, t, d, 4));
   FeatureSvmOptions o;
   o.keep = 20;
-  o.spread = 4;
   const FeatureSvmResult r = selectByFeatureSvm(t, positives, pool, o);
   EXPECT_EQ(r.positives, 4);
   EXPECT_EQ(r.negatives, 300);
@@ -105,7 +104,7 @@ TEST(FeatureSvm, BadInputIsRefused) {
   t.features = {{1, 1, 0}};
   EXPECT_THROW(selectByFeatureSvm(t, {}, empty), std::invalid_argument);
   NegativePool tiny;
-  tiny.spread.push_back(cv::Mat(5, 5, CV_8U, cv::Scalar(1)));
+  tiny.spread = {{cv::Mat(5, 5, CV_8U, cv::Scalar(1))}};
   tiny.windows.push_back({0, 0, 0});
   EXPECT_THROW(selectByFeatureSvm(t, {}, tiny), std::invalid_argument) << "the template fits no window";
   t.width = t.height = 3;

@@ -54,15 +54,18 @@ TEST_F(Negatives, SpreadIsLevelZeroOfTheMatchingPyramid) {
   dtt::Params p;
   p.T = {5, 8};
   const NegativePool pool = buildNegativePool({images()}, p, small());
-  ASSERT_EQ(pool.spread.size(), 3u);
+  ASSERT_EQ(pool.levels(), 2);
+  ASSERT_EQ(pool.images(), 3u);
   const cv::Mat img = cv::imread(images() + "/bg0.png", cv::IMREAD_COLOR);
   const auto pyr = dtt::buildPyramid(img, p);
-  const cv::Mat& want = pyr->levels[0].spread;
-  ASSERT_EQ(pool.spread[0].size(), want.size());
-  EXPECT_EQ(cv::countNonZero(pool.spread[0] != want), 0);
-  EXPECT_GT(cv::countNonZero(pool.spread[0]), 1000) << "clutter has orientations";
+  for (int l = 0; l < 2; ++l) {
+    const cv::Mat& want = pyr->levels[l].spread;
+    ASSERT_EQ(pool.spread[l][0].size(), want.size()) << "level " << l;
+    EXPECT_EQ(cv::countNonZero(pool.spread[l][0] != want), 0) << "level " << l;
+  }
+  EXPECT_GT(cv::countNonZero(pool.spread[0][0]), 1000) << "clutter has orientations";
   // The large image is shrunk to max_side on its longer side.
-  EXPECT_EQ(std::max(pool.spread[2].cols, pool.spread[2].rows), 640);
+  EXPECT_EQ(std::max(pool.spread[0][2].cols, pool.spread[0][2].rows), 640);
 }
 
 TEST_F(Negatives, WindowsAreReproducibleAndInsideTheirImages) {
@@ -77,8 +80,8 @@ TEST_F(Negatives, WindowsAreReproducibleAndInsideTheirImages) {
     EXPECT_EQ(w.y, b.windows[k].y);
     ASSERT_GE(w.image, 0);
     ASSERT_LT(w.image, 3);
-    EXPECT_LT(w.x, a.spread[w.image].cols);
-    EXPECT_LT(w.y, a.spread[w.image].rows);
+    EXPECT_LT(w.x, a.spread[0][w.image].cols);
+    EXPECT_LT(w.y, a.spread[0][w.image].rows);
     ++per_image[w.image];
   }
   // Area-weighted: the 640x356 image holds about half the pixels.
@@ -98,19 +101,22 @@ TEST_F(Negatives, AndWindowReadsTheFeatureOrientation) {
   t.width = 30;
   t.height = 20;
   for (int i = 0; i < 8; ++i) t.features.push_back({static_cast<int16_t>(3 * i), static_cast<int16_t>(2 * i), static_cast<uint8_t>(i)});
-  int checked = 0;
   std::vector<uint8_t> v(t.features.size());
-  for (size_t k = 0; k < pool.windows.size(); ++k) {
-    if (!fits(pool, k, t.width, t.height)) continue;
-    andWindow(pool, k, t, v.data());
-    const auto& w = pool.windows[k];
-    for (size_t i = 0; i < t.features.size(); ++i) {
-      const uint8_t m = pool.spread[w.image].at<uint8_t>(w.y + t.features[i].y, w.x + t.features[i].x);
-      EXPECT_EQ(v[i], (m >> t.features[i].label) & 1);
+  for (int l = 0; l < pool.levels(); ++l) {
+    int checked = 0;
+    for (size_t k = 0; k < pool.windows.size(); ++k) {
+      if (!fits(pool, k, l, t.width, t.height)) continue;
+      andWindow(pool, k, l, t, v.data());
+      const auto& w = pool.windows[k];
+      for (size_t i = 0; i < t.features.size(); ++i) {
+        const uint8_t m =
+            pool.spread[l][w.image].at<uint8_t>((w.y >> l) + t.features[i].y, (w.x >> l) + t.features[i].x);
+        EXPECT_EQ(v[i], (m >> t.features[i].label) & 1);
+      }
+      ++checked;
     }
-    ++checked;
+    EXPECT_GT(checked, l == 0 ? 300 : 100) << "level " << l;
   }
-  EXPECT_GT(checked, 300);
 }
 
 TEST_F(Negatives, CacheIsReusedAndRebuiltWhenTheSourcesChangeOrTheFileIsDamaged) {
@@ -120,8 +126,11 @@ TEST_F(Negatives, CacheIsReusedAndRebuiltWhenTheSourcesChangeOrTheFileIsDamaged)
   EXPECT_NE(note.find("built and saved"), std::string::npos) << note;
   const NegativePool loaded = cachedNegativePool({images()}, p, small(), cache(), nullptr, &note);
   EXPECT_NE(note.find("loaded"), std::string::npos) << note;
-  ASSERT_EQ(loaded.spread.size(), built.spread.size());
-  for (size_t i = 0; i < built.spread.size(); ++i) EXPECT_EQ(cv::countNonZero(loaded.spread[i] != built.spread[i]), 0);
+  ASSERT_EQ(loaded.levels(), built.levels());
+  ASSERT_EQ(loaded.images(), built.images());
+  for (int l = 0; l < built.levels(); ++l)
+    for (size_t i = 0; i < built.images(); ++i)
+      EXPECT_EQ(cv::countNonZero(loaded.spread[l][i] != built.spread[l][i]), 0);
   ASSERT_EQ(loaded.windows.size(), built.windows.size());
   EXPECT_EQ(loaded.windows.back().x, built.windows.back().x);
   EXPECT_EQ(loaded.names, built.names);
@@ -181,8 +190,8 @@ TEST_F(Negatives, MissingOrEmptySourcesAreClearErrors) {
 // The default pool: opencv-doc's photos and videos (installed by scripts/setup.sh).
 TEST(NegativesDefault, OpencvDocGivesAboutAHundredImagesAndTenThousandWindows) {
   const NegativePool pool = buildNegativePool({defaultNegativeFolder()}, dtt::Params());
-  EXPECT_GE(pool.spread.size(), 90u);
-  EXPECT_LE(pool.spread.size(), 100u);
+  EXPECT_GE(pool.images(), 90u);
+  EXPECT_LE(pool.images(), 100u);
   EXPECT_EQ(pool.windows.size(), 10000u);
   int frames = 0;
   for (const std::string& n : pool.names) frames += n.find(".avi#") != std::string::npos;

@@ -37,6 +37,7 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
   const size_t n = level.features.size();
   if (n == 0) throw std::invalid_argument("feature SVM: the template has no features");
   if (pool.windows.empty()) throw std::invalid_argument("feature SVM: the negative pool is empty");
+  if (o.level < 0 || o.level >= pool.levels()) throw std::invalid_argument("feature SVM: the pool lacks that level");
   std::vector<std::vector<uint8_t>> rows;
   rows.emplace_back(n, 1);  // the template itself
   for (const auto& p : positives) {
@@ -52,8 +53,8 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
   std::vector<uint8_t> v(n);
   for (size_t k : order) {
     if (static_cast<int>(rows.size() - num_pos) >= o.negatives) break;
-    if (!fits(pool, k, level.width, level.height)) continue;
-    andWindow(pool, k, level, v.data());
+    if (!fits(pool, k, o.level, level.width, level.height)) continue;
+    andWindow(pool, k, o.level, level, v.data());
     rows.push_back(v);
   }
   res.positives = static_cast<int>(num_pos);

@@ -51,7 +51,7 @@ uint64_t poolKey(const std::vector<std::string>& files, const Params& p, const N
   h.value(p.weak_threshold);
   h.value(p.vote_min);
   h.value(p.blur_ksize);
-  h.value(p.T.empty() ? 0 : p.T[0]);
+  for (int t : p.T) h.value(t);
   h.value(o.windows);
   h.value(o.max_images);
   h.value(o.frames_per_video);
@@ -169,60 +169,72 @@ NegativePool buildNegativePool(const std::vector<std::string>& paths, const Para
       cv::resize(img, small, cv::Size(), f, f, cv::INTER_AREA);
       img = small;
     }
-    quantizedOrientations(img, params.blur_ksize, params.weak_threshold, params.vote_min, quantized);
-    cv::Mat s;
-    spread(quantized, params.T[0], s);
-    pool.spread.push_back(s.isContinuous() ? s : s.clone());
+    pool.spread.resize(params.T.size());
+    for (size_t l = 0; l < params.T.size(); ++l) {  // the levels of FeaturePyramid, image pyramid and all
+      if (l > 0) {
+        cv::Mat down;
+        cv::pyrDown(img, down);
+        img = down;
+      }
+      quantizedOrientations(img, params.blur_ksize, params.weak_threshold, params.vote_min, quantized);
+      cv::Mat s;
+      spread(quantized, params.T[l], s);
+      pool.spread[l].push_back(s.isContinuous() ? s : s.clone());
+    }
     pool.names.push_back(chosen[k].frame < 0 ? chosen[k].file : chosen[k].file + "#" + std::to_string(chosen[k].frame));
   }
-  if (pool.spread.empty()) throw NegativeError("none of the negative sources could be read as an image");
+  if (pool.images() == 0) throw NegativeError("none of the negative sources could be read as an image");
   // Window origins, area-weighted over the images, so that every pixel is equally likely.
   std::vector<double> area;
-  for (const cv::Mat& s : pool.spread) area.push_back(static_cast<double>(s.total()));
+  for (const cv::Mat& s : pool.spread[0]) area.push_back(static_cast<double>(s.total()));
   std::mt19937 rng(options.seed);
   std::discrete_distribution<int> pick(area.begin(), area.end());
   for (int k = 0; k < options.windows; ++k) {
     const int i = pick(rng);
-    const cv::Mat& s = pool.spread[i];
+    const cv::Mat& s = pool.spread[0][i];
     pool.windows.push_back({i, std::uniform_int_distribution<int>(0, s.cols - 1)(rng),
                             std::uniform_int_distribution<int>(0, s.rows - 1)(rng)});
   }
   return pool;
 }
 
-void andWindow(const NegativePool& pool, size_t k, const TemplateLevel& level, uint8_t* out) {
+void andWindow(const NegativePool& pool, size_t k, int l, const TemplateLevel& level, uint8_t* out) {
   const NegativePool::Window& w = pool.windows[k];
-  const cv::Mat& s = pool.spread[w.image];
+  const cv::Mat& s = pool.spread[l][w.image];
+  const int x = w.x >> l, y = w.y >> l;
   for (size_t i = 0; i < level.features.size(); ++i) {
     const Feature& f = level.features[i];
-    out[i] = (s.at<uint8_t>(w.y + f.y, w.x + f.x) >> f.label) & 1;
+    out[i] = (s.at<uint8_t>(y + f.y, x + f.x) >> f.label) & 1;
   }
 }
 
-// File: magic[8], version u32, key u64, T u32, image count u32, window count u32; per image
-// rows u32, cols u32, name, compressed size u32 and zlib bytes; then the windows (3 x i32 each);
-// last the CRC-32 of everything before it.
+// File: magic[8], version u32, key u64, level count u32 and T per level u32, image count u32,
+// window count u32; per image its name, then per level rows u32, cols u32, compressed size u32
+// and zlib bytes; then the windows (3 x i32 each); last the CRC-32 of everything before it.
 void saveNegativePool(const NegativePool& pool, const std::string& path) {
   std::vector<char> b(kMagic, kMagic + 8);
   auto put = [&b](const void* p, size_t n) { b.insert(b.end(), static_cast<const char*>(p), static_cast<const char*>(p) + n); };
   auto u32 = [&put](uint32_t v) { put(&v, 4); };
   u32(kPoolVersion);
   put(&pool.key, 8);
-  u32(static_cast<uint32_t>(pool.params.T.empty() ? 0 : pool.params.T[0]));
-  u32(static_cast<uint32_t>(pool.spread.size()));
+  u32(static_cast<uint32_t>(pool.levels()));
+  for (int l = 0; l < pool.levels(); ++l) u32(static_cast<uint32_t>(pool.params.T.at(static_cast<size_t>(l))));
+  u32(static_cast<uint32_t>(pool.images()));
   u32(static_cast<uint32_t>(pool.windows.size()));
-  for (size_t i = 0; i < pool.spread.size(); ++i) {
-    const cv::Mat& s = pool.spread[i];
-    u32(static_cast<uint32_t>(s.rows));
-    u32(static_cast<uint32_t>(s.cols));
+  for (size_t i = 0; i < pool.images(); ++i) {
     u32(static_cast<uint32_t>(pool.names[i].size()));
     put(pool.names[i].data(), pool.names[i].size());
-    uLongf n = compressBound(static_cast<uLong>(s.total()));
-    std::vector<Bytef> z(n);
-    if (compress2(z.data(), &n, s.data, static_cast<uLong>(s.total()), 6) != Z_OK)
-      throw NegativeError(path + ": cannot compress the pool");
-    u32(static_cast<uint32_t>(n));
-    put(z.data(), n);
+    for (int l = 0; l < pool.levels(); ++l) {
+      const cv::Mat& s = pool.spread[l][i];
+      u32(static_cast<uint32_t>(s.rows));
+      u32(static_cast<uint32_t>(s.cols));
+      uLongf n = compressBound(static_cast<uLong>(s.total()));
+      std::vector<Bytef> z(n);
+      if (compress2(z.data(), &n, s.data, static_cast<uLong>(s.total()), 6) != Z_OK)
+        throw NegativeError(path + ": cannot compress the pool");
+      u32(static_cast<uint32_t>(n));
+      put(z.data(), n);
+    }
   }
   for (const NegativePool::Window& w : pool.windows) {
     const int32_t v[3] = {w.image, w.x, w.y};
@@ -241,7 +253,7 @@ NegativePool loadNegativePool(const std::string& path) {
   if (!in) throw NegativeError(path + ": cannot open");
   const std::vector<char> b((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   auto fail = [&path](const std::string& why) { throw NegativeError(path + ": not a usable negative pool: " + why); };
-  if (b.size() < 36 || std::memcmp(b.data(), kMagic, 8) != 0) fail("bad magic or too short");
+  if (b.size() < 40 || std::memcmp(b.data(), kMagic, 8) != 0) fail("bad magic or too short");
   uint32_t crc;
   std::memcpy(&crc, b.data() + b.size() - 4, 4);
   if (crc != static_cast<uint32_t>(crc32(0L, reinterpret_cast<const Bytef*>(b.data()), static_cast<uInt>(b.size() - 4))))
@@ -257,28 +269,35 @@ NegativePool loadNegativePool(const std::string& path) {
   if (u32() != kPoolVersion) fail("version not supported");
   NegativePool pool;
   get(&pool.key, 8);
-  pool.params.T = {static_cast<int>(u32())};
+  const uint32_t levels = u32();
+  if (levels < 1 || levels > static_cast<uint32_t>(kMaxLevels)) fail("bad level count");
+  pool.params.T.clear();
+  for (uint32_t l = 0; l < levels; ++l) pool.params.T.push_back(static_cast<int>(u32()));
   const uint32_t images = u32(), windows = u32();
+  pool.spread.resize(levels);
   for (uint32_t i = 0; i < images; ++i) {
-    const uint32_t rows = u32(), cols = u32(), name_len = u32();
-    if (rows == 0 || cols == 0 || rows > 1u << 14 || cols > 1u << 14 || name_len > 4096) fail("bad image size");
+    const uint32_t name_len = u32();
+    if (name_len > 4096) fail("bad name");
     std::string name(name_len, '\0');
     get(name.data(), name_len);
-    const uint32_t zn = u32();
-    if (zn > end - at) fail("ends early");
-    cv::Mat s(static_cast<int>(rows), static_cast<int>(cols), CV_8U);
-    uLongf n = static_cast<uLongf>(s.total());
-    if (uncompress(s.data, &n, reinterpret_cast<const Bytef*>(b.data() + at), zn) != Z_OK || n != s.total())
-      fail("image " + std::to_string(i) + " does not decompress");
-    at += zn;
-    pool.spread.push_back(s);
     pool.names.push_back(name);
+    for (uint32_t l = 0; l < levels; ++l) {
+      const uint32_t rows = u32(), cols = u32(), zn = u32();
+      if (rows == 0 || cols == 0 || rows > 1u << 14 || cols > 1u << 14) fail("bad image size");
+      if (zn > end - at) fail("ends early");
+      cv::Mat s(static_cast<int>(rows), static_cast<int>(cols), CV_8U);
+      uLongf n = static_cast<uLongf>(s.total());
+      if (uncompress(s.data, &n, reinterpret_cast<const Bytef*>(b.data() + at), zn) != Z_OK || n != s.total())
+        fail("image " + std::to_string(i) + " does not decompress");
+      at += zn;
+      pool.spread[l].push_back(s);
+    }
   }
   for (uint32_t k = 0; k < windows; ++k) {
     int32_t v[3];
     get(v, sizeof v);
     if (v[0] < 0 || v[0] >= static_cast<int32_t>(images) || v[1] < 0 || v[2] < 0 ||
-        v[1] >= pool.spread[v[0]].cols || v[2] >= pool.spread[v[0]].rows)
+        v[1] >= pool.spread[0][v[0]].cols || v[2] >= pool.spread[0][v[0]].rows)
       fail("window " + std::to_string(k) + " lies outside its image");
     pool.windows.push_back({v[0], v[1], v[2]});
   }

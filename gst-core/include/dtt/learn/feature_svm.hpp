@@ -15,7 +15,7 @@ struct FeatureSvmOptions {
   int keep = 0;          // R: features to keep (0 = all with a positive weight)
   int negatives = 300;   // negative windows per template, sampled from the pool
   double C = 1.0;        // the SVM's cost; positives are weighted up to balance the classes
-  int spread = 4;        // T of level 0: a neighbour's feature counts within T/2 of the template's
+  int level = 0;         // the pyramid level of the template level (and of the pool) to use
   uint32_t seed = 1;
 };
 
@@ -28,8 +28,8 @@ struct FeatureSvmResult {
 };
 
 // The template `level` ANDed with a neighbour: 1 per feature of `level` that `other` has (the
-// same orientation within spread/2, with the templates' box centres `offset` apart: the
-// neighbour's coordinates plus offset give the template's).
+// same orientation within spread/2, spread being that level's T, with the neighbour's
+// coordinates plus `offset` giving the template's).
 std::vector<uint8_t> andTemplates(const TemplateLevel& level, const TemplateLevel& other, cv::Point offset, int spread);
 
 // Weighs and selects the features of `level`. `positives` are the template ANDed with its

@@ -24,16 +24,20 @@ struct NegativeOptions {
   uint32_t seed = 1;
 };
 
-// The pool: per image its level-0 spread bitmask, and the window origins (image, x, y).
+// The pool: per pyramid level and image the spread bitmask (level l is the 2^l times smaller
+// image, spread over T[l], as in a FeaturePyramid), and the window origins (image, x, y) at level
+// 0; at level l a window's origin is (x >> l, y >> l).
 struct NegativePool {
   Params params;
   uint64_t key = 0;  // of the parameters, the options and the sources' bytes (cache key)
-  std::vector<std::string> names;  // where each image came from ("file" or "file#frame")
-  std::vector<cv::Mat> spread;     // CV_8U, continuous
+  std::vector<std::string> names;               // where each image came from ("file" or "file#frame")
+  std::vector<std::vector<cv::Mat>> spread;     // [level][image], CV_8U, continuous
   struct Window {
     int image, x, y;
   };
   std::vector<Window> windows;
+  int levels() const { return static_cast<int>(spread.size()); }
+  size_t images() const { return spread.empty() ? 0 : spread[0].size(); }
 };
 
 // Thrown when a source is missing or unreadable, or when no image could be read.
@@ -66,14 +70,14 @@ void saveNegativePool(const NegativePool& pool, const std::string& path);
 // Throws NegativeError naming the file on anything but an intact pool file.
 NegativePool loadNegativePool(const std::string& path);
 
-// Whether a template level of extent w x h fits at window `k`.
-inline bool fits(const NegativePool& pool, size_t k, int w, int h) {
+// Whether a template level of extent w x h fits at window `k` on pyramid level `l`.
+inline bool fits(const NegativePool& pool, size_t k, int l, int w, int h) {
   const NegativePool::Window& win = pool.windows[k];
-  const cv::Mat& s = pool.spread[win.image];
-  return win.x + w <= s.cols && win.y + h <= s.rows;
+  const cv::Mat& s = pool.spread[l][win.image];
+  return (win.x >> l) + w <= s.cols && (win.y >> l) + h <= s.rows;
 }
-// The template ANDed with window `k` (it must fit): out[i] = 1 when the window's spread bitmask
-// holds feature i's orientation at the feature's place, else 0.
-void andWindow(const NegativePool& pool, size_t k, const TemplateLevel& level, uint8_t* out);
+// Template level `l` ANDed with window `k` (it must fit): out[i] = 1 when the window's spread
+// bitmask holds feature i's orientation at the feature's place, else 0.
+void andWindow(const NegativePool& pool, size_t k, int l, const TemplateLevel& level, uint8_t* out);
 
 }  // namespace dtt::learn
