@@ -22,6 +22,7 @@ core_sources = files(
   'src/train.cpp',
   'src/learn/negatives.cpp',
   'src/learn/feature_svm.cpp',
+  'src/learn/dtt_train.cpp',
 )
 
 # liblinear ships no pkg-config file on Debian 12.

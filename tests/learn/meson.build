@@ -1,5 +1,7 @@
 # Discriminative training (DTT): negatives, and the learning stages built on them.
-foreach name, src : {'learn-negatives' : 'test_negatives.cpp', 'learn-feature-svm' : 'test_feature_svm.cpp'}
-  exe = executable(name, src, cpp_args : test_data_args, dependencies : [dttcore_dep, gtest_dep])
+foreach name, src : {'learn-negatives' : 'test_negatives.cpp', 'learn-feature-svm' : 'test_feature_svm.cpp',
+                     'learn-dtt-train' : 'test_dtt_train.cpp'}
+  exe = executable(name, src, cpp_args : test_data_args, link_with : core_test_support,
+    dependencies : [dttcore_dep, gtest_dep])
   test(name, exe, env : test_env, suite : 'learn', timeout : 120)
 endforeach

@@ -84,16 +84,28 @@ TEST(FeatureSvm, DropsTheFeaturesThatFireOnTheNegatives) {
   EXPECT_EQ(kept.width, t.width);
 }
 
-TEST(FeatureSvm, AndTemplatesFindsTheNeighboursFeaturesWithinTheSpread) {
-  dtt::TemplateLevel a, b;
-  a.width = b.width = 40;
-  a.height = b.height = 40;
-  a.features = {{10, 10, 2}, {20, 20, 5}, {30, 5, 1}};
-  b.features = {{11, 9, 2}, {20, 20, 6}, {36, 5, 1}};
-  // Within 2 px with the same orientation: found; another orientation or 6 px away: not.
-  EXPECT_EQ(andTemplates(a, b, {0, 0}, 4), (std::vector<uint8_t>{1, 0, 0}));
-  EXPECT_EQ(andTemplates(a, b, {-6, 0}, 4), (std::vector<uint8_t>{0, 0, 1})) << "the offset aligns the third";
-  EXPECT_EQ(andTemplates(a, a, {0, 0}, 1), (std::vector<uint8_t>{1, 1, 1}));
+TEST(FeatureSvm, AndTemplatesScoresTheNeighbourAsMatchingWould) {
+  dtt::TemplateLevel a;
+  a.width = a.height = 40;
+  a.features = {{10, 10, 2}, {20, 20, 5}, {30, 5, 1}, {5, 30, 7}};
+  float sim = 0;
+  EXPECT_EQ(andTemplates(a, a, {0, 0}, 4, &sim), (std::vector<uint8_t>{4, 4, 4, 4}));
+  EXPECT_FLOAT_EQ(sim, 100);
+  // Shifted by 3 px: the best shift within the spread finds it whole.
+  dtt::TemplateLevel b = a;
+  for (auto& f : b.features) f.x = static_cast<int16_t>(f.x + 3);
+  EXPECT_EQ(andTemplates(a, b, {0, 0}, 4, &sim), (std::vector<uint8_t>{4, 4, 4, 4}));
+  EXPECT_FLOAT_EQ(sim, 100);
+  // One orientation bin off everywhere: 3 of 4 per feature (LINE-2D's table), 75 %.
+  dtt::TemplateLevel c = a;
+  for (auto& f : c.features) f.label = static_cast<uint8_t>((f.label + 1) % 8);
+  EXPECT_EQ(andTemplates(a, c, {0, 0}, 4, &sim), (std::vector<uint8_t>{3, 3, 3, 3}));
+  EXPECT_FLOAT_EQ(sim, 75);
+  // Nothing there: zeros.
+  dtt::TemplateLevel empty = a;
+  empty.features.clear();
+  EXPECT_EQ(andTemplates(a, empty, {0, 0}, 4, &sim), (std::vector<uint8_t>{0, 0, 0, 0}));
+  EXPECT_FLOAT_EQ(sim, 0);
 }
 
 TEST(FeatureSvm, BadInputIsRefused) {

@@ -1,6 +1,7 @@
 // The negative pool: windows seen as matching sees a frame, sampled reproducibly, cached by key.
 #include "dtt/learn/negatives.hpp"
 #include "dtt/pyramid.hpp"
+#include "dtt/simd.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -111,7 +112,7 @@ TEST_F(Negatives, AndWindowReadsTheFeatureOrientation) {
       for (size_t i = 0; i < t.features.size(); ++i) {
         const uint8_t m =
             pool.spread[l][w.image].at<uint8_t>((w.y >> l) + t.features[i].y, (w.x >> l) + t.features[i].x);
-        EXPECT_EQ(v[i], (m >> t.features[i].label) & 1);
+        EXPECT_EQ(v[i], dtt::simd::responseOf(t.features[i].label, m));
       }
       ++checked;
     }

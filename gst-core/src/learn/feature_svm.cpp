@@ -1,5 +1,7 @@
 #include "dtt/learn/feature_svm.hpp"
 
+#include "dtt/simd.hpp"
+
 #include <linear.h>
 
 #include <algorithm>
@@ -14,9 +16,11 @@ void quiet(const char*) {}  // liblinear prints its iterations otherwise
 
 }  // namespace
 
-std::vector<uint8_t> andTemplates(const TemplateLevel& level, const TemplateLevel& other, cv::Point offset, int spread) {
-  // The neighbour's features as a bitmask image in the template's frame, OR-ed over the spread.
-  const int r = std::max(0, spread / 2), pad = r + 1;
+std::vector<uint8_t> andTemplates(const TemplateLevel& level, const TemplateLevel& other, cv::Point offset, int spread,
+                                  float* similarity) {
+  // The neighbour's features as a spread bitmask image in the template's frame, with room for
+  // the shifts.
+  const int r = std::max(0, spread / 2), pad = r + spread + 1;
   cv::Mat mask(level.height + 2 * pad + 1, level.width + 2 * pad + 1, CV_8U, cv::Scalar(0));
   for (const Feature& f : other.features) {
     const int x0 = f.x + offset.x + pad, y0 = f.y + offset.y + pad;
@@ -24,12 +28,24 @@ std::vector<uint8_t> andTemplates(const TemplateLevel& level, const TemplateLeve
       for (int x = std::max(0, x0 - r); x <= std::min(mask.cols - 1, x0 + r); ++x)
         mask.at<uint8_t>(y, x) |= static_cast<uint8_t>(1u << f.label);
   }
-  std::vector<uint8_t> v(level.features.size());
-  for (size_t i = 0; i < v.size(); ++i) {
-    const Feature& f = level.features[i];
-    v[i] = (mask.at<uint8_t>(f.y + pad, f.x + pad) >> f.label) & 1;
-  }
-  return v;
+  const size_t n = level.features.size();
+  std::vector<uint8_t> best(n, 0), v(n);
+  int best_sum = -1;
+  for (int dy = -spread; dy <= spread; ++dy)
+    for (int dx = -spread; dx <= spread; ++dx) {
+      int sum = 0;
+      for (size_t i = 0; i < n; ++i) {
+        const Feature& f = level.features[i];
+        v[i] = simd::responseOf(f.label, mask.at<uint8_t>(f.y + pad - dy, f.x + pad - dx));
+        sum += v[i];
+      }
+      if (sum > best_sum) {
+        best_sum = sum;
+        best = v;
+      }
+    }
+  if (similarity) *similarity = n ? 100.0f * static_cast<float>(best_sum) / (kMaxResponse * static_cast<float>(n)) : 0.0f;
+  return best;
 }
 
 FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vector<std::vector<uint8_t>>& positives,
@@ -39,7 +55,7 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
   if (pool.windows.empty()) throw std::invalid_argument("feature SVM: the negative pool is empty");
   if (o.level < 0 || o.level >= pool.levels()) throw std::invalid_argument("feature SVM: the pool lacks that level");
   std::vector<std::vector<uint8_t>> rows;
-  rows.emplace_back(n, 1);  // the template itself
+  rows.emplace_back(n, static_cast<uint8_t>(kMaxResponse));  // the template itself
   for (const auto& p : positives) {
     if (p.size() != n) throw std::invalid_argument("feature SVM: a positive does not have the template's features");
     rows.push_back(p);
@@ -61,14 +77,14 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
   res.negatives = static_cast<int>(rows.size() - num_pos);
   if (res.negatives == 0) throw std::invalid_argument("feature SVM: the template fits no negative window");
 
-  // liblinear: sparse rows of the set bits (1-based indices), no bias term (a constant feature
-  // would soak up the class balance instead of the template's features).
+  // liblinear: sparse rows of the responses scaled to 0..1 (1-based indices), no bias term (a
+  // constant feature would soak up the class balance instead of the template's features).
   std::vector<std::vector<feature_node>> nodes(rows.size());
   std::vector<feature_node*> x(rows.size());
   std::vector<double> y(rows.size());
   for (size_t r = 0; r < rows.size(); ++r) {
     for (size_t i = 0; i < n; ++i)
-      if (rows[r][i]) nodes[r].push_back({static_cast<int>(i) + 1, 1.0});
+      if (rows[r][i]) nodes[r].push_back({static_cast<int>(i) + 1, rows[r][i] / static_cast<double>(kMaxResponse)});
     nodes[r].push_back({-1, 0.0});
     x[r] = nodes[r].data();
     y[r] = r < num_pos ? 1.0 : -1.0;
@@ -103,13 +119,13 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
     if (res.weights[i] <= 0 || (o.keep > 0 && static_cast<int>(res.kept.size()) >= o.keep)) break;
     res.kept.push_back(i);
   }
-  // How much of the template clutter fills, before and after.
+  // How high clutter scores on the template, before and after.
   double before = 0, after = 0;
   for (size_t r = num_pos; r < rows.size(); ++r) {
-    before += std::accumulate(rows[r].begin(), rows[r].end(), 0.0) / static_cast<double>(n);
+    before += std::accumulate(rows[r].begin(), rows[r].end(), 0.0) / (kMaxResponse * static_cast<double>(n));
     double hit = 0;
     for (int i : res.kept) hit += rows[r][i];
-    after += res.kept.empty() ? 0.0 : hit / static_cast<double>(res.kept.size());
+    after += res.kept.empty() ? 0.0 : hit / (kMaxResponse * static_cast<double>(res.kept.size()));
   }
   res.negative_fill_before = before / res.negatives;
   res.negative_fill_after = after / res.negatives;

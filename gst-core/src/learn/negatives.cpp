@@ -2,6 +2,7 @@
 
 #include "dtt/atomic_file.hpp"
 #include "dtt/gradient.hpp"
+#include "dtt/simd.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -204,7 +205,7 @@ void andWindow(const NegativePool& pool, size_t k, int l, const TemplateLevel& l
   const int x = w.x >> l, y = w.y >> l;
   for (size_t i = 0; i < level.features.size(); ++i) {
     const Feature& f = level.features[i];
-    out[i] = (s.at<uint8_t>(y + f.y, x + f.x) >> f.label) & 1;
+    out[i] = simd::responseOf(f.label, s.at<uint8_t>(y + f.y, x + f.x));
   }
 }
 

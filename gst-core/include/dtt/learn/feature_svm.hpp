@@ -23,14 +23,17 @@ struct FeatureSvmResult {
   std::vector<int> kept;        // indices into the level's features, best first
   std::vector<double> weights;  // per feature of the level
   int positives = 0, negatives = 0;
-  // Mean share of the template's features found in the negatives, before and after selection.
+  // Mean score (0..1) of the negatives on the template, before and after selection.
   double negative_fill_before = 0, negative_fill_after = 0;
 };
 
-// The template `level` ANDed with a neighbour: 1 per feature of `level` that `other` has (the
-// same orientation within spread/2, spread being that level's T, with the neighbour's
-// coordinates plus `offset` giving the template's).
-std::vector<uint8_t> andTemplates(const TemplateLevel& level, const TemplateLevel& other, cv::Point offset, int spread);
+// The template `level` ANDed with a neighbour, graded as matching scores it: per feature of
+// `level` its response (0..4) to the neighbour's features spread over `spread` (that level's T),
+// at the shift within +-spread of `offset` (the neighbour's coordinates plus offset give the
+// template's) where the sum is largest. `similarity` (optional) gets that sum in percent of the
+// most (LINE-2D's similarity of the two templates, equation 1 of the DTT paper).
+std::vector<uint8_t> andTemplates(const TemplateLevel& level, const TemplateLevel& other, cv::Point offset, int spread,
+                                  float* similarity = nullptr);
 
 // Weighs and selects the features of `level`. `positives` are the template ANDed with its
 // neighbours (andTemplates); the template itself always counts as one. Negatives come from the

@@ -76,8 +76,9 @@ inline bool fits(const NegativePool& pool, size_t k, int l, int w, int h) {
   const cv::Mat& s = pool.spread[l][win.image];
   return (win.x >> l) + w <= s.cols && (win.y >> l) + h <= s.rows;
 }
-// Template level `l` ANDed with window `k` (it must fit): out[i] = 1 when the window's spread
-// bitmask holds feature i's orientation at the feature's place, else 0.
+// Template level `l` ANDed with window `k` (it must fit), graded as matching scores it: out[i] is
+// the LINE-2D response (0..4, simd::responseOf) of feature i to the window's spread bitmask at
+// the feature's place.
 void andWindow(const NegativePool& pool, size_t k, int l, const TemplateLevel& level, uint8_t* out);
 
 }  // namespace dtt::learn

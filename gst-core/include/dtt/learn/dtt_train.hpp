@@ -1,0 +1,39 @@
+// DTT over a model's object: every template's features re-weighed against its neighbours and the
+// clutter of a negative pool (learn/feature_svm.hpp), level by level.
+#pragma once
+
+#include "dtt/learn/feature_svm.hpp"
+#include "dtt/model.hpp"
+
+#include <functional>
+
+namespace dtt::learn {
+
+struct DttOptions {
+  int neighbours = 5;            // P: positives beside the template itself
+  float min_similarity = 90.0f;  // percent of the template's features a neighbour must have
+  // Only templates this close are compared for neighbourhood: the angle between their poses
+  // (posed templates) or between their in-plane rotations, and their scale ratio.
+  float max_view_angle = 20.0f;  // degrees
+  float max_scale_ratio = 1.2f;
+  int keep = 0;                  // R per level (0 = the level's own count: drop only what the SVM weighs <= 0)
+  FeatureSvmOptions svm;
+};
+
+struct DttStats {
+  int templates = 0;
+  double total_ms = 0;               // wall time of the whole pass
+  double ms_per_template = 0;        // its CPU time per template (one thread's worth)
+  int features_before = 0, features_after = 0;  // level 0, summed over the templates
+  double fill_before = 0, fill_after = 0;       // level 0: mean share of features clutter fills
+  double mean_positives = 0;         // per template, the template itself included
+};
+
+using DttProgress = std::function<void(int done, int total)>;
+
+// Refines the templates of `object_id` in place. The pool must have the model's pyramid levels
+// and spreading. Throws std::invalid_argument otherwise.
+DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const DttOptions& options = DttOptions(),
+                   const DttProgress& progress = nullptr);
+
+}  // namespace dtt::learn

@@ -1,0 +1,130 @@
+#include "dtt/learn/dtt_train.hpp"
+
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <ctime>
+#include <mutex>
+#include <stdexcept>
+
+namespace dtt::learn {
+namespace {
+
+double cpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+
+// Angle in degrees between two rotations (posed templates), or between in-plane angles.
+double viewAngle(const Template& a, const Template& b) {
+  if (a.pose.valid && b.pose.valid) {
+    const cv::Matx33d d = a.pose.R.t() * b.pose.R;
+    const double c = std::clamp((d(0, 0) + d(1, 1) + d(2, 2) - 1.0) / 2.0, -1.0, 1.0);
+    return std::acos(c) * 180.0 / CV_PI;
+  }
+  const double r = std::fmod(std::fabs(a.rotation - b.rotation), 360.0);
+  return std::min(r, 360.0 - r);
+}
+
+// Where the neighbour's level-l coordinates land in the template's: the object's anchors (its
+// centre for image templates, its origin's projection for posed ones) aligned.
+cv::Point centreOffset(const Template& t, const Template& n, int l) {
+  const cv::Point2f d = (t.anchor - n.anchor) * (1.0f / static_cast<float>(1 << l));
+  return {static_cast<int>(std::lround(d.x)), static_cast<int>(std::lround(d.y))};
+}
+
+}  // namespace
+
+DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const DttOptions& o,
+                   const DttProgress& progress) {
+  if (object_id < 0 || object_id >= static_cast<int>(model.objects.size()))
+    throw std::invalid_argument("DTT: unknown object id");
+  if (pool.levels() < model.params.levels() || pool.windows.empty())
+    throw std::invalid_argument("DTT: the negative pool lacks the model's pyramid levels");
+  for (int l = 0; l < model.params.levels(); ++l)
+    if (pool.params.T.size() <= static_cast<size_t>(l) || pool.params.T[l] != model.params.T[l])
+      throw std::invalid_argument("DTT: the negative pool was built with other spreading than the model's");
+  std::vector<int> ids;
+  for (const Template& t : model.templates)
+    if (t.object_id == object_id) ids.push_back(t.id);
+  const std::vector<Template> before = [&] {  // neighbours are judged on the unrefined templates
+    std::vector<Template> v;
+    for (int id : ids) v.push_back(model.templates[id]);
+    return v;
+  }();
+  DttStats st;
+  st.templates = static_cast<int>(ids.size());
+  std::vector<double> cpu(ids.size(), 0), fill0(ids.size(), 0), fill1(ids.size(), 0), npos(ids.size(), 0);
+  std::atomic<int> done{0};
+  std::mutex progress_lock;
+  const auto t0 = std::chrono::steady_clock::now();
+  tbb::parallel_for(size_t(0), ids.size(), [&](size_t k) {
+    const double c0 = cpuMs();
+    const Template& t = before[k];
+    Template& out = model.templates[ids[k]];
+    for (size_t l = 0; l < t.levels.size() && l < static_cast<size_t>(model.params.levels()); ++l) {
+      const TemplateLevel& lev = t.levels[l];
+      if (lev.features.empty()) continue;
+      const int T = model.params.T[l];
+      // Neighbours: nearby views whose features cover at least min_similarity of the template's.
+      std::vector<std::pair<double, std::vector<uint8_t>>> near;
+      for (size_t j = 0; j < before.size(); ++j) {
+        const Template& n = before[j];
+        if (j == k || n.levels.size() <= l || viewAngle(t, n) > o.max_view_angle) continue;
+        const double ratio = std::max(t.scale, n.scale) / std::max(1e-6f, std::min(t.scale, n.scale));
+        if (ratio > o.max_scale_ratio) continue;
+        float sim = 0;
+        std::vector<uint8_t> v = andTemplates(lev, n.levels[l], centreOffset(t, n, static_cast<int>(l)), T, &sim);
+        if (sim >= o.min_similarity) near.push_back({sim, std::move(v)});
+      }
+      std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+      if (near.size() > static_cast<size_t>(o.neighbours)) near.resize(static_cast<size_t>(o.neighbours));
+      std::vector<std::vector<uint8_t>> positives;
+      for (auto& p : near) positives.push_back(std::move(p.second));
+      FeatureSvmOptions so = o.svm;
+      so.level = static_cast<int>(l);
+      so.keep = o.keep > 0 ? std::min<int>(o.keep, static_cast<int>(lev.features.size())) : 0;
+      bool fits_any = false;
+      for (size_t w = 0; w < pool.windows.size() && !fits_any; ++w) fits_any = fits(pool, w, so.level, lev.width, lev.height);
+      if (!fits_any) continue;  // larger than every negative: nothing to learn from, keep it
+      const FeatureSvmResult r = selectByFeatureSvm(lev, positives, pool, so);
+      if (r.kept.size() < 8) continue;  // the matcher needs a few features; keep the template whole
+      out.levels[l] = keepFeatures(lev, r.kept);
+      if (l == 0) {
+        fill0[k] = r.negative_fill_before;
+        fill1[k] = r.negative_fill_after;
+        npos[k] = r.positives;
+      }
+    }
+    cpu[k] = cpuMs() - c0;
+    const int d = ++done;
+    if (progress) {
+      std::lock_guard<std::mutex> lock(progress_lock);
+      progress(d, st.templates);
+    }
+  });
+  st.total_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  for (size_t k = 0; k < ids.size(); ++k) {
+    st.ms_per_template += cpu[k];
+    st.fill_before += fill0[k];
+    st.fill_after += fill1[k];
+    st.mean_positives += npos[k];
+    st.features_before += before[k].levels.empty() ? 0 : static_cast<int>(before[k].levels[0].features.size());
+    const Template& t = model.templates[ids[k]];
+    st.features_after += t.levels.empty() ? 0 : static_cast<int>(t.levels[0].features.size());
+  }
+  if (!ids.empty()) {
+    const double n = static_cast<double>(ids.size());
+    st.ms_per_template /= n;
+    st.fill_before /= n;
+    st.fill_after /= n;
+    st.mean_positives /= n;
+  }
+  return st;
+}
+
+}  // namespace dtt::learn

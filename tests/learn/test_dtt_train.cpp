@@ -1,0 +1,81 @@
+// DTT over a whole object: fewer, more telling features; the object is still found, clutter
+// scores drop.
+#include "../core/synthetic.hpp"
+#include "dtt/learn/dtt_train.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <filesystem>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+using namespace dtt;
+
+namespace {
+
+// Clutter with a systematic distractor: the synthetic scenes' clutter crossed by dense diagonal
+// stripes, which give one orientation almost everywhere.
+cv::Mat stripedClutter(unsigned seed) {
+  cv::Mat img = test::clutter({320, 240}, seed);
+  for (int k = -240 + static_cast<int>(seed % 5); k < 320; k += 7)
+    cv::line(img, {k, 0}, {k + 240, 240}, cv::Scalar::all(40), 2);
+  return img;
+}
+
+// Negatives: striped clutter (none holds an arrow).
+learn::NegativePool clutterPool(const Params& p, const std::string& dir) {
+  fs::create_directories(dir);
+  for (unsigned i = 0; i < 4; ++i) cv::imwrite(dir + "/clutter" + std::to_string(i) + ".png", stripedClutter(100 + i));
+  learn::NegativeOptions o;
+  o.windows = 3000;
+  return learn::buildNegativePool({dir}, p, o);
+}
+
+// What the pass does to a model: at most R features a level, chosen where clutter scores low.
+// (Whether that finds objects better is for bench/lmo to say; docs/DTT.md has what was measured.)
+TEST(DttRefine, KeepsAtMostRFeaturesWhereClutterScoresLow) {
+  const Params params;  // T {4, 8}
+  Model model = test::arrowModel(80, {-60, 60, 10}, {1, 1, 1}, params, 126);  // twice the usual candidates
+  const std::string dir = (fs::temp_directory_path() / ("dtt-refine-" + std::to_string(getpid()))).string();
+  const learn::NegativePool pool = clutterPool(params, dir);
+  fs::remove_all(dir);
+  const Model before = model;
+  learn::DttOptions o;
+  o.keep = 63;
+  int last = 0;
+  const learn::DttStats st = learn::dttRefine(model, 0, pool, o, [&](int done, int) { last = std::max(last, done); });
+  EXPECT_EQ(st.templates, static_cast<int>(model.templates.size()));
+  EXPECT_EQ(last, st.templates);
+  EXPECT_LT(st.features_after, st.features_before);
+  EXPECT_LT(st.fill_after, st.fill_before * 0.8) << "the kept features score lower on clutter";
+  EXPECT_GT(st.ms_per_template, 0.0);
+  ASSERT_EQ(model.templates.size(), before.templates.size());
+  for (size_t k = 0; k < model.templates.size(); ++k)
+    for (size_t l = 0; l < model.templates[k].levels.size(); ++l) {
+      const auto& now = model.templates[k].levels[l].features;
+      const auto& was = before.templates[k].levels[l].features;
+      EXPECT_LE(now.size(), 63u);
+      EXPECT_GE(now.size(), std::min<size_t>(8, was.size()));
+      for (const Feature& f : now)  // a subset of the candidates, never new features
+        EXPECT_TRUE(std::any_of(was.begin(), was.end(), [&](const Feature& g) {
+          return g.x == f.x && g.y == f.y && g.label == f.label;
+        }));
+    }
+}
+
+TEST(DttRefine, RefusesAPoolOfOtherParameters) {
+  Params p;
+  Model model = test::arrowModel(80, {0, 0, 1}, {1, 1, 1}, p);
+  Params other;
+  other.T = {5, 8};
+  const std::string dir = (fs::temp_directory_path() / ("dtt-refine-p-" + std::to_string(getpid()))).string();
+  const learn::NegativePool pool = clutterPool(other, dir);
+  fs::remove_all(dir);
+  EXPECT_THROW(learn::dttRefine(model, 0, pool), std::invalid_argument);
+  EXPECT_THROW(learn::dttRefine(model, 5, pool), std::invalid_argument);
+}
+
+}  // namespace
