@@ -23,6 +23,7 @@ core_sources = files(
   'src/learn/negatives.cpp',
   'src/learn/feature_svm.cpp',
   'src/learn/dtt_train.cpp',
+  'src/learn/view_positives.cpp',
 )
 
 # liblinear ships no pkg-config file on Debian 12.

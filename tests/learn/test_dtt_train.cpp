@@ -2,6 +2,8 @@
 // scores drop.
 #include "../core/synthetic.hpp"
 #include "dtt/learn/dtt_train.hpp"
+#include "dtt/learn/view_positives.hpp"
+#include "dtt/matcher.hpp"
 
 #include <gtest/gtest.h>
 #include <opencv2/imgcodecs.hpp>
@@ -79,3 +81,49 @@ TEST(DttRefine, RefusesAPoolOfOtherParameters) {
 }
 
 }  // namespace
+
+// Positives from the training views (jittered, pasted on clutter): the refined templates keep the
+// features that survive on the object, so it is still found on striped clutter, while clutter
+// alone scores lower than on plain LINE-2D templates of as many features.
+TEST(DttRefine, ViewPositivesKeepTheObjectAndLowerClutter) {
+  const Params params;
+  const std::string dir = (fs::temp_directory_path() / ("dtt-views-" + std::to_string(getpid()))).string();
+  const learn::NegativePool pool = clutterPool(params, dir);
+  fs::remove_all(dir);
+  std::vector<cv::Mat> backgrounds;
+  for (unsigned i = 0; i < 4; ++i) backgrounds.push_back(stripedClutter(200 + i));
+  Model refined_model;
+  refined_model.params = params;
+  const int obj = refined_model.addObject("arrow");
+  TrainOptions opt;
+  opt.rotations = {-60, 60, 10};
+  opt.features.num_features = 126;
+  learn::DttOptions o;
+  o.keep = 63;
+  int refined = 0;
+  opt.refine = [&](Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0) {
+    const auto pos = learn::viewPositives(t, view, mask, origin0, params, backgrounds);
+    if (!learn::dttRefineTemplate(t, pos, pool, params, o).kept.empty()) ++refined;
+  };
+  const auto v = test::arrowTrainView(80);
+  trainFromImage(refined_model, obj, v.image, v.mask, opt);
+  EXPECT_GT(refined, 0);
+  const auto refined_ptr = std::make_shared<const Model>(refined_model);
+  const auto plain = std::make_shared<const Model>(test::arrowModel(80, {-60, 60, 10}, {1, 1, 1}, params, 63));
+  auto best = [](const std::shared_ptr<const Model>& m, const cv::Mat& img) {
+    MatchOptions mo;
+    mo.threshold = 40;
+    const auto ms = Matcher(m).detect(img, mo);
+    return ms.empty() ? 0.0f : ms.front().score;
+  };
+  cv::Mat scene = stripedClutter(7);
+  test::drawArrow(scene, {160, 120}, 20, 1, 80);
+  double clutter_plain = 0, clutter_refined = 0;
+  for (unsigned seed = 9; seed < 15; ++seed) {
+    clutter_plain += best(plain, stripedClutter(seed));
+    clutter_refined += best(refined_ptr, stripedClutter(seed));
+  }
+  // Measured: object 72.6 plain, 75.0 refined; clutter 44.9 plain, 33.9 refined (docs/DTT.md).
+  EXPECT_GE(best(refined_ptr, scene), best(plain, scene) - 3.0f) << "the object scores as high as before";
+  EXPECT_LT(clutter_refined, clutter_plain - 3.0 * 6) << "clutter scores lower";
+}

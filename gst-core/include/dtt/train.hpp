@@ -32,11 +32,17 @@ struct Range {
   std::vector<float> values() const;
 };
 
+// Called with each new template, its view (BGR), the object's mask in it and the template's
+// level-0 origin there, before the template is kept: e.g. DTT's feature selection
+// (learn/dtt_train.hpp), which may change the template's features.
+using RefineFn = std::function<void(Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0)>;
+
 struct TrainOptions {
   FeatureParams features;
   Range rotations{0, 0, 1};     // degrees
   Range scales{1, 1, 1};
   float min_difference = 6.0f;  // percent a new template must differ from kept neighbours
+  RefineFn refine;              // optional
 };
 
 struct TrainStats {

@@ -39,6 +39,27 @@ cv::Point centreOffset(const Template& t, const Template& n, int l) {
 
 }  // namespace
 
+FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<std::vector<uint8_t>>>& positives,
+                                   const NegativePool& pool, const Params& params, const DttOptions& o) {
+  FeatureSvmResult level0;
+  for (size_t l = 0; l < t.levels.size() && l < static_cast<size_t>(params.levels()); ++l) {
+    const TemplateLevel& lev = t.levels[l];
+    if (lev.features.empty()) continue;
+    FeatureSvmOptions so = o.svm;
+    so.level = static_cast<int>(l);
+    so.keep = o.keep > 0 ? std::min<int>(o.keep, static_cast<int>(lev.features.size())) : 0;
+    bool fits_any = false;
+    for (size_t w = 0; w < pool.windows.size() && !fits_any; ++w) fits_any = fits(pool, w, so.level, lev.width, lev.height);
+    if (!fits_any) continue;  // larger than every negative: nothing to learn from, keep it
+    static const std::vector<std::vector<uint8_t>> none;
+    FeatureSvmResult r = selectByFeatureSvm(lev, l < positives.size() ? positives[l] : none, pool, so);
+    if (r.kept.size() < 8) continue;  // the matcher needs a few features; keep the level whole
+    t.levels[l] = keepFeatures(lev, r.kept);
+    if (l == 0) level0 = std::move(r);
+  }
+  return level0;
+}
+
 DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const DttOptions& o,
                    const DttProgress& progress) {
   if (object_id < 0 || object_id >= static_cast<int>(model.objects.size()))
@@ -66,6 +87,7 @@ DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const 
     const double c0 = cpuMs();
     const Template& t = before[k];
     Template& out = model.templates[ids[k]];
+    std::vector<std::vector<std::vector<uint8_t>>> positives(t.levels.size());
     for (size_t l = 0; l < t.levels.size() && l < static_cast<size_t>(model.params.levels()); ++l) {
       const TemplateLevel& lev = t.levels[l];
       if (lev.features.empty()) continue;
@@ -83,22 +105,13 @@ DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const 
       }
       std::sort(near.begin(), near.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
       if (near.size() > static_cast<size_t>(o.neighbours)) near.resize(static_cast<size_t>(o.neighbours));
-      std::vector<std::vector<uint8_t>> positives;
-      for (auto& p : near) positives.push_back(std::move(p.second));
-      FeatureSvmOptions so = o.svm;
-      so.level = static_cast<int>(l);
-      so.keep = o.keep > 0 ? std::min<int>(o.keep, static_cast<int>(lev.features.size())) : 0;
-      bool fits_any = false;
-      for (size_t w = 0; w < pool.windows.size() && !fits_any; ++w) fits_any = fits(pool, w, so.level, lev.width, lev.height);
-      if (!fits_any) continue;  // larger than every negative: nothing to learn from, keep it
-      const FeatureSvmResult r = selectByFeatureSvm(lev, positives, pool, so);
-      if (r.kept.size() < 8) continue;  // the matcher needs a few features; keep the template whole
-      out.levels[l] = keepFeatures(lev, r.kept);
-      if (l == 0) {
-        fill0[k] = r.negative_fill_before;
-        fill1[k] = r.negative_fill_after;
-        npos[k] = r.positives;
-      }
+      for (auto& p : near) positives[l].push_back(std::move(p.second));
+    }
+    const FeatureSvmResult r = dttRefineTemplate(out, positives, pool, model.params, o);
+    if (!r.kept.empty()) {
+      fill0[k] = r.negative_fill_before;
+      fill1[k] = r.negative_fill_after;
+      npos[k] = r.positives;
     }
     cpu[k] = cpuMs() - c0;
     const int d = ++done;

@@ -31,7 +31,14 @@ struct DttStats {
 
 using DttProgress = std::function<void(int done, int total)>;
 
-// Refines the templates of `object_id` in place. The pool must have the model's pyramid levels
+// Refines one template in place from its positives per level (viewPositives, andTemplates of
+// neighbours, or both; the template itself always counts). Levels too large for every pool
+// window, or whose selection would keep fewer than 8 features, stay as they are. Returns the
+// level-0 selection (empty `kept` when level 0 stayed).
+FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<std::vector<uint8_t>>>& positives,
+                                   const NegativePool& pool, const Params& params, const DttOptions& options);
+
+// Refines the templates of `object_id` in place, with their ANDed neighbours as positives. The pool must have the model's pyramid levels
 // and spreading. Throws std::invalid_argument otherwise.
 DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const DttOptions& options = DttOptions(),
                    const DttProgress& progress = nullptr);
