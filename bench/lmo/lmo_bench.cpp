@@ -6,12 +6,15 @@
 
 #include "dtt/camera_io.hpp"
 #include "dtt/detection_json.hpp"
+#include "dtt/learn/dtt_train.hpp"
+#include "dtt/learn/view_positives.hpp"
 #include "dtt/matcher.hpp"
 #include "dtt/mesh_train.hpp"
 #include "dtt/nms.hpp"
 #include "dtt/pyramid.hpp"
 
 #include <nlohmann/json.hpp>
+#include <tbb/parallel_for.h>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
 
@@ -54,6 +57,11 @@ struct Settings {
   // cheaper than two (BENCHMARKS.md). cv::linemod keeps getDefaultLINE's 5,8.
   std::vector<int> pyramid = {5, 8, 8};
   float coarse_threshold = -1;  // our engine's coarse gate (negative: automatic, 50 + threshold/2)
+  // DTT (docs/DTT.md): our templates learnt with dtt_candidates times the features, then the
+  // feature SVM keeps `features` of them against the negative pool.
+  bool dtt = false;
+  int dtt_candidates = 2;
+  std::string negatives = dtt::learn::defaultNegativeFolder();
 };
 
 struct Frame {
@@ -85,6 +93,9 @@ void help() {
       "  --inplane MIN:MAX:STEP  (default -30:30:15)\n"
       "  --distances D1,D2,..  mm (default 560,740,980,1300: 480-1500 mm within +-15%% scale)\n"
       "  --pyramid T0,T1,..    our engine's spreading per pyramid level (default 5,8,8)\n"
+      "  --dtt                 DTT for our engine: learn twice the features, keep --features of them by\n"
+      "                        the feature SVM against negatives (docs/DTT.md)\n"
+      "  --negatives DIR       the negative images and videos for --dtt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
       "  --features N          features per template of our engine (default 63; linemod keeps its 63)\n"
@@ -196,8 +207,8 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold"},
-                 {"no-linemod", "help"});
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives"},
+                 {"no-linemod", "dtt", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   Settings s;
@@ -222,6 +233,8 @@ int main(int argc, char** argv) {
   s.linemod = !args.has("no-linemod");
   s.color_check = static_cast<float>(args.number("color-check", s.color_check, 0, 1));
   s.coarse_threshold = static_cast<float>(args.number("coarse-threshold", s.coarse_threshold, -1, 100));
+  s.dtt = args.has("dtt");
+  s.negatives = args.get("negatives", s.negatives);
   if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
     return cli::usageError(kTool, "--pyramid must be a comma list of integers, e.g. 5,8,8");
   s.linemod_timing_frames = args.integer("linemod-timing-frames", s.linemod_timing_frames, 1, 1000000);
@@ -257,6 +270,43 @@ int main(int argc, char** argv) {
     if (const std::string e = model->params.validate(); !e.empty()) return cli::usageError(kTool, "--pyramid: " + e);
     lmo::LinemodEngine lm;
     double lm_train_ms = 0;
+    // DTT: the negative pool (cached beside the results) and backgrounds to paste positives on.
+    learn::NegativePool pool;
+    std::vector<cv::Mat> backgrounds;
+    learn::DttOptions dtt_opt;
+    dtt_opt.keep = s.features.num_features;
+    FeatureParams features = s.features;
+    if (s.dtt) {
+      std::string note;
+      pool = learn::cachedNegativePool({s.negatives}, model->params, learn::NegativeOptions(),
+                                       (out / "cache").string(), nullptr, &note);
+      std::fprintf(stderr, "%s: negative pool: %zu images, %zu windows (%s)\n", kTool, pool.images(),
+                   pool.windows.size(), note.c_str());
+      for (const std::string& f : learn::listNegativeSources({s.negatives})) {
+        const cv::Mat b = cv::imread(f, cv::IMREAD_COLOR);
+        if (b.cols >= 512 && b.rows >= 480) backgrounds.push_back(b);
+      }
+      features.num_features *= s.dtt_candidates;
+    }
+    double dtt_ms = 0;
+    // DTT refines the views' templates in batches, in parallel (the renderer is one context).
+    struct PendingView {
+      int id;
+      cv::Mat colour, mask;
+      cv::Point origin0;
+    };
+    std::vector<PendingView> pending;
+    auto refinePending = [&] {
+      const auto d0 = Clock::now();
+      tbb::parallel_for(size_t(0), pending.size(), [&](size_t k) {
+        const PendingView& p = pending[k];
+        Template& t = model->templates[p.id];
+        const auto pos = learn::viewPositives(t, p.colour, p.mask, p.origin0, model->params, backgrounds);
+        learn::dttRefineTemplate(t, pos, pool, model->params, dtt_opt);
+      });
+      dtt_ms += msSince(d0);
+      pending.clear();
+    };
     const auto t_train = Clock::now();
     for (const auto& [bop_id, name] : kObjects) {
       char file[64];
@@ -267,17 +317,28 @@ int main(int argc, char** argv) {
       int lm_kept = 0;
       const auto t0 = Clock::now();
       const MeshTrainStats st = trainFromMesh(
-          *model, id, mesh, camera, s.views, s.features, nullptr, [&](const TrainingView& v) {
+          *model, id, mesh, camera, s.views, features, nullptr, [&](const TrainingView& v) {
+            if (s.dtt && v.tpl) {
+              const Template& t = *v.tpl;
+              pending.push_back({v.tpl->id, v.image.colour.clone(), v.image.mask.clone(),
+                                 cv::Point(static_cast<int>(std::lround(v.projection.x - t.anchor.x)),
+                                           static_cast<int>(std::lround(v.projection.y - t.anchor.y)))});
+              if (pending.size() == 64) refinePending();
+            }
             if (!s.linemod) return;
             const auto l0 = Clock::now();
             lm_kept += lm.addView(v, id, name);
             lm_train_ms += msSince(l0);
           });
+      refinePending();
       std::fprintf(stderr, "%s: %-12s %5d views: ours %5d templates, linemod %5d (%.1f s; render %.1f s)\n", kTool, name,
                    st.views, st.kept, lm_kept, msSince(t0) / 1000, st.render_ms / 1000);
     }
     lm.model().camera = model->camera;
     const double train_s = msSince(t_train) / 1000;
+    if (s.dtt)
+      std::fprintf(stderr, "%s: DTT: %.1f ms wall per template (positives and feature SVM, all threads)\n", kTool,
+                   dtt_ms / std::max<size_t>(1, model->templates.size()));
     saveModel(*model, (out / "lmo.dttm").string());
 
     // One-thread pass, frame by frame in turns (ours, then cv::linemod), so the machine's noise
@@ -357,6 +418,8 @@ int main(int argc, char** argv) {
                            {"distances_mm", s.views.distances},
                            {"views_per_object", sampleViews(s.views).size()},
                            {"features", s.features.num_features},
+                           {"dtt", s.dtt ? nlohmann::json{{"candidates", s.dtt_candidates}, {"negatives", s.negatives}}
+                                         : nlohmann::json(nullptr)},
                            {"threshold", s.threshold},
                            {"color_check", s.color_check},
                            {"coarse_threshold", s.coarse_threshold},

@@ -10,7 +10,10 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <unistd.h>
 
 namespace fs = std::filesystem;
@@ -123,7 +126,41 @@ TEST(DttRefine, ViewPositivesKeepTheObjectAndLowerClutter) {
     clutter_plain += best(plain, stripedClutter(seed));
     clutter_refined += best(refined_ptr, stripedClutter(seed));
   }
-  // Measured: object 72.6 plain, 75.0 refined; clutter 44.9 plain, 33.9 refined (docs/DTT.md).
+  std::printf("object: plain %.1f, DTT %.1f; best clutter score, mean of 6: plain %.1f, DTT %.1f\n",
+              best(plain, scene), best(refined_ptr, scene), clutter_plain / 6, clutter_refined / 6);
   EXPECT_GE(best(refined_ptr, scene), best(plain, scene) - 3.0f) << "the object scores as high as before";
   EXPECT_LT(clutter_refined, clutter_plain - 3.0 * 6) << "clutter scores lower";
+}
+
+// dtt-train --method dtt: learns, keeps at most --features a level, says what it did; bad method
+// flags are usage errors.
+TEST(DttTrainTool, MethodDttLearnsAndRefines) {
+  const std::string tool = std::string(DTT_BUILD_ROOT) + "/tools/dtt-train/dtt-train";
+  const std::string dir = (fs::temp_directory_path() / ("dtt-tool-" + std::to_string(getpid()))).string();
+  fs::create_directories(dir + "/neg");
+  for (unsigned i = 0; i < 3; ++i) {
+    cv::Mat big;
+    cv::resize(stripedClutter(300 + i), big, {640, 480});
+    cv::imwrite(dir + "/neg/c" + std::to_string(i) + ".png", big);
+  }
+  const std::string common = tool + " --image " + std::string(DTT_SOURCE_ROOT) +
+                             "/examples/data/pin/train.png --auto-mask --name pin --rotations 0:90:30 --features 40 "
+                             "--overwrite --output " + dir + "/pin.dtt";
+  const std::string run = common + " --method dtt --negatives " + dir + "/neg --cache " + dir + "/cache 2> " + dir + "/log";
+  ASSERT_EQ(std::system(run.c_str()), 0) << run;
+  std::ifstream log(dir + "/log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("negative pool: 3 images"), std::string::npos) << text;
+  EXPECT_NE(text.find("DTT refined"), std::string::npos) << text;
+  const Model m = loadModel(dir + "/pin.dtt");
+  ASSERT_GE(m.templates.size(), 2u);
+  for (const Template& t : m.templates) {
+    EXPECT_LE(t.levels[0].features.size(), 40u);
+    EXPECT_GE(t.levels[0].features.size(), 8u);
+  }
+  EXPECT_EQ(std::system((common + " --method cascade 2>/dev/null").c_str()) >> 8, 2);
+  EXPECT_EQ(std::system((common + " --negatives " + dir + " 2>/dev/null").c_str()) >> 8, 2) << "line2d takes no negatives";
+  EXPECT_EQ(std::system((common + " --method dtt --negatives " + dir + "/absent --cache " + dir + "/cache 2>/dev/null").c_str()) >> 8, 1)
+      << "a missing negatives folder fails";
+  fs::remove_all(dir);
 }

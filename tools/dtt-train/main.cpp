@@ -1,6 +1,8 @@
 // dtt-train: learns an object's templates from an image and adds them to a model file.
 #include "cli.hpp"
 
+#include "dtt/learn/dtt_train.hpp"
+#include "dtt/learn/view_positives.hpp"
 #include "dtt/model.hpp"
 #include "dtt/train.hpp"
 #ifdef DTT_HAVE_RENDER
@@ -12,7 +14,9 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <memory>
 #include <sys/stat.h>
 
 namespace {
@@ -46,6 +50,14 @@ void help() {
       "  --scales MIN:MAX:STEP      scales (default 1:1:1)\n"
       "  --features N          features per template (default 63; more than 63 works)\n"
       "  --min-difference PCT  keep a view only if it differs this much from kept ones (default 6)\n"
+      "Method:\n"
+      "  --method M            line2d (default) or dtt: learn --dtt-candidates times the features,\n"
+      "                        then keep --features of them by a linear SVM against clutter\n"
+      "                        (positives: the view jittered and pasted on the negatives; docs/DTT.md)\n"
+      "  --negatives DIR       images and videos without the object, for dtt (repeatable; default\n"
+      "                        %s)\n"
+      "  --dtt-candidates K    candidate features per kept one, 1..8 (default 2)\n"
+      "  --cache DIR           where the negative pool is cached (default %s)\n"
       "Parameters of a new model (an existing model keeps its own):\n"
       "  --pyramid T0,T1,...   spreading size per pyramid level, 1 to 4 levels (default 4,8)\n"
       "  --weak-threshold G    gradient magnitude for an orientation (default 10)\n"
@@ -56,7 +68,8 @@ void help() {
       "  --output MODEL        model file (written atomically)\n"
       "  --overwrite           replace MODEL instead of adding to it\n"
       "  -h, --help            this help\n\n"
-      "Exit codes: 0 ok, 1 failure, 2 usage error.\n");
+      "Exit codes: 0 ok, 1 failure, 2 usage error.\n",
+      dtt::learn::defaultNegativeFolder().c_str(), dtt::learn::defaultCacheFolder().c_str());
 }
 
 bool fileExists(const std::string& p) {
@@ -65,6 +78,69 @@ bool fileExists(const std::string& p) {
 }
 
 
+
+// --method dtt: the negative pool, backgrounds to paste positives on, and the refinement of each
+// new template (docs/DTT.md).
+struct DttMethod {
+  dtt::learn::NegativePool pool;
+  std::vector<cv::Mat> backgrounds;
+  dtt::learn::DttOptions options;
+  dtt::Params params;
+  double ms = 0;
+  int refined = 0, seen = 0;
+
+  void refine(dtt::Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto positives = dtt::learn::viewPositives(t, view, mask, origin0, params, backgrounds);
+    refined += !dtt::learn::dttRefineTemplate(t, positives, pool, params, options).kept.empty();
+    ++seen;
+    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  std::string summary() const {
+    char b[128];
+    std::snprintf(b, sizeof b, "; DTT refined %d of %d templates, %.1f ms each", refined, seen, seen ? ms / seen : 0.0);
+    return b;
+  }
+};
+
+// Null for --method line2d; the pool (loaded from the cache or built, with a progress line) for
+// dtt. `features` is the count to keep; the caller learns candidates() times as many.
+std::unique_ptr<DttMethod> makeDtt(dtt::cli::Args& args, const dtt::Params& params, int features) {
+  using namespace dtt;
+  auto d = std::make_unique<DttMethod>();
+  d->params = params;
+  d->options.keep = features;
+  std::vector<std::string> sources = args.all("negatives");
+  if (sources.empty()) sources.push_back(learn::defaultNegativeFolder());
+  cli::Progress progress("negative pool");
+  std::string note;
+  d->pool = learn::cachedNegativePool(sources, params, learn::NegativeOptions(),
+                                      args.get("cache", learn::defaultCacheFolder()), std::ref(progress), &note);
+  progress.finish(std::to_string(d->pool.images()) + " images, " + std::to_string(d->pool.windows.size()) +
+                  " windows (" + note + ")");
+  for (const std::string& f : learn::listNegativeSources(sources)) {
+    const cv::Mat b = cv::imread(f, cv::IMREAD_COLOR);
+    if (!b.empty()) d->backgrounds.push_back(b);
+  }
+  return d;
+}
+
+// The --method flags: false with `err` on a bad one.
+bool methodArgs(dtt::cli::Args& args, bool& dtt, int& candidates, std::string& err) {
+  const std::string m = args.get("method", "line2d");
+  if (m != "line2d" && m != "dtt") {
+    err = "--method must be line2d or dtt";
+    return false;
+  }
+  dtt = m == "dtt";
+  candidates = args.integer("dtt-candidates", 2, 1, 8);
+  for (const char* f : {"negatives", "dtt-candidates", "cache"})
+    if (!dtt && args.has(f)) {
+      err = std::string("--") + f + " applies to --method dtt only";
+      return false;
+    }
+  return args.ok() || (err = args.error(), false);
+}
 
 // Saves the model (atomically) and says so; both training paths end here.
 int writeModel(const dtt::Model& model, const std::string& output) {
@@ -123,6 +199,9 @@ int trainMesh(dtt::cli::Args& args) {
   std::string err;
   if (!modelParams(args, params, err)) return cli::usageError(kTool, err);
   if (const std::string e = vs.validate(); !e.empty()) return cli::usageError(kTool, e);
+  bool use_dtt = false;
+  int candidates = 1;
+  if (!methodArgs(args, use_dtt, candidates, err)) return cli::usageError(kTool, err);
 
   const std::string mesh_path = args.get("mesh"), output = args.get("output");
   try {
@@ -140,14 +219,24 @@ int trainMesh(dtt::cli::Args& args) {
     std::fprintf(stderr, "%s: %s: %zu triangles, radius %.1f mm, %s; %zu views\n", kTool, mesh_path.c_str(),
                  mesh.triangles(), mesh.radius(), mesh.hasColours() ? "vertex colours" : "no colours (grey)",
                  sampleViews(vs).size());
+    const std::unique_ptr<DttMethod> dtt = use_dtt ? makeDtt(args, model.params, fp.num_features) : nullptr;
+    if (dtt) fp.num_features *= candidates;
     const auto t0 = std::chrono::steady_clock::now();
     cli::Progress progress("training " + args.get("name"));
-    const MeshTrainStats st = trainFromMesh(model, object_id, mesh, camera, vs, fp, std::ref(progress));
+    const MeshTrainStats st = trainFromMesh(model, object_id, mesh, camera, vs, fp, std::ref(progress),
+                                            [&](const TrainingView& v) {
+                                              if (!dtt || !v.tpl) return;
+                                              Template& t = model.templates[v.tpl->id];
+                                              const cv::Point origin0(
+                                                  static_cast<int>(std::lround(v.projection.x - t.anchor.x)),
+                                                  static_cast<int>(std::lround(v.projection.y - t.anchor.y)));
+                                              dtt->refine(t, v.image.colour, v.image.mask, origin0);
+                                            });
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char summary[256];
     std::snprintf(summary, sizeof summary, "%d views, %d templates kept, %d too weak, %.2f s (render %.2f s, features %.2f s)",
                   st.views, st.kept, st.rejected_weak, secs, st.render_ms / 1000, st.template_ms / 1000);
-    progress.finish(summary);
+    progress.finish(summary + (dtt ? dtt->summary() : std::string()));
     if (st.kept == 0) {
       std::fprintf(stderr, "%s: no template could be learnt from %s\n", kTool, mesh_path.c_str());
       return cli::kFailure;
@@ -169,7 +258,7 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"image", "mask", "box", "name", "rotations", "scales", "features", "output", "min-difference",
                   "pyramid", "weak-threshold", "strong-threshold", "vote", "blur", "mesh", "camera", "subdivisions",
-                  "elevation", "azimuth", "inplane", "distances"},
+                  "elevation", "azimuth", "inplane", "distances", "method", "negatives", "dtt-candidates", "cache"},
                  {"auto-mask", "overwrite", "help"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -208,6 +297,10 @@ int main(int argc, char** argv) {
   params.blur_ksize = args.integer("blur", params.blur_ksize, 0, 31);
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (const std::string e = params.validate(); !e.empty()) return cli::usageError(kTool, e);
+  bool use_dtt = false;
+  int candidates = 1;
+  std::string method_err;
+  if (!methodArgs(args, use_dtt, candidates, method_err)) return cli::usageError(kTool, method_err);
 
   const std::string image_path = args.get("image"), output = args.get("output");
   try {
@@ -269,6 +362,13 @@ int main(int argc, char** argv) {
       model.params = params;
     }
     const int object_id = model.addObject(args.get("name"), image_path);
+    const std::unique_ptr<DttMethod> dtt = use_dtt ? makeDtt(args, model.params, opt.features.num_features) : nullptr;
+    if (dtt) {
+      opt.features.num_features *= candidates;
+      opt.refine = [&](Template& t, const cv::Mat& view, const cv::Mat& vmask, cv::Point origin0) {
+        dtt->refine(t, view, vmask, origin0);
+      };
+    }
     const auto t0 = std::chrono::steady_clock::now();
     cli::Progress progress("training " + args.get("name"));
     const TrainStats st = trainFromImage(model, object_id, image, mask, opt, std::ref(progress));
@@ -276,7 +376,7 @@ int main(int argc, char** argv) {
     char summary[256];
     std::snprintf(summary, sizeof summary, "%d views, %d templates kept, %d too similar, %d too weak, %.2f s",
                   st.generated, st.kept, st.rejected_similar, st.rejected_weak, secs);
-    progress.finish(summary);
+    progress.finish(summary + (dtt ? dtt->summary() : std::string()));
     if (st.kept == 0) {
       std::fprintf(stderr, "%s: no template could be learnt (too few strong gradients in the object)\n", kTool);
       return cli::kFailure;

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <ctime>
 #include <mutex>
+#include <numeric>
 #include <stdexcept>
 
 namespace dtt::learn {
@@ -50,9 +51,23 @@ FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<st
     so.keep = o.keep > 0 ? std::min<int>(o.keep, static_cast<int>(lev.features.size())) : 0;
     bool fits_any = false;
     for (size_t w = 0; w < pool.windows.size() && !fits_any; ++w) fits_any = fits(pool, w, so.level, lev.width, lev.height);
-    if (!fits_any) continue;  // larger than every negative: nothing to learn from, keep it
     static const std::vector<std::vector<uint8_t>> none;
-    FeatureSvmResult r = selectByFeatureSvm(lev, l < positives.size() ? positives[l] : none, pool, so);
+    const auto& pos = l < positives.size() ? positives[l] : none;
+    if (!fits_any) {
+      // Larger than every negative window: nothing to weigh against, so keep the R features that
+      // survive best on the positives.
+      if (so.keep <= 0 || so.keep >= static_cast<int>(lev.features.size())) continue;
+      std::vector<double> mean(lev.features.size(), 0);
+      for (const auto& p : pos)
+        for (size_t i = 0; i < p.size() && i < mean.size(); ++i) mean[i] += p[i];
+      std::vector<int> idx(lev.features.size());
+      std::iota(idx.begin(), idx.end(), 0);
+      std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return mean[a] > mean[b]; });
+      idx.resize(static_cast<size_t>(so.keep));
+      t.levels[l] = keepFeatures(lev, idx);
+      continue;
+    }
+    FeatureSvmResult r = selectByFeatureSvm(lev, pos, pool, so);
     if (r.kept.size() < 8) continue;  // the matcher needs a few features; keep the level whole
     t.levels[l] = keepFeatures(lev, r.kept);
     if (l == 0) level0 = std::move(r);

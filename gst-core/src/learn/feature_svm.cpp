@@ -98,7 +98,9 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
   int labels[2] = {1, -1};
   double class_weight[2] = {static_cast<double>(res.negatives) / static_cast<double>(num_pos), 1.0};
   parameter param{};
-  param.solver_type = L2R_L2LOSS_SVC_DUAL;
+  // The primal solver (trust-region Newton) draws no random numbers: the dual one shuffles with the
+  // C library's shared rand(), which makes results depend on other threads' training.
+  param.solver_type = L2R_L2LOSS_SVC;
   param.eps = 0.01;
   param.C = o.C;
   param.nr_weight = 2;
@@ -115,8 +117,13 @@ FeatureSvmResult selectByFeatureSvm(const TemplateLevel& level, const std::vecto
   std::vector<int> idx(n);
   std::iota(idx.begin(), idx.end(), 0);
   std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return res.weights[a] > res.weights[b]; });
+  // The R features of largest weight, dropping those the SVM weighs <= 0; but never fewer than
+  // half of R (or of the level), so that a template the clutter resembles everywhere keeps its
+  // least bad features instead of collapsing.
+  const size_t want = o.keep > 0 ? std::min(n, static_cast<size_t>(o.keep)) : n;
+  const size_t floor_count = std::max<size_t>(std::min<size_t>(8, n), want / 2);
   for (int i : idx) {
-    if (res.weights[i] <= 0 || (o.keep > 0 && static_cast<int>(res.kept.size()) >= o.keep)) break;
+    if (res.kept.size() >= want || (res.weights[i] <= 0 && res.kept.size() >= floor_count)) break;
     res.kept.push_back(i);
   }
   // How high clutter scores on the template, before and after.

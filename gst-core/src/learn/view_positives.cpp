@@ -39,7 +39,7 @@ std::vector<std::vector<std::vector<uint8_t>>> viewPositives(const Template& t, 
       }
     }
     cv::Mat noise(img.size(), CV_16SC3);
-    cv::randn(noise, 0, o.noise);
+    cv::RNG(o.seed * 7919u + static_cast<unsigned>(k)).fill(noise, cv::RNG::NORMAL, 0, o.noise);  // not theRNG(): reproducible
     cv::Mat noisy;
     img.convertTo(noisy, CV_16SC3);
     noisy += noise;

@@ -32,9 +32,10 @@ struct DttStats {
 using DttProgress = std::function<void(int done, int total)>;
 
 // Refines one template in place from its positives per level (viewPositives, andTemplates of
-// neighbours, or both; the template itself always counts). Levels too large for every pool
-// window, or whose selection would keep fewer than 8 features, stay as they are. Returns the
-// level-0 selection (empty `kept` when level 0 stayed).
+// neighbours, or both; the template itself always counts). A level too large for every pool
+// window keeps the R features that score best on the positives; one whose selection would keep
+// fewer than 8 features stays as it is. Returns the level-0 SVM selection (empty `kept` when
+// level 0 had none).
 FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<std::vector<uint8_t>>>& positives,
                                    const NegativePool& pool, const Params& params, const DttOptions& options);
 

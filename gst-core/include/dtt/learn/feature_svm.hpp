@@ -12,7 +12,7 @@
 namespace dtt::learn {
 
 struct FeatureSvmOptions {
-  int keep = 0;          // R: features to keep (0 = all with a positive weight)
+  int keep = 0;          // R: features to keep (0 = all with a positive weight), at least R/2
   int negatives = 300;   // negative windows per template, sampled from the pool
   double C = 1.0;        // the SVM's cost; positives are weighted up to balance the classes
   int level = 0;         // the pyramid level of the template level (and of the pool) to use
