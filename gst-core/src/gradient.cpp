@@ -1,5 +1,7 @@
 #include "dtt/gradient.hpp"
 
+#include "dtt/simd.hpp"
+
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -12,128 +14,9 @@
 namespace dtt {
 namespace {
 
-// Orientation bin (0..7 over 0-180 deg) of a gradient: bin k holds the angles within 11.25 deg
-// of 22.5k, as cv::linemod rounds (its 16 buckets over 360 deg, folded to 8). Axis-aligned
-// gradients, the commonest on man-made objects, then sit in the middle of a bin, so noise does not
-// split them between two. Tangent comparisons instead of atan2, branch-free so the loops below
-// vectorize.
-inline int orientationBin(int dx, int dy) {
-  const int flip = dy < 0 || (dy == 0 && dx < 0);  // fold to [0, 180) deg
-  dx = flip ? -dx : dx;
-  dy = flip ? -dy : dy;
-  const int ax = dx < 0 ? -dx : dx;
-  // phi = angle to the x axis in [0, 90]; the thresholds are tan 11.25, 33.75, 56.25 and 78.75
-  // (times 10^4). Right of the y axis the bin is the number of thresholds phi reaches; left of
-  // it, theta = 180 - phi counts down from bin 8 = 0.
-  const int y = dy * 10000;
-  const int ge = (y >= ax * 1989) + (y >= ax * 6682) + (y >= ax * 14966) + (y >= ax * 50273);
-  const int gt = (y > ax * 1989) + (y > ax * 6682) + (y > ax * 14966) + (y > ax * 50273);
-  return dx >= 0 ? ge : (8 - gt) & 7;
-}
-
-// The channel with the largest squared magnitude: its gradient (bx, by) and that magnitude.
-// Branch-free, so the row loops below vectorize.
-inline int strongest(int gx0, int gy0, int gx1, int gy1, int gx2, int gy2, int& bx, int& by) {
-  bx = gx0;
-  by = gy0;
-  int best = gx0 * gx0 + gy0 * gy0;
-  const int m1 = gx1 * gx1 + gy1 * gy1;
-  bx = m1 > best ? gx1 : bx;
-  by = m1 > best ? gy1 : by;
-  best = m1 > best ? m1 : best;
-  const int m2 = gx2 * gx2 + gy2 * gy2;
-  bx = m2 > best ? gx2 : bx;
-  by = m2 > best ? gy2 : by;
-  return m2 > best ? m2 : best;
-}
-
-// The row loops are compiled for several instruction sets and picked at load time (GCC
-// target_clones): the baseline x86-64 lacks the 32-bit multiplies and shifts they need.
-#define DTT_MULTIVERSION __attribute__((target_clones("avx2", "sse4.1", "default")))
-
-DTT_MULTIVERSION
-void gradientRow3(const int16_t* __restrict gx0, const int16_t* __restrict gy0, const int16_t* __restrict gx1,
-                  const int16_t* __restrict gy1, const int16_t* __restrict gx2, const int16_t* __restrict gy2, int n,
-                  int32_t* __restrict m, uint8_t* __restrict b) {
-  for (int x = 0; x < n; ++x) {
-    int bx, by;
-    m[x] = strongest(gx0[x], gy0[x], gx1[x], gy1[x], gx2[x], gy2[x], bx, by);
-    b[x] = static_cast<uint8_t>(orientationBin(bx, by));
-  }
-}
-
-DTT_MULTIVERSION
-void gradientRow1(const int16_t* __restrict gx, const int16_t* __restrict gy, int n, int32_t* __restrict m,
-                  uint8_t* __restrict b) {
-  for (int x = 0; x < n; ++x) {
-    const int cx = gx[x], cy = gy[x];
-    m[x] = cx * cx + cy * cy;
-    b[x] = static_cast<uint8_t>(orientationBin(cx, cy));
-  }
-}
-
-// The Sobel gradients of pixel x of one channel from its rows above (a), at (b) and below (c):
-// cv::Sobel's 3x3 kernels, x-1 and x+1 given explicitly so the borders can replicate.
-inline void sobelAt(const uint8_t* a, const uint8_t* b, const uint8_t* c, int l, int x, int r, int& gx, int& gy) {
-  gx = (a[r] - a[l]) + 2 * (b[r] - b[l]) + (c[r] - c[l]);
-  gy = (c[l] + 2 * c[x] + c[r]) - (a[l] + 2 * a[x] + a[r]);
-}
-
-// The matching path needs no magnitudes, only the bin of the strongest channel and whether its
-// squared magnitude passes the weak threshold (`strong`) and is non-zero (`voter`). The Sobel is
-// computed in the same pass, from three rows of each 8-bit channel, for the columns 1..n-2 (the
-// caller does the border columns): no 16-bit gradient planes written and read back, four bytes a
-// pixel and channel that pushed the rest out of cache.
-DTT_MULTIVERSION
-void sobelFlagsRow3(const uint8_t* __restrict a0, const uint8_t* __restrict b0, const uint8_t* __restrict c0,
-                    const uint8_t* __restrict a1, const uint8_t* __restrict b1, const uint8_t* __restrict c1,
-                    const uint8_t* __restrict a2, const uint8_t* __restrict b2, const uint8_t* __restrict c2, int n,
-                    int32_t t2, uint8_t* __restrict bins, uint8_t* __restrict strong, uint8_t* __restrict voter) {
-  for (int x = 1; x + 1 < n; ++x) {
-    int gx0, gy0, gx1, gy1, gx2, gy2, bx, by;
-    sobelAt(a0, b0, c0, x - 1, x, x + 1, gx0, gy0);
-    sobelAt(a1, b1, c1, x - 1, x, x + 1, gx1, gy1);
-    sobelAt(a2, b2, c2, x - 1, x, x + 1, gx2, gy2);
-    const int best = strongest(gx0, gy0, gx1, gy1, gx2, gy2, bx, by);
-    bins[x] = static_cast<uint8_t>(orientationBin(bx, by));
-    strong[x] = best > t2 ? 255 : 0;
-    voter[x] = best > 0 ? 255 : 0;
-  }
-}
-
-DTT_MULTIVERSION
-void sobelFlagsRow1(const uint8_t* __restrict a, const uint8_t* __restrict b, const uint8_t* __restrict c, int n,
-                    int32_t t2, uint8_t* __restrict bins, uint8_t* __restrict strong, uint8_t* __restrict voter) {
-  for (int x = 1; x + 1 < n; ++x) {
-    int gx, gy;
-    sobelAt(a, b, c, x - 1, x, x + 1, gx, gy);
-    const int m = gx * gx + gy * gy;
-    bins[x] = static_cast<uint8_t>(orientationBin(gx, gy));
-    strong[x] = m > t2 ? 255 : 0;
-    voter[x] = m > 0 ? 255 : 0;
-  }
-}
-
-// Only pixels above the weak threshold vote: flat areas have no orientation to give.
-DTT_MULTIVERSION
-void histogramRow(const uint8_t* b, const uint8_t* strong, int n, uint32_t* out) {
-  for (int x = 1; x + 1 < n; ++x)
-    out[x] = ((strong[x - 1] ? 1u : 0u) << (4 * b[x - 1])) + ((strong[x] ? 1u : 0u) << (4 * b[x])) +
-             ((strong[x + 1] ? 1u : 0u) << (4 * b[x + 1]));
-}
-
-// vote_min >= 5: at most one nibble can reach it, and c + 8 - vote_min sets that nibble's bit 3
-// exactly then; gathering the eight bit-3s into one byte gives the label's bit directly.
-DTT_MULTIVERSION
-void voteRow(const uint32_t* r0, const uint32_t* r1, const uint32_t* r2, const uint8_t* s, int n,
-             uint32_t bias, uint8_t* q) {
-  for (int x = 1; x + 1 < n; ++x) {
-    const uint32_t hit = (((r0[x] + r1[x] + r2[x]) + bias) & 0x88888888u) >> 3;
-    uint32_t bit = 0;
-    for (int o = 0; o < 8; ++o) bit |= ((hit >> (4 * o)) & 1u) << o;
-    q[x] = static_cast<uint8_t>(s[x] ? bit : 0);
-  }
-}
+// The row loops are entries of the SIMD kernel table (simd.hpp; the loops themselves in
+// simd/gradient_rows.hpp, compiled once per instruction set), so DTT_SIMD and simd::setActive
+// choose them as they choose the matcher's.
 
 // Per-thread scratch buffers: reusing them avoids fresh page faults on every frame, which cost
 // more than the arithmetic on virtual machines.
@@ -203,22 +86,24 @@ Planes rowOf(const Scratch& sc, int cn, int y) {
 
 // Per pixel: the channel with the largest squared magnitude gives the bin. mag2 is int32.
 void binsAndMagnitude(const cv::Mat& src, cv::Mat& mag2, cv::Mat& bins) {
+  const simd::Kernels& k = simd::kernels();
   const Scratch& sc = sobelPlanes(src);
   mag2.create(src.size(), CV_32S);
   bins.create(src.size(), CV_8U);
   for (int y = 0; y < src.rows; ++y) {
     const Planes p = rowOf(sc, src.channels(), y);
     if (p.cn == 3)
-      gradientRow3(p.gx[0], p.gy[0], p.gx[1], p.gy[1], p.gx[2], p.gy[2], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
-    else gradientRow1(p.gx[0], p.gy[0], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
+      k.gradientRow3(p.gx[0], p.gy[0], p.gx[1], p.gy[1], p.gx[2], p.gy[2], src.cols, mag2.ptr<int32_t>(y),
+                     bins.ptr<uint8_t>(y));
+    else k.gradientRow1(p.gx[0], p.gy[0], src.cols, mag2.ptr<int32_t>(y), bins.ptr<uint8_t>(y));
   }
 }
 
-// The same bins, with the strong and voter masks instead of the magnitudes.
 // The same bins, with the strong and voter masks instead of the magnitudes; the Sobel is done
 // here, row by row, from the 8-bit channels (border rows and columns replicated, as cv::Sobel's
 // BORDER_REPLICATE).
 void binsAndFlags(const cv::Mat& src, double t2, cv::Mat& bins, cv::Mat& strong, cv::Mat& voters) {
+  const simd::Kernels& kern = simd::kernels();
   Scratch& sc = scratch(src.size());
   const int cn = src.channels(), w = src.cols, h = src.rows;
   std::vector<cv::Mat>& planes = sc.src_planes;
@@ -240,27 +125,16 @@ void binsAndFlags(const cv::Mat& src, double t2, cv::Mat& bins, cv::Mat& strong,
     }
     uint8_t *bn = bins.ptr<uint8_t>(y), *st = strong.ptr<uint8_t>(y), *v = voters.ptr<uint8_t>(y);
     if (cn == 3)
-      sobelFlagsRow3(a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2], w, t, bn, st, v);
+      kern.sobelFlagsRow3(a[0], b[0], c[0], a[1], b[1], c[1], a[2], b[2], c[2], w, t, bn, st, v);
     else
-      sobelFlagsRow1(a[0], b[0], c[0], w, t, bn, st, v);
-    // The border columns, replicated (both at once for a one-pixel-wide image).
-    for (int x : {0, w - 1}) {
-      if (x > 0 && x < w - 1) continue;
-      const int l = std::max(x - 1, 0), r = std::min(x + 1, w - 1);
-      int g[6] = {};
-      for (int k = 0; k < cn; ++k) sobelAt(a[k], b[k], c[k], l, x, r, g[2 * k], g[2 * k + 1]);
-      int bx = g[0], by = g[1], best = g[0] * g[0] + g[1] * g[1];
-      if (cn == 3) best = strongest(g[0], g[1], g[2], g[3], g[4], g[5], bx, by);
-      bn[x] = static_cast<uint8_t>(orientationBin(bx, by));
-      st[x] = best > t ? 255 : 0;
-      v[x] = best > 0 ? 255 : 0;
-    }
+      kern.sobelFlagsRow1(a[0], b[0], c[0], w, t, bn, st, v);
   }
 }
 
 // 3x3 majority vote with nibble-packed histograms: bin b adds 1 << 4b, so the sum of the 9
 // neighbours holds one count (at most 9) per orientation in each nibble.
 void vote(const cv::Mat& bins, const cv::Mat& voters, const cv::Mat& strong, int vote_min, cv::Mat& quantized) {
+  const simd::Kernels& k = simd::kernels();
   const int w = bins.cols, h = bins.rows;
   quantized.create(bins.size(), CV_8U);
   quantized.setTo(0);
@@ -270,18 +144,18 @@ void vote(const cv::Mat& bins, const cv::Mat& voters, const cv::Mat& strong, int
   std::vector<uint32_t>& hsum = scratch(bins.size()).hsum;
   hsum.resize(static_cast<size_t>(w) * 3);
   auto ring = [&](int y) { return &hsum[static_cast<size_t>(y % 3) * w]; };
-  for (int y = 0; y < 2; ++y) histogramRow(bins.ptr<uint8_t>(y), voters.ptr<uint8_t>(y), w, ring(y));
+  for (int y = 0; y < 2; ++y) k.histogramRow(bins.ptr<uint8_t>(y), voters.ptr<uint8_t>(y), w, ring(y));
   vote_min = std::clamp(vote_min, 1, 9);
-  const uint32_t bias = static_cast<uint32_t>(8 - vote_min) * 0x11111111u;
+  const uint32_t bias = static_cast<uint32_t>(std::max(0, 8 - vote_min)) * 0x11111111u;
   for (int y = 1; y + 1 < h; ++y) {
-    histogramRow(bins.ptr<uint8_t>(y + 1), voters.ptr<uint8_t>(y + 1), w, ring(y + 1));
+    k.histogramRow(bins.ptr<uint8_t>(y + 1), voters.ptr<uint8_t>(y + 1), w, ring(y + 1));
     const uint32_t* r0 = ring(y - 1);
     const uint32_t* r1 = ring(y);
     const uint32_t* r2 = ring(y + 1);
     const uint8_t* s = strong.ptr<uint8_t>(y);
     uint8_t* q = quantized.ptr<uint8_t>(y);
-    if (vote_min >= 5) {
-      voteRow(r0, r1, r2, s, w, bias, q);
+    if (vote_min >= 5 && vote_min <= 8) {  // 9 would need a negative bias: the loop below
+      k.voteRow(r0, r1, r2, s, w, bias, q);
       continue;
     }
     for (int x = 1; x + 1 < w; ++x) {  // a low vote count can tie: take the largest count

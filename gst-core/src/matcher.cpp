@@ -3,9 +3,6 @@
 #include "dtt/color.hpp"
 #include "dtt/simd.hpp"
 
-#ifdef __SSE2__
-#include <emmintrin.h>
-#endif
 #include <tbb/blocked_range.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -16,6 +13,7 @@
 #include <cmath>
 #include <climits>
 #include <cstring>
+#include <initializer_list>
 #include <stdexcept>
 
 namespace dtt {
@@ -80,18 +78,13 @@ namespace {
 // Final candidates kept per template (the best grid scores), so a very low threshold cannot
 // explode the pixel refinement.
 constexpr size_t kMaxCandidatesPerTemplate = 256;
-// Half-size of the neighbourhood on the finest grid over which a candidate must be the maximum.
-// (2 cells: two peaks of one template closer than that are one object.)
-constexpr int kPeak = 2;
 // Templates per parallel task.
 constexpr size_t kGroupSize = 64;
 
 // Spare cells before and after the scratch grids.
 constexpr size_t kScratchPad = 16;
 
-struct Span {
-  int y, x0, x1;  // grid row and its columns x0..x1
-};
+using Span = simd::Span;  // grid row y and its columns x0..x1
 
 struct Scratch {
   std::vector<uint16_t> window;
@@ -106,8 +99,18 @@ struct Scratch {
   // Cell i is at [kScratchPad + i] of both: neighbourhood reads may run a little before or after.
   uint8_t* markAt(size_t i) { return &mark[kScratchPad + i]; }
   uint16_t* scoreAt(size_t i) { return &score[kScratchPad + i]; }
+  // The level's spans are the first span_count: the buffer only grows, so refilling it per level
+  // pass costs no clearing.
   std::vector<Span> spans;
+  size_t span_count = 0;
+  void setSpans(std::initializer_list<Span> l) {
+    if (spans.size() < l.size()) spans.resize(l.size());
+    std::copy(l.begin(), l.end(), spans.begin());
+    span_count = l.size();
+  }
   std::vector<int> row_lo, row_hi;  // marked columns per row of the grid being searched
+  std::vector<Span> rows;           // the dense grid's rows, to scan
+  std::vector<int32_t> found;       // the cells at the gate, x and y
   std::vector<std::pair<cv::Point, int>> cells;  // candidate grid cells and their raw scores
   std::vector<std::pair<cv::Point, int>> coarse;  // a group's coarsest-level candidates, template after template
   std::vector<size_t> coarse_end;                 // where each template's end in `coarse`
@@ -186,62 +189,6 @@ int scoreWindow(const LevelView& t, const LevelMaps& lev, const std::vector<size
   return best;
 }
 
-// Bit i set where v[i] >= thr, for i < n <= 64. Reads up to 15 entries past n (the scratch
-// grids are padded). The grids are scanned cell by cell for every template: on clutter a branch
-// per cell mispredicts, so compare 16 at a time and walk the set bits.
-uint64_t atLeast(const uint16_t* v, int n, uint16_t thr) {
-  uint64_t bits = 0;
-#ifdef __SSE2__
-  const __m128i t = _mm_set1_epi16(static_cast<short>(thr)), zero = _mm_setzero_si128();
-  for (int i = 0; i < n; i += 16) {  // v >= thr exactly when thr -sat v is 0
-    const __m128i a = _mm_cmpeq_epi16(_mm_subs_epu16(t, _mm_loadu_si128(reinterpret_cast<const __m128i*>(v + i))), zero);
-    const __m128i b = _mm_cmpeq_epi16(_mm_subs_epu16(t, _mm_loadu_si128(reinterpret_cast<const __m128i*>(v + i + 8))), zero);
-    bits |= static_cast<uint64_t>(static_cast<uint32_t>(_mm_movemask_epi8(_mm_packs_epi16(a, b)))) << i;
-  }
-#else
-  for (int i = 0; i < n; ++i) bits |= static_cast<uint64_t>(v[i] >= thr) << i;
-#endif
-  return n >= 64 ? bits : bits & ((uint64_t{1} << n) - 1);
-}
-
-// atLeast, keeping only cells that also beat their neighbours within kPeak in the same span
-// [x0, x1] (larger than the earlier ones, at least the later ones): the part of isPeak that
-// costs nothing per cell, which spares it for most of the cells at the gate.
-uint64_t peaksInSpan(const uint16_t* row, int b, int n, int x0, int x1, uint16_t thr) {
-  uint64_t bits = atLeast(row + b, n, thr);
-#ifdef __SSE2__
-  static_assert(kPeak == 2, "two neighbours each side");
-  if (!bits) return 0;
-  const __m128i lane = _mm_setr_epi16(0, 1, 2, 3, 4, 5, 6, 7), zero = _mm_setzero_si128();
-  const __m128i lo = _mm_set1_epi16(static_cast<short>(x0)), hi = _mm_set1_epi16(static_cast<short>(x1));
-  uint64_t keep = 0;
-  for (int i = 0; i < n; i += 8) {  // reads 2 before and after: the scratch grids are padded
-    const uint16_t* p = row + b + i;
-    const __m128i c = _mm_add_epi16(lane, _mm_set1_epi16(static_cast<short>(b + i)));
-    const __m128i v = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p));
-    __m128i ok = _mm_set1_epi16(-1);
-    for (int d = 1; d <= kPeak; ++d) {
-      const __m128i dd = _mm_set1_epi16(static_cast<short>(d));
-      const __m128i left = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p - d));
-      const __m128i right = _mm_loadu_si128(reinterpret_cast<const __m128i*>(p + d));
-      // Beats the earlier neighbour (v > left) or it lies outside the span; at least the later.
-      const __m128i gt_left = _mm_xor_si128(_mm_cmpeq_epi16(_mm_subs_epu16(v, left), zero), _mm_set1_epi16(-1));
-      const __m128i ge_right = _mm_cmpeq_epi16(_mm_subs_epu16(right, v), zero);
-      const __m128i left_out = _mm_cmplt_epi16(_mm_sub_epi16(c, dd), lo);
-      const __m128i right_out = _mm_cmpgt_epi16(_mm_add_epi16(c, dd), hi);
-      ok = _mm_and_si128(ok, _mm_and_si128(_mm_or_si128(gt_left, left_out), _mm_or_si128(ge_right, right_out)));
-    }
-    const uint32_t m = static_cast<uint32_t>(_mm_movemask_epi8(_mm_packs_epi16(ok, zero))) & 0xff;
-    keep |= static_cast<uint64_t>(m) << i;
-  }
-  bits &= keep;
-#else
-  (void)x0;
-  (void)x1;
-#endif
-  return bits;
-}
-
 struct Grid {
   int gx_max = -1, gy_max = -1;  // last origins where the template fits
   bool fits() const { return gx_max >= 0 && gy_max >= 0; }
@@ -270,8 +217,6 @@ void newMarks(Scratch& s, size_t cells) {
   }
 }
 
-// Scores the spans of `t` with the linearized memories: cell (x, y) gets the raw score of the
-// template's origin at (x*T, y*T) of the level.
 // Where each feature's linearized memory row starts for the grid's cell (0, 0). T is a
 // compile-time constant here: the divisions by T, two per feature, were the single largest cost
 // of the whole window search as hardware divides.
@@ -320,6 +265,8 @@ void basePointers(const LevelView& t, const LevelMaps& lev, Scratch& s, bool spr
   }
 }
 
+// Scores the spans of `t` with the linearized memories: cell (x, y) gets the raw score of the
+// template's origin at (x*T, y*T) of the level.
 void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
   const int gw = lev.grid_w;
   const size_t n = t.features.size();
@@ -331,9 +278,9 @@ void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k
     // Runs of 8 cells, four to a kernel call (a span of the finest grid is mostly 5-7 cells).
     uint16_t* dst[4];
     size_t off[4], count = 0;
-    for (const Span& sp : s.spans)
-      for (int x = sp.x0; x <= sp.x1; x += 8) {
-        off[count] = static_cast<size_t>(sp.y) * gw + x;
+    for (const Span* sp = s.spans.data(); sp != s.spans.data() + s.span_count; ++sp)
+      for (int x = sp->x0; x <= sp->x1; x += 8) {
+        off[count] = static_cast<size_t>(sp->y) * gw + x;
         dst[count] = s.scoreAt(off[count]);
         if (++count == 4) {
           k.sumSpreadRuns8(dst, off, count, s.base.data(), s.labels.data(), n);
@@ -343,101 +290,21 @@ void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k
     if (count) k.sumSpreadRuns8(dst, off, count, s.base.data(), s.labels.data(), n);
     return;
   }
-  for (const Span& sp : s.spans) {
-    const size_t off = static_cast<size_t>(sp.y) * gw + sp.x0;
-    k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp.x1 - sp.x0 + 1));
+  for (const Span* sp = s.spans.data(); sp != s.spans.data() + s.span_count; ++sp) {
+    const size_t off = static_cast<size_t>(sp->y) * gw + sp->x0;
+    k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp->x1 - sp->x0 + 1));
   }
 }
 
-// Runs of marked cells, row by row, as spans (only within each row's marked extent).
-void collectSpans(int gy0, int gy1, int gw, Scratch& s) {
-  s.spans.clear();
-  const uint8_t gen = s.gen;  // locals: stores through the byte pointers would make them reload
-  const uint8_t* marks = s.markAt(0);
-  const int* lo = s.row_lo.data();
-  const int* hi_of = s.row_hi.data();
-  for (int y = gy0; y <= gy1; ++y) {
-    const uint8_t* m = marks + static_cast<size_t>(y) * gw;
-    const int hi = hi_of[y];
-    int start = -1;  // first cell of the run being followed
-    for (int x = lo[y]; x <= hi; x += 16) {  // 16 marks at a time (reads stay within the padding)
-      const int n = std::min(16, hi - x + 1);
-      uint32_t bits;
-#ifdef __SSE2__
-      bits = static_cast<uint32_t>(_mm_movemask_epi8(_mm_cmpeq_epi8(
-          _mm_loadu_si128(reinterpret_cast<const __m128i*>(m + x)), _mm_set1_epi8(static_cast<char>(gen)))));
-#else
-      bits = 0;
-      for (int i = 0; i < 16; ++i) bits |= static_cast<uint32_t>(m[x + i] == gen) << i;
-#endif
-      const uint32_t valid = (1u << n) - 1;  // n <= 16: no overflow in 32 bits
-      bits &= valid;
-      for (int i = 0; i < n;) {
-        if (start < 0) {  // find the next marked cell
-          const uint32_t b = bits >> i;
-          if (!b) break;
-          i += __builtin_ctz(b);
-          start = x + i;
-        }
-        const uint32_t gap = (~bits & valid) >> i;  // then the next unmarked one
-        if (!gap) break;
-        i += __builtin_ctz(gap);
-        s.spans.push_back({y, start, x + i - 1});
-        start = -1;
-      }
-    }
-    if (start >= 0) s.spans.push_back({y, start, hi});
-  }
-}
-
-// Whether cell (x, y), scoring v, beats every scored cell within kPeak of it; ties go to the
-// earlier cell in raster order. Branch-free per neighbourhood row: on clutter most cells of a
-// window reach the gate, and a branch per neighbour mispredicts half the time.
-bool isPeak(Scratch& s, int gw, const Grid& g, bool dense, int x, int y, uint16_t v) {
-  static_assert(kPeak == 2, "one 8-lane row covers the 5 neighbours");
-#ifdef __SSE2__
-  const __m128i dx = _mm_setr_epi16(-2, -1, 0, 1, 2, 3, 4, 5);
-  const __m128i nx = _mm_add_epi16(dx, _mm_set1_epi16(static_cast<short>(x)));
-  // Lanes that are neighbours inside the grid; the others can never suppress.
-  const __m128i inside = _mm_andnot_si128(
-      _mm_or_si128(_mm_cmplt_epi16(nx, _mm_setzero_si128()),
-                   _mm_or_si128(_mm_cmpgt_epi16(nx, _mm_set1_epi16(static_cast<short>(g.gx_max))),
-                                _mm_cmpgt_epi16(dx, _mm_set1_epi16(kPeak)))),
-      _mm_set1_epi16(-1));
-  const __m128i before = _mm_cmplt_epi16(dx, _mm_setzero_si128());
-  const __m128i self = _mm_cmpeq_epi16(dx, _mm_setzero_si128());
-  const __m128i vv = _mm_set1_epi16(static_cast<short>(v)), v1 = _mm_set1_epi16(static_cast<short>(v - 1));
-  const __m128i gen = _mm_set1_epi8(static_cast<char>(s.gen));
-  __m128i beaten = _mm_setzero_si128();
-  for (int d = -kPeak; d <= kPeak; ++d) {
-    const int ny = y + d;
-    if (ny < 0 || ny > g.gy_max) continue;
-    // A neighbour wins with a larger score, or an equal one earlier in raster order: u > limit.
-    __m128i limit = d < 0 ? v1 : d > 0 ? vv : _mm_or_si128(_mm_and_si128(before, v1), _mm_andnot_si128(before, vv));
-    __m128i valid = inside;
-    if (d == 0) valid = _mm_andnot_si128(self, valid);
-    const size_t at = static_cast<size_t>(ny) * gw + x;  // lanes start 2 before: buffers are padded
-    if (!dense) {
-      const __m128i m = _mm_cmpeq_epi8(_mm_loadl_epi64(reinterpret_cast<const __m128i*>(s.markAt(at - 2))), gen);
-      valid = _mm_and_si128(valid, _mm_unpacklo_epi8(m, m));
-    }
-    const __m128i u = _mm_loadu_si128(reinterpret_cast<const __m128i*>(s.scoreAt(at - 2)));
-    limit = _mm_or_si128(limit, _mm_andnot_si128(valid, _mm_set1_epi16(-1)));  // invalid: 0xffff
-    beaten = _mm_or_si128(beaten, _mm_subs_epu16(u, limit));
-  }
-  return _mm_movemask_epi8(_mm_cmpeq_epi16(beaten, _mm_setzero_si128())) == 0xffff;
-#else
-  for (int dy = -kPeak; dy <= kPeak; ++dy)
-    for (int dx = -kPeak; dx <= kPeak; ++dx) {
-      const int nx = x + dx, ny = y + dy;
-      if ((!dx && !dy) || nx < 0 || nx > g.gx_max || ny < 0 || ny > g.gy_max) continue;
-      const size_t at = static_cast<size_t>(ny) * gw + nx;
-      if (!dense && *s.markAt(at) != s.gen) continue;
-      const uint16_t u = *s.scoreAt(at);
-      if (u > v || (u == v && (dy < 0 || (dy == 0 && dx < 0)))) return false;
-    }
-  return true;
-#endif
+// Runs of marked cells, row by row, as spans (only within each row's marked extent), all rows in
+// one call.
+void collectSpans(int gy0, int gy1, int gw, const simd::Kernels& k, Scratch& s) {
+  size_t room = 0;
+  for (int y = gy0; y <= gy1; ++y)
+    if (s.row_lo[y] <= s.row_hi[y]) room += static_cast<size_t>(s.row_hi[y] - s.row_lo[y] + 2) / 2;
+  if (s.spans.size() < room) s.spans.resize(room);
+  s.span_count = k.markedRuns(s.spans.data(), s.markAt(0), static_cast<size_t>(gw), s.row_lo.data(), s.row_hi.data(),
+                              gy0, gy1, s.gen);  // padded reads
 }
 
 // Coarse to fine. The coarsest grid is scored whole; every cell there that reaches the coarse
@@ -467,7 +334,7 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
     if (dense) {
       // Rows are contiguous in the linearized memories: one span over all of them (the cells past
       // gx_max are scored too, cheaper than a short span per row, and skipped below).
-      s.spans.assign(1, Span{0, 0, (g.gy_max + 1) * gw - 1});
+      s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
     } else {
       // A coarser cell at c (its pixels) holds the best position within T1/2 of it, that is
       // within T1 + 1 of 2c here; the nearest cell of this grid is within T/2 more.
@@ -493,38 +360,42 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
       }
       s.cells.clear();
       if (gy1 < 0) return false;
-      collectSpans(gy0, gy1, gw, s);
+      collectSpans(gy0, gy1, gw, k, s);
     }
     scoreSpans(tl, lev, k, s);
     const float gate = l == 0 ? std::max(0.0f, threshold - margin) : coarse;
     const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate, tl.features.size())));
-    auto consider = [&](int x, int y, uint16_t v) {
-      // On level 0 keep the local maxima among the scored cells (ties go to the first position).
-      if (l == 0 && !isPeak(s, gw, g, dense, x, y, v)) return;
-      s.cells.emplace_back(cv::Point(x * T, y * T), v);
-    };
-    constexpr int kBlock = 64;  // cells compared at once
+    // The cells at the gate, all spans in one call; on level 0 only the local maxima among the
+    // scored cells within simd::kPeakRadius (ties go to the first position): the kernel drops those
+    // a neighbour in their span beats, keepPeaks tests the rest. The dense grid is scanned row by
+    // row, so that the cells past gx_max, which are no positions, are not.
+    const Span* scan = s.spans.data();
+    size_t scans = s.span_count, cells = 0;
     if (dense) {
-      // The dense block in one sweep, rows run together; cells past gx_max are not positions.
-      const uint16_t* all = s.scoreAt(0);
-      const int n = (g.gy_max + 1) * gw;
-      for (int b = 0; b < n; b += kBlock) {
-        for (uint64_t m = atLeast(all + b, std::min(kBlock, n - b), thr); m; m &= m - 1) {
-          const int i = b + __builtin_ctzll(m), y = i / gw, x = i - y * gw;
-          if (x <= g.gx_max) consider(x, y, all[i]);
-        }
-      }
+      if (s.rows.size() < static_cast<size_t>(g.gy_max) + 1) s.rows.resize(static_cast<size_t>(g.gy_max) + 1);
+      for (int y = 0; y <= g.gy_max; ++y) s.rows[y] = Span{y, 0, g.gx_max};
+      scan = s.rows.data();
+      scans = static_cast<size_t>(g.gy_max) + 1;
+      cells = scans * static_cast<size_t>(g.gx_max + 1);
     } else {
-      for (const Span& sp : s.spans) {
-        const uint16_t* row = s.scoreAt(static_cast<size_t>(sp.y) * gw);
-        for (int b = sp.x0; b <= sp.x1; b += kBlock)
-          for (uint64_t m = l == 0 ? peaksInSpan(row, b, std::min(kBlock, sp.x1 + 1 - b), sp.x0, sp.x1, thr)
-                                   : atLeast(row + b, std::min(kBlock, sp.x1 + 1 - b), thr);
-               m; m &= m - 1) {
-            const int x = b + __builtin_ctzll(m);
-            consider(x, sp.y, row[x]);
-          }
-      }
+      for (size_t i = 0; i < scans; ++i) cells += static_cast<size_t>(scan[i].x1 - scan[i].x0 + 1);
+    }
+    if (s.found.size() < 2 * cells) s.found.resize(2 * cells);
+    const uint16_t* all = s.scoreAt(0);
+    size_t found = k.cellsAtGate(s.found.data(), all, static_cast<size_t>(gw), scan, scans, thr, l == 0);
+    if (l == 0 && found) {
+      simd::PeakGrid pg;
+      pg.score = all;
+      pg.mark = dense ? nullptr : s.markAt(0);
+      pg.gen = s.gen;
+      pg.stride = static_cast<size_t>(gw);
+      pg.x_max = g.gx_max;
+      pg.y_max = g.gy_max;
+      found = k.keepPeaks(pg, s.found.data(), found);
+    }
+    for (size_t i = 0; i < found; ++i) {
+      const int x = s.found[2 * i], y = s.found[2 * i + 1];
+      s.cells.emplace_back(cv::Point(x * T, y * T), all[static_cast<size_t>(y) * gw + x]);
     }
   }
   return !s.cells.empty();
@@ -558,8 +429,9 @@ void refine(const Template& tpl, const LevelView& t0, const LevelMaps& lev0, flo
   }
 }
 
-// Template features are scattered over the heap and mostly out of cache by the time their
-// template comes round (a model holds megabytes of them): fetch the next template's early.
+// Template features lie in the matcher's packed block in the order templates are visited, but are
+// mostly out of cache by the time their template comes round (a model holds megabytes of them):
+// fetch the next template's early.
 void prefetchFeatures(const LevelView& tl) {
   const char* p = reinterpret_cast<const char*>(tl.features.data());
   const char* end = p + tl.features.size() * sizeof(Feature);

@@ -13,10 +13,15 @@ core_tests = {
   'core-train' : 'test_train.cpp',
   'core-real-data' : 'test_real_data.cpp',
 }
+# Every test a second time on the scalar kernels (DTT_SIMD=scalar caps the whole process), so
+# the reference path the SIMD kernels are checked against passes the whole suite itself.
+scalar_env = test_env  # a copy
+scalar_env.set('DTT_SIMD', 'scalar')
 foreach name, src : core_tests
   exe = executable(name, src,
     cpp_args : test_data_args,
     link_with : core_test_support,
     dependencies : [dttcore_dep, gtest_dep])
   test(name, exe, env : test_env, suite : 'core', timeout : 120)
+  test(name + '-scalar', exe, env : scalar_env, suite : 'core-scalar', timeout : 120)
 endforeach

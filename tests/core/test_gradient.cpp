@@ -1,5 +1,6 @@
 // Gradients, orientation quantization, majority vote and spreading on hand-made images.
 #include "dtt/gradient.hpp"
+#include "dtt/simd.hpp"
 
 #include <gtest/gtest.h>
 
@@ -283,6 +284,100 @@ TEST(Gradient, QuantizationPathsAgreeOnThinImagesAndBorders) {
             EXPECT_GT(cv::countNonZero(slow), 0) << size << " random pixels have edges";
           }
         }
+    }
+}
+
+}  // namespace
+
+namespace {
+
+// The 3x3 majority vote by its definition, from the bins and magnitudes of computeGradients:
+// an interior pixel above the weak threshold gets the bin counted most often among its 9
+// neighbours with a gradient (the first on ties), when that count reaches vote_min; every vote
+// count, 9 (unanimous) included.
+TEST(Gradient, VoteMatchesItsDefinitionForEveryVoteCount) {
+  cv::Mat img(61, 83, CV_8UC3);
+  cv::randu(img, cv::Scalar::all(0), cv::Scalar::all(255));
+  cv::GaussianBlur(img, img, cv::Size(5, 5), 0);  // smoother: neighbourhoods that agree
+  cv::line(img, {0, 50}, {82, 5}, cv::Scalar(250, 250, 250), 5);
+  cv::rectangle(img, {10, 10, 30, 25}, cv::Scalar(0, 0, 0), cv::FILLED);
+  for (int y = 40; y < 58; ++y)  // a ramp: every pixel has the same gradient, so all nine vote alike
+    for (int x = 45; x < 80; ++x) img.at<cv::Vec3b>(y, x) = cv::Vec3b::all(static_cast<uint8_t>(3 * x));
+  const float weak = 10.5f;
+  cv::Mat mag, bins;
+  dtt::computeGradients(img, 0, mag, bins);
+  for (int vote_min = 1; vote_min <= 9; ++vote_min) {
+    cv::Mat fast, slow, m2;
+    dtt::quantizedOrientations(img, 0, weak, vote_min, fast, nullptr);
+    dtt::quantizedOrientations(img, 0, weak, vote_min, slow, &m2);
+    int labelled = 0;
+    for (int y = 0; y < img.rows; ++y)
+      for (int x = 0; x < img.cols; ++x) {
+        int want = 0;
+        if (x > 0 && y > 0 && x + 1 < img.cols && y + 1 < img.rows && mag.at<float>(y, x) > weak) {
+          int counts[8] = {};
+          for (int dy = -1; dy <= 1; ++dy)
+            for (int dx = -1; dx <= 1; ++dx)
+              if (mag.at<float>(y + dy, x + dx) > 0) ++counts[bins.at<uint8_t>(y + dy, x + dx)];
+          int best = 0, label = -1;
+          for (int o = 0; o < 8; ++o)
+            if (counts[o] > best) { best = counts[o]; label = o; }
+          if (best >= vote_min) want = 1 << label;
+        }
+        labelled += want != 0;
+        ASSERT_EQ(slow.at<uint8_t>(y, x), want) << "vote_min " << vote_min << " at " << x << "," << y;
+        ASSERT_EQ(fast.at<uint8_t>(y, x), want) << "vote_min " << vote_min << " at " << x << "," << y;
+      }
+    EXPECT_GT(labelled, 0) << "vote_min " << vote_min;
+  }
+}
+
+// The row loops are SIMD kernels (simd::Kernels): on every level the engine can be switched to
+// (DTT_SIMD caps it), the gradients, bins and labels equal the scalar path's, in colour and grey,
+// at odd and tiny sizes, with and without magnitudes, at every vote count.
+TEST(Gradient, EveryKernelLevelGivesTheScalarMaps) {
+  const dtt::simd::Level saved = dtt::simd::active();
+  struct Restore {
+    dtt::simd::Level l;
+    ~Restore() { dtt::simd::setActive(l); }
+  } restore{saved};
+  std::vector<dtt::simd::Level> levels;
+  for (auto l : {dtt::simd::Level::SSE, dtt::simd::Level::AVX2})
+    if (l <= dtt::simd::allowed()) levels.push_back(l);
+  cv::RNG rng(13);
+  for (const cv::Size size : {cv::Size(1, 1), cv::Size(2, 5), cv::Size(5, 2), cv::Size(3, 3), cv::Size(17, 9),
+                              cv::Size(67, 45), cv::Size(203, 31)})
+    for (int cn : {1, 3}) {
+      cv::Mat img(size, CV_8UC(cn));
+      rng.fill(img, cv::RNG::UNIFORM, 0, 256);
+      cv::line(img, {0, 0}, {size.width, size.height}, cv::Scalar::all(255), 2);
+      auto maps = [&](dtt::simd::Level l, std::vector<cv::Mat>& out) {
+        dtt::simd::setActive(l);
+        ASSERT_EQ(dtt::simd::active(), l);
+        out.clear();
+        cv::Mat mag, bins;
+        dtt::computeGradients(img, 0, mag, bins);
+        out.push_back(mag);
+        out.push_back(bins);
+        for (int vote : {1, 3, 5, 8, 9})
+          for (int blur : {0, 5}) {
+            cv::Mat q, q2, m2;
+            dtt::quantizedOrientations(img, blur, 10.0f, vote, q, nullptr);
+            dtt::quantizedOrientations(img, blur, 10.0f, vote, q2, &m2);
+            out.push_back(q);
+            out.push_back(q2);
+            out.push_back(m2);
+          }
+      };
+      std::vector<cv::Mat> ref, got;
+      maps(dtt::simd::Level::Scalar, ref);
+      for (auto l : levels) {
+        maps(l, got);
+        ASSERT_EQ(got.size(), ref.size());
+        for (size_t i = 0; i < ref.size(); ++i)
+          ASSERT_EQ(cv::norm(got[i], ref[i], cv::NORM_INF), 0)
+              << dtt::simd::name(l) << " " << size << " channels " << cn << " map " << i;
+      }
     }
 }
 

@@ -3,6 +3,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <type_traits>
 
 #include "dtt/simd.hpp"
 
@@ -32,6 +33,24 @@ void sumSpreadRuns8AVX2(uint16_t* const* dst, const size_t* off, size_t count, c
                         const uint8_t* labels, size_t nsrc);
 void sumSpreadWindow16AVX2(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                            size_t stride, size_t rows);
+// The entries added for the matcher's grid scans and the gradients' row loops, declared from the
+// table's own types (simd.hpp documents what each computes): <entry>Scalar in kernels_scalar.cpp,
+// <entry>SSE in kernels_sse.cpp, <entry>AVX2 in kernels_avx2.cpp.
+template <typename Pointer>
+using KernelOf = std::remove_pointer_t<Pointer>;
+#define DTT_DECLARE_KERNEL(entry) \
+  KernelOf<decltype(Kernels::entry)> entry##Scalar, entry##SSE, entry##AVX2
+DTT_DECLARE_KERNEL(cellsAtGate);
+DTT_DECLARE_KERNEL(markedRuns);
+DTT_DECLARE_KERNEL(keepPeaks);
+DTT_DECLARE_KERNEL(gradientRow3);
+DTT_DECLARE_KERNEL(gradientRow1);
+DTT_DECLARE_KERNEL(sobelFlagsRow3);
+DTT_DECLARE_KERNEL(sobelFlagsRow1);
+DTT_DECLARE_KERNEL(histogramRow);
+DTT_DECLARE_KERNEL(voteRow);
+#undef DTT_DECLARE_KERNEL
+
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
 constexpr size_t kChunkRows = 63;
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]);

@@ -1,5 +1,6 @@
 // AVX2 kernels; this file is compiled with -mavx2.
 #include "kernels.hpp"
+#include "grid_scans_128.hpp"
 
 #include <immintrin.h>
 
@@ -226,4 +227,67 @@ void responsesAVX2(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   }
 }
 
+// The matcher's grid scans: the gate and the stamps compared 32 cells at a time, the peak tests as
+// in the SSE file (grid_scans_128.hpp, here in VEX encodings): their neighbourhoods are 5 wide.
+
+namespace {
+
+// Bit i set where p[i] >= thr for the first min(m, 64) cells, 32 cells a compare while at least
+// 17 are left (so the reads stay within roundUp16(min(m, 64))), then 16.
+struct AtLeastWordAVX2 {
+  uint64_t operator()(const uint16_t* p, size_t m, uint16_t thr) const {
+    const __m256i t = _mm256_set1_epi16(static_cast<short>(thr)), zero = _mm256_setzero_si256();
+    uint64_t b = 0;
+    size_t i = 0;
+    for (; i < 64 && i + 16 < m; i += 32) {
+      const __m256i lo = _mm256_cmpeq_epi16(
+          _mm256_subs_epu16(t, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i))), zero);
+      const __m256i hi = _mm256_cmpeq_epi16(
+          _mm256_subs_epu16(t, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + i + 16))), zero);
+      // packs works per 128-bit lane: cells 0-7, 16-23 | 8-15, 24-31; the permute restores the order.
+      const __m256i packed = _mm256_permute4x64_epi64(_mm256_packs_epi16(lo, hi), 0xd8);
+      b |= static_cast<uint64_t>(static_cast<uint32_t>(_mm256_movemask_epi8(packed))) << i;
+    }
+    if (i < 64 && i < m) b |= static_cast<uint64_t>(atLeast16(p + i, _mm_set1_epi16(static_cast<short>(thr)))) << i;
+    return b & firstBits(m);
+  }
+};
+
+}  // namespace
+
+// The spans' cells at the gate, 32 compared at once, the neighbours in the span 8 at once.
+size_t cellsAtGateAVX2(int32_t* xy, const uint16_t* v, size_t stride, const Span* spans, size_t count, uint16_t thr,
+                       bool peaks) {
+  return cellsAtGate128(xy, v, stride, spans, count, thr, peaks, AtLeastWordAVX2());
+}
+
+namespace {
+
+// The stamps equal to `value` among the next 32 while more than 16 are wanted (so the reads stay
+// within the 16 past the last one), else 16.
+struct EqualChunkAVX2 {
+  uint32_t operator()(const uint8_t* p, int left, uint8_t value, int& n) const {
+    if (left <= 16) return EqualChunk128()(p, left, value, n);
+    n = left < 32 ? left : 32;
+    return static_cast<uint32_t>(_mm256_movemask_epi8(
+        _mm256_cmpeq_epi8(_mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)), _mm256_set1_epi8(static_cast<char>(value)))));
+  }
+};
+
+}  // namespace
+
+// The runs of stamped cells, 32 stamps compared at once.
+size_t markedRunsAVX2(Span* out, const uint8_t* marks, size_t stride, const int32_t* lo, const int32_t* hi, int y0,
+                      int y1, uint8_t value) {
+  return markedRuns128(out, marks, stride, lo, hi, y0, y1, value, EqualChunkAVX2());
+}
+
+// The 5x5 peak test, one neighbourhood row a register (as the SSE file's).
+size_t keepPeaksAVX2(const PeakGrid& g, int32_t* xy, size_t n) { return keepPeaks128(g, xy, n); }
+
 }  // namespace dtt::simd::detail
+
+// The gradients' row loops, compiled for AVX2.
+#define DTT_ROW_ISA AVX2
+#include "gradient_rows.hpp"
+#undef DTT_ROW_ISA

@@ -85,5 +85,79 @@ void responsesScalar(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
     for (size_t i = 0; i < n; ++i) out[o][i] = responseOf(o, spread[i]);
 }
 
+// The matcher's grid scans, by their definitions in simd.hpp, one cell at a time.
+
+// The cells of the spans at or above thr and, with `peaks`, larger than the cells up to
+// kPeakRadius before them and at least the cells up to kPeakRadius after them in their span.
+size_t cellsAtGateScalar(int32_t* xy, const uint16_t* v, size_t stride, const Span* spans, size_t count, uint16_t thr,
+                         bool peaks) {
+  size_t found = 0;
+  for (size_t s = 0; s < count; ++s) {
+    const Span& sp = spans[s];
+    const uint16_t* row = v + static_cast<size_t>(sp.y) * stride;
+    for (int x = sp.x0; x <= sp.x1; ++x) {
+      bool pass = row[x] >= thr;
+      for (int d = 1; peaks && d <= kPeakRadius; ++d)
+        pass = pass && (x - d < sp.x0 || row[x] > row[x - d]) && (x + d > sp.x1 || row[x] >= row[x + d]);
+      if (pass) {
+        xy[2 * found] = x;
+        xy[2 * found + 1] = sp.y;
+        ++found;
+      }
+    }
+  }
+  return found;
+}
+
+// Runs of cells equal to `value`, row by row within each row's extent.
+size_t markedRunsScalar(Span* out, const uint8_t* marks, size_t stride, const int32_t* lo, const int32_t* hi, int y0,
+                        int y1, uint8_t value) {
+  size_t count = 0;
+  for (int y = y0; y <= y1; ++y) {
+    const uint8_t* m = marks + static_cast<size_t>(y) * stride;
+    int start = -1;  // first cell of the run being followed
+    for (int x = lo[y]; x <= hi[y]; ++x) {
+      if (m[x] == value && start < 0) start = x;
+      if (m[x] != value && start >= 0) {
+        out[count++] = {y, start, x - 1};
+        start = -1;
+      }
+    }
+    if (start >= 0) out[count++] = {y, start, hi[y]};
+  }
+  return count;
+}
+
+// Cell (x, y) with score v >= 1 stays unless a scored neighbour within kPeakRadius scores more,
+// or as much and comes earlier in raster order.
+size_t keepPeaksScalar(const PeakGrid& g, int32_t* xy, size_t n) {
+  size_t kept = 0;
+  for (size_t i = 0; i < n; ++i) {
+    const int x = xy[2 * i], y = xy[2 * i + 1];
+    const uint16_t v = g.score[static_cast<size_t>(y) * g.stride + x];
+    bool peak = v >= 1;
+    for (int dy = -kPeakRadius; peak && dy <= kPeakRadius; ++dy)
+      for (int dx = -kPeakRadius; peak && dx <= kPeakRadius; ++dx) {
+        const int nx = x + dx, ny = y + dy;
+        if ((!dx && !dy) || nx < 0 || nx > g.x_max || ny < 0 || ny > g.y_max) continue;
+        const size_t at = static_cast<size_t>(ny) * g.stride + nx;
+        if (g.mark && g.mark[at] != g.gen) continue;
+        const uint16_t u = g.score[at];
+        peak = !(u > v || (u == v && (dy < 0 || (dy == 0 && dx < 0))));
+      }
+    if (peak) {
+      xy[2 * kept] = x;
+      xy[2 * kept + 1] = y;
+      ++kept;
+    }
+  }
+  return kept;
+}
+
 }  // namespace detail
 }  // namespace dtt::simd
+
+// The gradients' row loops, compiled with the baseline flags.
+#define DTT_ROW_ISA Scalar
+#include "gradient_rows.hpp"
+#undef DTT_ROW_ISA

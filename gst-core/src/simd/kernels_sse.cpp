@@ -1,5 +1,6 @@
 // SSE4.1/SSSE3 kernels; this file is compiled with -mssse3 -msse4.1.
 #include "kernels.hpp"
+#include "grid_scans_128.hpp"
 
 #include <immintrin.h>
 
@@ -149,4 +150,26 @@ void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]) {
   }
 }
 
+// The matcher's grid scans (grid_scans_128.hpp).
+
+// The spans' cells at the gate, 16 compared at once, the neighbours in the span 8 at once.
+size_t cellsAtGateSSE(int32_t* xy, const uint16_t* v, size_t stride, const Span* spans, size_t count, uint16_t thr,
+                      bool peaks) {
+  return cellsAtGate128(xy, v, stride, spans, count, thr, peaks, AtLeastWord128());
+}
+
+// The runs of stamped cells, 16 stamps compared at once.
+size_t markedRunsSSE(Span* out, const uint8_t* marks, size_t stride, const int32_t* lo, const int32_t* hi, int y0,
+                     int y1, uint8_t value) {
+  return markedRuns128(out, marks, stride, lo, hi, y0, y1, value, EqualChunk128());
+}
+
+// The 5x5 peak test, one neighbourhood row a register.
+size_t keepPeaksSSE(const PeakGrid& g, int32_t* xy, size_t n) { return keepPeaks128(g, xy, n); }
+
 }  // namespace dtt::simd::detail
+
+// The gradients' row loops, compiled for SSE4.1.
+#define DTT_ROW_ISA SSE
+#include "gradient_rows.hpp"
+#undef DTT_ROW_ISA
