@@ -158,7 +158,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     }
     if (built) {
       ++impl->computed;
-      dttAttachPyramid(buf, pyramid);
+      dttPyramidMeta().attach(buf, pyramid);
     }
     if (debug_view) {
       DttMappedFrame frame(&filter->in_info, buf, GST_MAP_READWRITE);

@@ -276,7 +276,8 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
     GST_LOG_OBJECT(trans, "frame %" G_GUINT64_FORMAT ": %zu detections", frame, matches.size());
     if (dttPeerTakesRawMatches(GST_BASE_TRANSFORM_SRC_PAD(trans)))  // a dttnms right after: one meta
-      dttAttachRawMatches(buf, l.model, std::move(matches), static_cast<guint>(w), static_cast<guint>(h));
+      dttRawMatchesMeta().attach(buf, std::make_shared<const DttRawMatches>(DttRawMatches{
+                                          l.model, std::move(matches), static_cast<guint>(w), static_cast<guint>(h)}));
     else
       dtt::gst::attachMatches(buf, *l.model, matches, static_cast<guint>(w), static_cast<guint>(h));
     return GST_FLOW_OK;

@@ -88,11 +88,12 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     GST_OBJECT_LOCK(trans);
     const dtt::NmsOptions options = self->options;
     GST_OBJECT_UNLOCK(trans);
-    if (DttRawMatchesMeta* raw = dttFindRawMatches(buf)) {  // from a dttmatch linked right before
+    const auto& raw_meta = dttRawMatchesMeta();
+    if (const auto raw = raw_meta.find(buf, [](const DttRawMatches&) { return true; })) {  // from a dttmatch right before
+      raw_meta.remove(buf);
       const std::vector<size_t> keep = dtt::nmsKeep(raw->matches, options);
       dtt::gst::attachMatches(buf, *raw->model, raw->matches, raw->width, raw->height, &keep);
       GST_LOG_OBJECT(trans, "kept %zu of %zu raw matches", keep.size(), raw->matches.size());
-      gst_buffer_remove_meta(buf, &raw->meta);
       return GST_FLOW_OK;
     }
     const std::vector<DttDetection> dets = dtt::gst::dttDetections(buf);

@@ -1,6 +1,7 @@
 // The dtt plugin: LINE-2D / DTT gradient-template detection elements.
 #include "elements.hpp"
 #include "pyramid_meta.hpp"
+#include "raw_matches_meta.hpp"
 
 #ifndef PACKAGE
 #define PACKAGE "gst-dtt"
@@ -9,7 +10,8 @@
 #define GST_DTT_ORIGIN "Unknown package origin"
 
 static gboolean plugin_init(GstPlugin* plugin) {
-  dtt_pyramid_meta_get_info();
+  dttPyramidMeta();  // registers the meta API before any element uses it
+  dttRawMatchesMeta();
   gboolean ok = TRUE;
   ok &= GST_ELEMENT_REGISTER(dttgradient, plugin);
   ok &= GST_ELEMENT_REGISTER(dttmatch, plugin);

@@ -1,24 +1,15 @@
-// The per-frame feature pyramid as a refcounted buffer meta, so that several dttmatch elements
+// The per-frame feature pyramid as a shared buffer meta, so that several dttmatch elements
 // (behind a tee, say) share one computation.
 #pragma once
 
-#include "dtt/pyramid.hpp"
+#include "shared_meta.hpp"
 
-#include <gst/gst.h>
-#include <gst/video/video.h>
+#include "dtt/pyramid.hpp"
 
 #include <memory>
 
-struct DttPyramidMeta {
-  GstMeta meta;
-  std::shared_ptr<const dtt::FeaturePyramid> pyramid;
-};
-
-GType dtt_pyramid_meta_api_get_type();
-const GstMetaInfo* dtt_pyramid_meta_get_info();
-
-// Attaches `pyramid` to a writable buffer.
-void dttAttachPyramid(GstBuffer* buffer, std::shared_ptr<const dtt::FeaturePyramid> pyramid);
+// The pyramid meta type ("DttPyramidMetaAPI").
+const DttSharedMeta<dtt::FeaturePyramid>& dttPyramidMeta();
 
 // The pyramid of a frame for maps of `params`, as dttgradient and dttmatch need it: one attached
 // upstream that fits, else one built here by `builder` (made or remade to fit `params`). With

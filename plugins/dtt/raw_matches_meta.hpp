@@ -4,26 +4,21 @@
 // attaches the ROI metas of the matches it keeps. Any other neighbour gets ROI metas as before.
 #pragma once
 
-#include "dtt/model.hpp"
+#include "shared_meta.hpp"
 
-#include <gst/gst.h>
+#include "dtt/model.hpp"
 
 #include <memory>
 #include <vector>
 
-struct DttRawMatchesMeta {
-  GstMeta meta;
+struct DttRawMatches {
   std::shared_ptr<const dtt::Model> model;  // keeps the object names alive
   std::vector<dtt::Match> matches;
-  guint width, height;                      // the frame's, for clipping the ROIs
+  guint width = 0, height = 0;              // the frame's, for clipping the ROIs
 };
 
-GType dtt_raw_matches_meta_api_get_type();
+// The raw matches meta type ("DttRawMatchesMetaAPI").
+const DttSharedMeta<DttRawMatches>& dttRawMatchesMeta();
 
-// Attaches the matches to a writable buffer.
-void dttAttachRawMatches(GstBuffer* buffer, std::shared_ptr<const dtt::Model> model, std::vector<dtt::Match> matches,
-                         guint width, guint height);
-// The raw matches meta of `buffer`, or null.
-DttRawMatchesMeta* dttFindRawMatches(GstBuffer* buffer);
 // Whether `pad`'s peer is the sink pad of a dttnms, which takes the raw matches.
 bool dttPeerTakesRawMatches(GstPad* pad);
