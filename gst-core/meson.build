@@ -14,6 +14,7 @@ core_sources = files(
   'src/model_io.cpp',
   'src/nms.cpp',
   'src/atomic_file.cpp',
+  'src/cascade.cpp',
   'src/color.cpp',
   'src/detection_json.cpp',
   'src/pyramid.cpp',
@@ -24,6 +25,10 @@ core_sources = files(
   'src/learn/feature_svm.cpp',
   'src/learn/dtt_train.cpp',
   'src/learn/view_positives.cpp',
+  'src/learn/cluster.cpp',
+  'src/learn/boost.cpp',
+  'src/learn/mip.cpp',
+  'src/learn/dtt_opt.cpp',
 )
 
 # liblinear ships no pkg-config file on Debian 12.

@@ -6,6 +6,7 @@
 
 #include "dtt/camera_io.hpp"
 #include "dtt/detection_json.hpp"
+#include "dtt/learn/dtt_opt.hpp"
 #include "dtt/learn/dtt_train.hpp"
 #include "dtt/learn/view_positives.hpp"
 #include "dtt/matcher.hpp"
@@ -61,6 +62,10 @@ struct Settings {
   // feature SVM keeps `features` of them against the negative pool.
   bool dtt = false;
   int dtt_candidates = 2;
+  // DTT-OPT (docs/DTT.md): cascades per cluster on the same templates; the run then scores the
+  // templates matched exhaustively and through the cascades, frame by frame in turns.
+  bool dtt_opt = false;
+  int clusters = 12;
   std::string negatives = dtt::learn::defaultNegativeFolder();
 };
 
@@ -95,7 +100,11 @@ void help() {
       "  --pyramid T0,T1,..    our engine's spreading per pyramid level (default 5,8,8)\n"
       "  --dtt                 DTT for our engine: learn twice the features, keep --features of them by\n"
       "                        the feature SVM against negatives (docs/DTT.md)\n"
-      "  --negatives DIR       the negative images and videos for --dtt (default: opencv-doc's)\n"
+      "  --dtt-opt             DTT-OPT: cascades per cluster of each object's templates (on the DTT\n"
+      "                        templates with --dtt, else on the LINE-2D ones); scores both the\n"
+      "                        exhaustive and the cascade matching of the same model\n"
+      "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
+      "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
       "  --features N          features per template of our engine (default 63; linemod keeps its 63)\n"
@@ -207,8 +216,8 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives"},
-                 {"no-linemod", "dtt", "help"});
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters"},
+                 {"no-linemod", "dtt", "dtt-opt", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   Settings s;
@@ -234,6 +243,8 @@ int main(int argc, char** argv) {
   s.color_check = static_cast<float>(args.number("color-check", s.color_check, 0, 1));
   s.coarse_threshold = static_cast<float>(args.number("coarse-threshold", s.coarse_threshold, -1, 100));
   s.dtt = args.has("dtt");
+  s.dtt_opt = args.has("dtt-opt");
+  s.clusters = args.integer("clusters", s.clusters, 1, 1000);
   s.negatives = args.get("negatives", s.negatives);
   if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
     return cli::usageError(kTool, "--pyramid must be a comma list of integers, e.g. 5,8,8");
@@ -257,7 +268,6 @@ int main(int argc, char** argv) {
   }
   try {
     const auto t_start = Clock::now();
-    fs::create_directories(out / "dtt");
     fs::create_directories(out / "linemod");
     const Camera camera = loadCamera((lmo / "camera.json").string());
     const std::vector<Frame> frames = loadFrames(scene / "rgb", s.frames);
@@ -276,18 +286,24 @@ int main(int argc, char** argv) {
     learn::DttOptions dtt_opt;
     dtt_opt.keep = s.features.num_features;
     FeatureParams features = s.features;
-    if (s.dtt) {
+    if (s.dtt || s.dtt_opt) {
       std::string note;
       pool = learn::cachedNegativePool({s.negatives}, model->params, learn::NegativeOptions(),
                                        (out / "cache").string(), nullptr, &note);
       std::fprintf(stderr, "%s: negative pool: %zu images, %zu windows (%s)\n", kTool, pool.images(),
                    pool.windows.size(), note.c_str());
+    }
+    if (s.dtt) {
       for (const std::string& f : learn::listNegativeSources({s.negatives})) {
         const cv::Mat b = cv::imread(f, cv::IMREAD_COLOR);
         if (b.cols >= 512 && b.rows >= 480) backgrounds.push_back(b);
       }
       features.num_features *= s.dtt_candidates;
     }
+    std::vector<learn::PositiveView> views;  // DTT-OPT: the coarsest level of each view
+    learn::DttOptOptions opt_options;
+    opt_options.cluster.clusters = s.clusters;
+    double cascade_ms = 0;
     double dtt_ms = 0;
     // DTT refines the views' templates in batches, in parallel (the renderer is one context).
     struct PendingView {
@@ -318,6 +334,12 @@ int main(int argc, char** argv) {
       const auto t0 = Clock::now();
       const MeshTrainStats st = trainFromMesh(
           *model, id, mesh, camera, s.views, features, nullptr, [&](const TrainingView& v) {
+            if (s.dtt_opt && v.tpl) {
+              const Template& t = *v.tpl;
+              const cv::Point o0(static_cast<int>(std::lround(v.projection.x - t.anchor.x)),
+                                 static_cast<int>(std::lround(v.projection.y - t.anchor.y)));
+              views.push_back(learn::positiveFromImage(t, v.image.colour, o0, model->params));
+            }
             if (s.dtt && v.tpl) {
               const Template& t = *v.tpl;
               pending.push_back({v.tpl->id, v.image.colour.clone(), v.image.mask.clone(),
@@ -333,6 +355,18 @@ int main(int argc, char** argv) {
       refinePending();
       std::fprintf(stderr, "%s: %-12s %5d views: ours %5d templates, linemod %5d (%.1f s; render %.1f s)\n", kTool, name,
                    st.views, st.kept, lm_kept, msSince(t0) / 1000, st.render_ms / 1000);
+      if (s.dtt_opt) {
+        learn::CascadeStats cs;
+        auto cascades = learn::buildCascades(*model, id, views, pool, opt_options, &cs);
+        learn::setCascades(*model, id, std::move(cascades));
+        views.clear();
+        cascade_ms += cs.total_ms;
+        std::fprintf(stderr,
+                     "%s: %-12s cascades: %d clusters, %.1f stages, pool windows passing %.4f, bags lost %d "
+                     "(%.1f s: clustering %.1f s)\n",
+                     kTool, name, cs.clusters, cs.mean_stages, cs.negatives_passed, cs.positive_bags_lost,
+                     cs.total_ms / 1000, cs.cluster_ms / 1000);
+      }
     }
     lm.model().camera = model->camera;
     const double train_s = msSince(t_train) / 1000;
@@ -343,7 +377,11 @@ int main(int argc, char** argv) {
 
     // One-thread pass, frame by frame in turns (ours, then cv::linemod), so the machine's noise
     // hits both alike; these detections are scored. Then the all-threads passes.
-    EngineRun ours{"dtt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000};
+    EngineRun ours{s.dtt ? "dtt" : "line2d", {}, 0, 0, static_cast<int>(model->templates.size()),
+                   train_s - lm_train_ms / 1000 - cascade_ms / 1000};
+    EngineRun cascade{"dtt-opt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000};
+    std::vector<double> cascade_ratios;
+    MatchTimings cascade_counts;
     EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000};
     const Matcher matcher(model);
     PyramidBuilder builder(model->params);
@@ -352,7 +390,25 @@ int main(int argc, char** argv) {
     opt.threshold = s.threshold;
     opt.color_check = s.color_check;
     opt.coarse_threshold = s.coarse_threshold;
+    opt.method = MatchMethod::Exhaustive;
     auto ourFrame = [&](const Frame& f) { return postprocess(matcher.match(*builder.build(f.image), opt), s); };
+    auto cascadeFrame = [&](const Frame& f) {
+      MatchOptions o = opt;
+      o.method = MatchMethod::Auto;
+      MatchTimings mt;
+      auto r = postprocess(matcher.match(*builder.build(f.image), o, &mt), s);
+      if (cascade_counts.stage_in.size() < mt.stage_in.size()) {
+        cascade_counts.stage_in.resize(mt.stage_in.size(), 0);
+        cascade_counts.stage_rejected.resize(mt.stage_in.size(), 0);
+      }
+      for (size_t i = 0; i < mt.stage_in.size(); ++i) {
+        cascade_counts.stage_in[i] += mt.stage_in[i];
+        cascade_counts.stage_rejected[i] += mt.stage_rejected[i];
+      }
+      cascade_counts.windows += mt.windows;
+      cascade_counts.windows_passed += mt.windows_passed;
+      return r;
+    };
     std::vector<double> ratios;
     {
       opt.threads = 1;
@@ -363,6 +419,13 @@ int main(int argc, char** argv) {
         ours.detections.push_back(ourFrame(f));
         const double a = msSince(t0);
         t_ours += a;
+        if (s.dtt_opt) {
+          t0 = Clock::now();
+          cascade.detections.push_back(cascadeFrame(f));
+          const double c = msSince(t0);
+          cascade.ms_1 += c / frames.size();
+          cascade_ratios.push_back(a / std::max(c, 1e-6));
+        }
         if (!s.linemod) continue;
         t0 = Clock::now();
         theirs.detections.push_back(postprocess(lm.match(f.image, s.threshold), s));
@@ -385,8 +448,23 @@ int main(int argc, char** argv) {
       }
       ours.ms_all = total / frames.size();
       std::fprintf(stderr, "%s: ours, %d threads: %.1f ms per frame\n", kTool, s.threads, ours.ms_all);
+      if (s.dtt_opt) {
+        std::fprintf(stderr, "%s: one thread: dtt-opt %.1f ms per frame\n", kTool, cascade.ms_1);
+        total = 0;
+        for (const Frame& f : frames) {
+          const auto t0 = Clock::now();
+          cascadeFrame(f);
+          total += msSince(t0);
+        }
+        cascade.ms_all = total / frames.size();
+      }
     }
-    writeDetections(out / "dtt" / "detections.jsonl", frames, ours, *model);
+    fs::create_directories(out / ours.name);
+    writeDetections(out / ours.name / "detections.jsonl", frames, ours, *model);
+    if (s.dtt_opt) {
+      fs::create_directories(out / cascade.name);
+      writeDetections(out / cascade.name / "detections.jsonl", frames, cascade, *model);
+    }
     if (s.linemod) {
       cv::setNumThreads(s.threads);
       const size_t n = std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames));
@@ -429,6 +507,7 @@ int main(int argc, char** argv) {
                            {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},
                                        {"strong", model->params.strong_threshold}}}};
     std::vector<const EngineRun*> runs = {&ours};
+    if (s.dtt_opt) runs.push_back(&cascade);
     if (s.linemod) runs.push_back(&theirs);
     for (const EngineRun* r : runs) {
       const fs::path dir = out / r->name;
@@ -443,6 +522,35 @@ int main(int argc, char** argv) {
       e["metrics"] = score(eval, scene, dir / "detections.jsonl", dir / "eval", 0);
       e["metrics_visib50"] = score(eval, scene, dir / "detections.jsonl", dir / "eval-visib50", 0.5);
       summary["engines"][r->name] = e;
+    }
+    if (s.dtt_opt) {
+      // Recall of the cascades against exhaustive matching of the same templates: exhaustive
+      // detections (after NMS and the cap) that the cascade run reproduces, same template and place.
+      size_t exh = 0, same = 0;
+      for (size_t i = 0; i < frames.size(); ++i)
+        for (const Match& a : ours.detections[i]) {
+          ++exh;
+          for (const Match& b : cascade.detections[i])
+            if (a.template_id == b.template_id && a.x == b.x && a.y == b.y) { ++same; break; }
+        }
+      std::sort(cascade_ratios.begin(), cascade_ratios.end());
+      nlohmann::json stages = nlohmann::json::array();
+      for (size_t i = 0; i < cascade_counts.stage_in.size(); ++i)
+        stages.push_back({{"in", cascade_counts.stage_in[i]}, {"rejected", cascade_counts.stage_rejected[i]},
+                          {"rejected_share", cascade_counts.stage_in[i] ? static_cast<double>(cascade_counts.stage_rejected[i]) /
+                                                                              cascade_counts.stage_in[i] : 0.0}});
+      summary["cascades"] = {
+          {"clusters", model->cascades.size()},
+          {"build_s", cascade_ms / 1000},
+          {"recall_vs_exhaustive", exh ? static_cast<double>(same) / exh : 1.0},
+          {"exhaustive_detections", exh},
+          {"speedup_median_per_frame", cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]},
+          {"windows", cascade_counts.windows},
+          {"windows_passed", cascade_counts.windows_passed},
+          {"stages", stages}};
+      std::fprintf(stderr, "%s: dtt-opt: recall vs exhaustive %.4f (%zu of %zu), %.2fx median per frame\n", kTool,
+                   exh ? static_cast<double>(same) / exh : 1.0, same, exh,
+                   cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]);
     }
     summary["wall_s"] = msSince(t_start) / 1000;
     summary["speedup_1_thread"] = {{"mean_ms_ratio", theirs.ms_1 / std::max(ours.ms_1, 1e-9)},

@@ -46,6 +46,8 @@ struct PackedTemplates {
   std::vector<size_t> first_view;  // per template, where its levels start in `views`
   // Per template what picks it for a frame, so choosing them reads no Template.
   std::vector<int> object_id, level_count;
+  std::vector<uint8_t> in_cascade;       // matched through a cascade, not exhaustively
+  std::vector<cv::Point> anchor_cells;   // anchorCells() of each template
 
   explicit PackedTemplates(const Model& m) {
     size_t total = 0, levels = 0;
@@ -70,6 +72,10 @@ struct PackedTemplates {
         views.push_back(v);
       }
     }
+    in_cascade.assign(m.templates.size(), 0);
+    for (const Cascade& c : m.cascades)
+      for (int id : c.members) in_cascade[id] = 1;
+    for (const Template& t : m.templates) anchor_cells.push_back(anchorCells(t, m.params));
   }
 };
 
@@ -115,6 +121,12 @@ struct Scratch {
   std::vector<std::pair<cv::Point, int>> coarse;  // a group's coarsest-level candidates, template after template
   std::vector<size_t> coarse_end;                 // where each template's end in `coarse`
   std::vector<Match> out;
+  // Cascades: the windows alive (x, y) and their partial scores, the seeds of a member, and the
+  // counts per stage (MatchTimings).
+  std::vector<cv::Point> alive, seeds;
+  std::vector<float> partial;
+  std::vector<uint64_t> stage_in, stage_rejected;
+  uint64_t windows = 0, windows_passed = 0;
 };
 
 int rawThreshold(float percent, size_t features) {
@@ -314,8 +326,10 @@ void collectSpans(int gy0, int gy1, int gw, const simd::Kernels& k, Scratch& s) 
 // Level 0 keeps its local maxima within `margin` of the threshold. One level per call: `s.cells`
 // holds the coarser level's candidates on entry (none for the coarsest) and this level's on exit;
 // false when none are left.
+// With `seeds` (grid cells of the coarsest level), only those cells are scored there instead of the
+// whole grid: a cascade's survivors.
 bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float threshold, float coarse, float margin,
-               const simd::Kernels& k, Scratch& s) {
+               const simd::Kernels& k, Scratch& s, const std::vector<cv::Point>* seeds = nullptr) {
   const int L = static_cast<int>(pyr.levels.size());
   {
     const LevelView& tl = tpl[l];
@@ -329,9 +343,23 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
     newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
     s.row_lo.assign(lev.grid_h, INT32_MAX);
     s.row_hi.assign(lev.grid_h, -1);
-    const bool dense = l == L - 1;
+    const bool dense = l == L - 1 && !seeds;
     int gy0 = 0, gy1 = g.gy_max;
-    if (dense) {
+    if (seeds) {
+      gy0 = INT32_MAX;
+      gy1 = -1;
+      for (const cv::Point& c : *seeds) {
+        if (c.x < 0 || c.y < 0 || c.x > g.gx_max || c.y > g.gy_max) continue;
+        *s.markAt(static_cast<size_t>(c.y) * gw + c.x) = s.gen;
+        s.row_lo[c.y] = std::min(s.row_lo[c.y], c.x);
+        s.row_hi[c.y] = std::max(s.row_hi[c.y], c.x);
+        gy0 = std::min(gy0, c.y);
+        gy1 = std::max(gy1, c.y);
+      }
+      s.cells.clear();
+      if (gy1 < 0) return false;
+      collectSpans(gy0, gy1, gw, k, s);
+    } else if (dense) {
       // Rows are contiguous in the linearized memories: one span over all of them (the cells past
       // gx_max are scored too, cheaper than a short span per row, and skipped below).
       s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
@@ -467,6 +495,23 @@ struct Item {
   const LevelView* levels;
 };
 
+// Below the coarsest level: `s.cells` holds the template's coarsest-level candidates.
+void finishTemplate(const Item& t, const FeaturePyramid& pyr, const MatchOptions& opt, const simd::Kernels& k,
+                    Scratch& s) {
+  const int top = static_cast<int>(pyr.levels.size()) - 1;
+  bool any = !s.cells.empty();
+  for (int l = top - 1; any && l >= 0; --l)
+    any = levelPass(t.levels, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+  if (!any) return;
+  if (opt.color_check > 0 && !t.tpl->colors.empty())  // cheap, and it spares most pixel searches on clutter
+    s.cells.erase(std::remove_if(s.cells.begin(), s.cells.end(),
+                                 [&](const auto& c) {
+                                   return colorAgreement(*t.tpl, pyr.color_map, c.first.x, c.first.y) < opt.color_check;
+                                 }),
+                  s.cells.end());
+  if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], opt.threshold, s.cells, k, s);
+}
+
 void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
                 const simd::Kernels& k, Scratch& s) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
@@ -484,26 +529,105 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
   }
   size_t begin = 0;
   for (size_t i = 0; i < group.size(); ++i) {
-    const Item& t = group[i];
     s.cells.assign(s.coarse.begin() + begin, s.coarse.begin() + s.coarse_end[i]);
     begin = s.coarse_end[i];
-    bool any = !s.cells.empty();
     // The next template that goes on below the coarsest level: its finer features.
-    for (size_t j = i + 1; any && j < group.size(); ++j)
+    for (size_t j = i + 1; !s.cells.empty() && j < group.size(); ++j)
       if (s.coarse_end[j] > s.coarse_end[j - 1]) {
         for (int l = top - 1; l >= 0; --l) prefetchFeatures(group[j].levels[l]);
         break;
       }
-    for (int l = top - 1; any && l >= 0; --l)
-      any = levelPass(t.levels, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
-    if (!any) continue;
-    if (opt.color_check > 0 && !t.tpl->colors.empty())  // cheap, and it spares most pixel searches on clutter
-      s.cells.erase(std::remove_if(s.cells.begin(), s.cells.end(),
-                                   [&](const auto& c) {
-                                     return colorAgreement(*t.tpl, pyr.color_map, c.first.x, c.first.y) < opt.color_check;
-                                   }),
-                    s.cells.end());
-    if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], opt.threshold, s.cells, k, s);
+    finishTemplate(group[i], pyr, opt, k, s);
+  }
+}
+
+// How far around a cascade's surviving window a member's coarsest-level cells are scored: the
+// anchors are rounded to whole cells, and the cascade was trained on windows up to a cell off.
+constexpr int kSeedRadius = 1;
+
+// A cascade on the coarsest level: windows are the cells where the object's anchor may lie, so
+// that every member's origin cell (window - anchorCells) is covered. Stage by stage, a window
+// whose template scores at least tau gains alpha; below the stage's rejection threshold it is
+// dropped. The windows that reach the end are scored by the members, and the members alone.
+void runCascade(const Cascade& c, const std::vector<Item>& members, const PackedTemplates& p,
+                const FeaturePyramid& pyr, const MatchOptions& opt, const simd::Kernels& k, Scratch& s) {
+  const int top = static_cast<int>(pyr.levels.size()) - 1;
+  const LevelMaps& lev = pyr.levels[top];
+  const int gw = lev.grid_w;
+  int x0 = INT32_MAX, y0 = INT32_MAX, x1 = INT32_MIN, y1 = INT32_MIN;
+  for (const Item& it : members) {
+    const Grid g = gridOf(it.levels[top], lev);
+    if (!g.fits()) continue;
+    const cv::Point d = p.anchor_cells[it.tpl->id];
+    x0 = std::min(x0, d.x);
+    y0 = std::min(y0, d.y);
+    x1 = std::max(x1, g.gx_max + d.x);
+    y1 = std::max(y1, g.gy_max + d.y);
+  }
+  if (x0 > x1 || y0 > y1) return;
+  s.alive.clear();
+  for (int y = y0; y <= y1; ++y)
+    for (int x = x0; x <= x1; ++x) s.alive.emplace_back(x, y);
+  s.partial.assign(s.alive.size(), 0.0f);
+  s.windows += s.alive.size();
+  if (s.stage_in.size() < c.stages.size()) {
+    s.stage_in.resize(c.stages.size(), 0);
+    s.stage_rejected.resize(c.stages.size(), 0);
+  }
+  for (size_t si = 0; si < c.stages.size() && !s.alive.empty(); ++si) {
+    const CascadeStage& st = c.stages[si];
+    const LevelView& tl = p.views[p.first_view[st.template_id] + top];
+    const cv::Point d = p.anchor_cells[st.template_id];
+    const Grid g = gridOf(tl, lev);
+    s.stage_in[si] += s.alive.size();
+    if (g.fits()) {  // score the template at the origin cells of the alive windows
+      newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
+      s.row_lo.assign(lev.grid_h, INT32_MAX);
+      s.row_hi.assign(lev.grid_h, -1);
+      int gy0 = INT32_MAX, gy1 = -1;
+      for (const cv::Point& w : s.alive) {
+        const int ox = w.x - d.x, oy = w.y - d.y;
+        if (ox < 0 || oy < 0 || ox > g.gx_max || oy > g.gy_max) continue;
+        *s.markAt(static_cast<size_t>(oy) * gw + ox) = s.gen;
+        s.row_lo[oy] = std::min(s.row_lo[oy], ox);
+        s.row_hi[oy] = std::max(s.row_hi[oy], ox);
+        gy0 = std::min(gy0, oy);
+        gy1 = std::max(gy1, oy);
+      }
+      if (gy1 >= 0) {
+        collectSpans(gy0, gy1, gw, k, s);
+        scoreSpans(tl, lev, k, s);
+      }
+    }
+    const int thr = std::max(0, rawThreshold(st.tau, tl.features.size()));
+    size_t kept = 0;
+    for (size_t i = 0; i < s.alive.size(); ++i) {
+      const cv::Point w = s.alive[i];
+      const int ox = w.x - d.x, oy = w.y - d.y;
+      float f = s.partial[i];
+      if (g.fits() && ox >= 0 && oy >= 0 && ox <= g.gx_max && oy <= g.gy_max &&
+          *s.scoreAt(static_cast<size_t>(oy) * gw + ox) >= thr)
+        f += st.alpha;
+      if (f < st.reject) continue;
+      s.alive[kept] = w;
+      s.partial[kept++] = f;
+    }
+    s.stage_rejected[si] += s.alive.size() - kept;
+    s.alive.resize(kept);
+    s.partial.resize(kept);
+  }
+  s.windows_passed += s.alive.size();
+  if (s.alive.empty()) return;
+  const std::vector<cv::Point> survivors = s.alive;
+  for (const Item& it : members) {
+    const cv::Point d = p.anchor_cells[it.tpl->id];
+    s.seeds.clear();
+    for (const cv::Point& w : survivors)
+      for (int dy = -kSeedRadius; dy <= kSeedRadius; ++dy)
+        for (int dx = -kSeedRadius; dx <= kSeedRadius; ++dx) s.seeds.emplace_back(w.x - d.x + dx, w.y - d.y + dy);
+    s.cells.clear();
+    levelPass(it.levels, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s, &s.seeds);
+    finishTemplate(it, pyr, opt, k, s);
   }
 }
 
@@ -511,6 +635,7 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
 
 Matcher::Matcher(std::shared_ptr<const Model> model) : model_(std::move(model)) {
   if (!model_) throw std::invalid_argument("no model");
+  if (const std::string e = validateCascades(*model_); !e.empty()) throw std::invalid_argument("model: " + e);
   packed_ = std::make_shared<const PackedTemplates>(*model_);
 }
 
@@ -539,44 +664,96 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (opt.color_check > 0 && (pyr.color_map.type() != CV_8U || pyr.color_map.size() != pyr.size()))
     throw std::invalid_argument("the colour check needs a pyramid built with its colour map from a colour frame");
 
+  const PackedTemplates& p = *packed_;
+  auto wanted = [&](size_t i) {
+    return p.level_count[i] == static_cast<int>(pyr.levels.size()) &&
+           (opt.objects.empty() || std::find(opt.objects.begin(), opt.objects.end(), p.object_id[i]) != opt.objects.end());
+  };
+  const bool cascades = opt.method == MatchMethod::Auto && !m.cascades.empty();
   std::vector<Item> todo;
   todo.reserve(m.templates.size());
-  const PackedTemplates& p = *packed_;
-  for (size_t i = 0; i < m.templates.size(); ++i) {
-    if (p.level_count[i] != static_cast<int>(pyr.levels.size())) continue;
-    if (!opt.objects.empty() &&
-        std::find(opt.objects.begin(), opt.objects.end(), p.object_id[i]) == opt.objects.end())
-      continue;
-    todo.push_back({&m.templates[i], &p.views[p.first_view[i]]});
-  }
+  for (size_t i = 0; i < m.templates.size(); ++i)
+    if (wanted(i) && !(cascades && p.in_cascade[i])) todo.push_back({&m.templates[i], &p.views[p.first_view[i]]});
+  // Tasks: first the cascades (the larger ones), then groups of the other templates.
+  struct Task {
+    const Cascade* cascade;
+    std::vector<Item> items;
+  };
+  std::vector<Task> tasks;
+  if (cascades)
+    for (const Cascade& c : m.cascades) {
+      Task t{&c, {}};
+      for (int id : c.members)
+        if (wanted(static_cast<size_t>(id))) t.items.push_back({&m.templates[id], &p.views[p.first_view[id]]});
+      if (!t.items.empty()) tasks.push_back(std::move(t));
+    }
+  for (size_t g = 0; g < todo.size(); g += kGroupSize)
+    tasks.push_back({nullptr, std::vector<Item>(todo.begin() + g, todo.begin() + std::min(todo.size(), g + kGroupSize))});
 
   const simd::Kernels& k = simd::kernels();
   std::vector<Match> all;
   // Scratch buffers live per thread across calls: fresh ones every frame cost page faults.
   thread_local Scratch scratch;
-  const size_t groups = (todo.size() + kGroupSize - 1) / kGroupSize;
-  auto runGroup = [&](size_t gi, Scratch& s) {
-    const std::vector<Item> group(todo.begin() + gi * kGroupSize,
-                                  todo.begin() + std::min(todo.size(), (gi + 1) * kGroupSize));
-    matchGroup(group, pyr, opt, k, s);
+  auto runTask = [&](const Task& t, Scratch& s) {
+    if (t.cascade) runCascade(*t.cascade, t.items, p, pyr, opt, k, s);
+    else matchGroup(t.items, pyr, opt, k, s);
   };
+  auto resetCounts = [](Scratch& s) {
+    s.out.clear();
+    s.stage_in.clear();
+    s.stage_rejected.clear();
+    s.windows = s.windows_passed = 0;
+  };
+  auto addCounts = [&](const Scratch& s) {
+    if (!timings) return;
+    if (timings->stage_in.size() < s.stage_in.size()) {
+      timings->stage_in.resize(s.stage_in.size(), 0);
+      timings->stage_rejected.resize(s.stage_in.size(), 0);
+    }
+    for (size_t i = 0; i < s.stage_in.size(); ++i) {
+      timings->stage_in[i] += s.stage_in[i];
+      timings->stage_rejected[i] += s.stage_rejected[i];
+    }
+    timings->windows += s.windows;
+    timings->windows_passed += s.windows_passed;
+  };
+  if (timings) *timings = MatchTimings();
   if (opt.threads <= 1) {
-    scratch.out.clear();
-    for (size_t gi = 0; gi < groups; ++gi) runGroup(gi, scratch);
+    resetCounts(scratch);
+    for (const Task& t : tasks) runTask(t, scratch);
     all.swap(scratch.out);
+    addCounts(scratch);
   } else {
-    tbb::enumerable_thread_specific<std::vector<Match>> found;
+    struct Found {
+      std::vector<Match> matches;
+      Scratch counts;
+    };
+    tbb::enumerable_thread_specific<Found> found;
     tbb::task_arena arena(opt.threads);
     arena.execute([&] {
-      tbb::parallel_for(tbb::blocked_range<size_t>(0, groups, 1), [&](const tbb::blocked_range<size_t>& r) {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, tasks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
         Scratch& s = scratch;
-        s.out.clear();
-        for (size_t gi = r.begin(); gi != r.end(); ++gi) runGroup(gi, s);
-        std::vector<Match>& mine = found.local();
-        mine.insert(mine.end(), s.out.begin(), s.out.end());
+        resetCounts(s);
+        for (size_t ti = r.begin(); ti != r.end(); ++ti) runTask(tasks[ti], s);
+        Found& mine = found.local();
+        mine.matches.insert(mine.matches.end(), s.out.begin(), s.out.end());
+        Scratch& c = mine.counts;
+        if (c.stage_in.size() < s.stage_in.size()) {
+          c.stage_in.resize(s.stage_in.size(), 0);
+          c.stage_rejected.resize(s.stage_in.size(), 0);
+        }
+        for (size_t i = 0; i < s.stage_in.size(); ++i) {
+          c.stage_in[i] += s.stage_in[i];
+          c.stage_rejected[i] += s.stage_rejected[i];
+        }
+        c.windows += s.windows;
+        c.windows_passed += s.windows_passed;
       });
     });
-    for (const auto& v : found) all.insert(all.end(), v.begin(), v.end());
+    for (const auto& v : found) {
+      all.insert(all.end(), v.matches.begin(), v.matches.end());
+      addCounts(v.counts);
+    }
   }
   sortMatches(all);
   if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))

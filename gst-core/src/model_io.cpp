@@ -29,11 +29,12 @@ constexpr uint32_t kObjects = fourcc("OBJS");
 constexpr uint32_t kTemplates = fourcc("TMPL");
 constexpr uint32_t kCamera = fourcc("CAMR");
 constexpr uint32_t kColors = fourcc("COLR");  // colour-check samples (optional)
+constexpr uint32_t kCascades = fourcc("CASC");  // DTT-OPT clusters and cascades (optional)
 constexpr uint32_t kMaxColorSamples = 4096;
 
 // The version of each chunk this build writes and reads. A reader refuses a known chunk at a newer
 // version (its layout may have changed), and skips chunks it does not know.
-constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR
+constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR, CASC
 
 std::string tagName(uint32_t tag) {
   std::string s(4, ' ');
@@ -181,6 +182,24 @@ std::vector<char> serialize(const Model& m) {
     w.endChunk(c);
   }
 
+  if (!m.cascades.empty()) {
+    c = w.beginChunk(kCascades, kChunkVersion);
+    w.put<uint32_t>(static_cast<uint32_t>(m.cascades.size()));
+    for (const Cascade& k : m.cascades) {
+      w.put<int32_t>(k.object_id);
+      w.put<uint32_t>(static_cast<uint32_t>(k.members.size()));
+      for (int id : k.members) w.put<int32_t>(id);
+      w.put<uint32_t>(static_cast<uint32_t>(k.stages.size()));
+      for (const CascadeStage& st : k.stages) {
+        w.put<int32_t>(st.template_id);
+        w.put<float>(st.tau);
+        w.put<float>(st.alpha);
+        w.put<float>(st.reject);
+      }
+    }
+    w.endChunk(c);
+  }
+
   if (m.camera.valid) {
     c = w.beginChunk(kCamera, kChunkVersion);
     w.put<double>(m.camera.fx);
@@ -192,6 +211,31 @@ std::vector<char> serialize(const Model& m) {
     w.endChunk(c);
   }
   return std::move(w.bytes());
+}
+
+void parseCascades(Reader& r, Model& m) {
+  const uint32_t n = r.get<uint32_t>();
+  // Every cascade needs at least its object, two counts, a member and a stage.
+  if (n > r.left() / 32) r.fail("cascade count larger than the section");
+  m.cascades.resize(n);
+  for (Cascade& k : m.cascades) {
+    k.object_id = r.get<int32_t>();
+    const uint32_t members = r.get<uint32_t>();
+    if (members > r.left() / 4) r.fail("member count larger than the section");
+    for (uint32_t i = 0; i < members; ++i) k.members.push_back(r.get<int32_t>());
+    const uint32_t stages = r.get<uint32_t>();
+    if (stages > r.left() / 16) r.fail("stage count larger than the section");
+    for (uint32_t i = 0; i < stages; ++i) {
+      CascadeStage st;
+      st.template_id = r.get<int32_t>();
+      st.tau = r.get<float>();
+      st.alpha = r.get<float>();
+      st.reject = r.get<float>();
+      k.stages.push_back(st);
+    }
+  }
+  if (r.left() != 0) r.fail("unexpected bytes at its end");
+  if (const std::string e = validateCascades(m); !e.empty()) r.fail(e);
 }
 
 void parseParams(Reader& r, Params& p) {
@@ -354,7 +398,8 @@ Model loadModel(const std::string& path) {
     const uint32_t chunk_version = chunks.get<uint32_t>();
     const uint64_t size = chunks.get<uint64_t>();
     if (size > chunks.left()) chunks.fail("chunk larger than the file");
-    const bool known = tag == kParams || tag == kObjects || tag == kTemplates || tag == kColors || tag == kCamera;
+    const bool known =
+        tag == kParams || tag == kObjects || tag == kTemplates || tag == kColors || tag == kCamera || tag == kCascades;
     if (known && (chunk_version == 0 || chunk_version > kChunkVersion))
       throw ModelError(path + ": " + tagName(tag) + " chunk version " + std::to_string(chunk_version) +
                        " is not supported (this build reads up to " + std::to_string(kChunkVersion) +
@@ -377,6 +422,10 @@ Model loadModel(const std::string& path) {
       if (!have_templates) chunks.fail("colour samples come before the templates");
       Reader r(body, size, path, "colour samples");
       parseColors(r, m);
+    } else if (tag == kCascades) {
+      if (!have_templates) chunks.fail("cascades come before the templates");
+      Reader r(body, size, path, "cascades");
+      parseCascades(r, m);
     } else if (tag == kCamera) {
       Reader r(body, size, path, "camera");
       m.camera.fx = r.get<double>();

@@ -341,10 +341,10 @@ TrainStats trainFromImage(Model& model, int object_id, const cv::Mat& image_in, 
           ++st.rejected_similar;
         } else {
           Template t = std::move(v->tpl);
-          if (opt.refine) {
-            t.anchor = v->anchor;  // the rotation centre: where the refinement jitters the view about
-            opt.refine(t, vimg, vmask, v->origin0);
-          }
+          // The rotation centre: where refinement jitters the view about, and what cascades align
+          // a cluster's templates on (dtt/cascade.hpp).
+          t.anchor = v->anchor;
+          if (opt.refine) opt.refine(t, vimg, vmask, v->origin0);
           t.object_id = object_id;
           t.view_id = this_view;
           t.rotation = r;

@@ -11,7 +11,12 @@
 
 namespace dtt {
 
+// How templates are searched. Auto runs a model's DTT-OPT cascades (dtt/cascade.hpp) where it
+// has them and every other template exhaustively; Exhaustive ignores the cascades (to compare).
+enum class MatchMethod { Auto = 0, Exhaustive = 1 };
+
 struct MatchOptions {
+  MatchMethod method = MatchMethod::Auto;
   float threshold = defaults::kThreshold;  // percent, on the full-resolution score
   // Gate on the coarser levels, in percent; negative = automatic, 50 + threshold / 2 (90 for a
   // threshold of 80). Coarse scores run higher than fine ones (a coarse cell covers twice the
@@ -36,6 +41,10 @@ struct MatchOptions {
 
 struct MatchTimings {
   double matching_ms = 0;
+  // Cascades: windows (coarsest-level cells) that entered each stage index and those it
+  // rejected, summed over the cascades run; then the windows that reached a cascade's end.
+  std::vector<uint64_t> stage_in, stage_rejected;
+  uint64_t windows = 0, windows_passed = 0;
 };
 
 struct PackedTemplates;  // the matcher's copy of the features, in one block (matcher.cpp)

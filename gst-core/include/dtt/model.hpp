@@ -1,6 +1,7 @@
 // The model: objects, their templates and the parameters they were learnt with.
 #pragma once
 
+#include "dtt/cascade.hpp"
 #include "dtt/params.hpp"
 #include "dtt/types.hpp"
 
@@ -15,6 +16,8 @@ struct Model {
   std::vector<ObjectInfo> objects;
   std::vector<Template> templates;
   Camera camera;  // intrinsics the posed templates were rendered with (optional)
+  // DTT-OPT cascades (dtt/cascade.hpp), optional; templates in none are matched exhaustively.
+  std::vector<Cascade> cascades;
 
   // Index of the object called `name`, or -1.
   int findObject(const std::string& name) const;

@@ -1,0 +1,350 @@
+// DTT-OPT: clustering, boosting, Multiple Instance Pruning, the cascade chunk of the model file,
+// and the matcher's cascade stage against exhaustive matching.
+#include "../core/synthetic.hpp"
+#include "dtt/learn/dtt_opt.hpp"
+#include "dtt/learn/mip.hpp"
+#include "dtt/matcher.hpp"
+
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <zlib.h>
+
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <numeric>
+#include <random>
+#include <unistd.h>
+
+namespace fs = std::filesystem;
+using namespace dtt;
+
+namespace {
+
+std::string scratch(const std::string& name) {
+  const fs::path d = fs::temp_directory_path() / ("dtt-opt-" + std::to_string(getpid()));
+  fs::create_directories(d);
+  return (d / name).string();
+}
+
+// Negatives: plain synthetic clutter (it holds no arrow).
+learn::NegativePool clutterPool(const Params& p) {
+  const std::string dir = scratch("negatives");
+  fs::create_directories(dir);
+  for (unsigned i = 0; i < 4; ++i) cv::imwrite(dir + "/clutter" + std::to_string(i) + ".png", test::clutter({320, 240}, 300 + i));
+  learn::NegativeOptions o;
+  o.windows = 3000;
+  learn::NegativePool pool = learn::buildNegativePool({dir}, p, o);
+  fs::remove_all(dir);
+  return pool;
+}
+
+// The arrow model's views as positives: the training view rotated and scaled like each template.
+std::vector<learn::PositiveView> arrowViews(const Model& m, float size) {
+  const test::TrainView v = test::arrowTrainView(size);
+  std::vector<learn::PositiveView> out;
+  for (const Template& t : m.templates) {
+    cv::Mat img(v.image.size(), v.image.type(), cv::Scalar::all(128));
+    const cv::Point2f c(img.cols / 2.0f, img.rows / 2.0f);
+    test::drawArrow(img, c, t.rotation, t.scale, size);
+    const cv::Point origin0(static_cast<int>(std::lround(c.x - t.anchor.x)), static_cast<int>(std::lround(c.y - t.anchor.y)));
+    out.push_back(learn::positiveFromImage(t, img, origin0, m.params));
+  }
+  return out;
+}
+
+struct Fixture {
+  Params params;
+  Model model;
+  learn::NegativePool pool;
+  Fixture() {
+    params.T = {4, 8};
+    model = test::arrowModel(80, {-180, 170, 10}, {0.9f, 1.1f, 0.1f}, params);
+    pool = clutterPool(params);
+  }
+};
+const Fixture& fixture() {
+  static const Fixture f;
+  return f;
+}
+
+Model withCascades(learn::CascadeStats* st = nullptr, int clusters = 4) {
+  const Fixture& f = fixture();
+  Model m = f.model;
+  learn::DttOptOptions o;
+  o.cluster.clusters = clusters;
+  learn::setCascades(m, 0, learn::buildCascades(m, 0, arrowViews(m, 80), f.pool, o, st));
+  return m;
+}
+
+TEST(Mip, EveryBagTheFullClassifierAcceptsSurvives) {
+  std::mt19937 rng(5);
+  for (int trial = 0; trial < 50; ++trial) {
+    const size_t stages = 1 + rng() % 12, windows = 200;
+    std::vector<std::vector<uint8_t>> fires(stages, std::vector<uint8_t>(windows));
+    std::vector<float> alpha(stages);
+    for (size_t t = 0; t < stages; ++t) {
+      alpha[t] = 0.1f + static_cast<float>(rng() % 100) / 25.0f;
+      for (auto& f : fires[t]) f = rng() % 3 != 0;
+    }
+    std::vector<std::vector<int>> bags;
+    for (int b = 0; b < 20; ++b) {
+      std::vector<int> bag;
+      for (int k = 0; k < 9; ++k) bag.push_back(static_cast<int>(rng() % windows));
+      bags.push_back(bag);
+    }
+    auto total = [&](int w) {
+      float s = 0;
+      for (size_t t = 0; t < stages; ++t) s += fires[t][w] ? alpha[t] : 0.0f;
+      return s;
+    };
+    // With the default final threshold every bag survives; with a given one, every bag with a
+    // window the full classifier accepts.
+    for (float theta : {std::numeric_limits<float>::quiet_NaN(), 0.6f * std::accumulate(alpha.begin(), alpha.end(), 0.0f)}) {
+      const std::vector<float> reject = learn::mipThresholds(fires, alpha, bags, theta);
+      ASSERT_EQ(reject.size(), stages);
+      for (size_t t = 1; t < stages; ++t) EXPECT_GE(reject[t], reject[t - 1]);
+      for (const auto& bag : bags) {
+        bool accepted = std::isnan(theta), survives = false;
+        for (int w : bag) {
+          accepted = accepted || total(w) >= theta;
+          survives = survives || learn::passesCascade(fires, alpha, reject, static_cast<size_t>(w));
+        }
+        if (accepted) {
+          EXPECT_TRUE(survives) << "trial " << trial;
+        }
+      }
+    }
+  }
+}
+
+TEST(Boost, PicksTheTemplateThatSeparatesAndItsThreshold) {
+  learn::ScoreTable t;
+  t.features = {10, 10, 10};
+  std::mt19937 rng(3);
+  t.raw.assign(3, {});
+  for (int i = 0; i < 400; ++i) {
+    const bool pos = i < 100;
+    t.positive.push_back(pos);
+    t.raw[0].push_back(static_cast<uint16_t>(rng() % 41));                     // noise
+    t.raw[1].push_back(static_cast<uint16_t>(pos ? 30 + rng() % 11 : rng() % 28));  // separates at 30
+    t.raw[2].push_back(static_cast<uint16_t>(pos ? 20 + rng() % 21 : rng() % 31));  // overlaps
+  }
+  const auto weak = learn::adaBoost(t);
+  ASSERT_FALSE(weak.empty());
+  EXPECT_EQ(weak[0].candidate, 1);
+  EXPECT_GE(weak[0].raw_tau, 28);
+  EXPECT_LE(weak[0].raw_tau, 30);
+  EXPECT_LT(weak[0].error, 1e-6);
+  EXPECT_EQ(weak.size(), 1u) << "a perfect weak classifier ends the boosting";
+}
+
+TEST(Cluster, GroupsSimilarViewsApart) {
+  const Fixture& f = fixture();
+  std::vector<int> ids;
+  for (const Template& t : f.model.templates) ids.push_back(t.id);
+  learn::ClusterOptions o;
+  o.clusters = 4;
+  const auto clusters = learn::clusterTemplates(f.model, ids, o);
+  ASSERT_EQ(clusters.size(), 4u);
+  // Gradient orientations are modulo 180 degrees, and so, nearly, is the arrow's outline.
+  auto apart = [](float a, float b) {
+    const float d = test::angleDistance(a, b);
+    return std::min(d, 180.0f - d);
+  };
+  size_t total = 0;
+  double spread = 0;  // mean angle between a member and its cluster's other members
+  for (const auto& c : clusters) {
+    total += c.size();
+    for (int a : c)
+      for (int b : c) spread += apart(f.model.templates[a].rotation, f.model.templates[b].rotation);
+  }
+  EXPECT_EQ(total, ids.size());
+  double all = 0;
+  for (int a : ids)
+    for (int b : ids) all += apart(f.model.templates[a].rotation, f.model.templates[b].rotation);
+  size_t pairs = 0;
+  for (const auto& c : clusters) pairs += c.size() * c.size();
+  EXPECT_LT(spread / pairs, 0.6 * all / (ids.size() * ids.size())) << "clusters hold nearby rotations";
+}
+
+TEST(Cascades, KeepTrainingPositivesAndRejectMostClutter) {
+  learn::CascadeStats st;
+  const Model m = withCascades(&st);
+  ASSERT_EQ(m.cascades.size(), 4u);
+  EXPECT_EQ(st.positive_bags_lost, 0);
+  EXPECT_GT(st.positives, 0);
+  EXPECT_LT(st.negatives_passed, 0.5) << "the cascades reject most pool windows";
+  EXPECT_EQ(validateCascades(m), "");
+  for (const Cascade& c : m.cascades) EXPECT_FALSE(c.stages.empty());
+}
+
+// A cascade that rejects nothing finds exactly what exhaustive matching finds; a trained one finds
+// only what exhaustive matching finds (same template, place and score), and the arrow still.
+TEST(Cascades, MatchLikeExhaustiveMatchingWhereWindowsPass) {
+  const Model trained = withCascades();
+  Model open = trained;
+  for (Cascade& c : open.cascades)
+    for (CascadeStage& s : c.stages) s.reject = -1e9f;
+  cv::Mat scene = test::clutter({400, 320}, 77);
+  test::drawArrow(scene, {200, 160}, 30, 1.0f, 80);
+  test::drawArrow(scene, {90, 80}, -120, 0.9f, 80);
+  MatchOptions exhaustive;
+  exhaustive.threshold = 70;
+  exhaustive.method = MatchMethod::Exhaustive;
+  MatchOptions cascade = exhaustive;
+  cascade.method = MatchMethod::Auto;
+  const auto pyr = buildPyramid(scene, trained.params);
+  const auto ex = Matcher(std::make_shared<Model>(trained)).match(*pyr, exhaustive);
+  MatchTimings mt;
+  const auto all_pass = Matcher(std::make_shared<Model>(open)).match(*pyr, cascade, &mt);
+  ASSERT_FALSE(ex.empty());
+  ASSERT_EQ(all_pass.size(), ex.size());
+  for (size_t i = 0; i < ex.size(); ++i) {
+    EXPECT_EQ(all_pass[i].template_id, ex[i].template_id);
+    EXPECT_EQ(all_pass[i].x, ex[i].x);
+    EXPECT_EQ(all_pass[i].y, ex[i].y);
+    EXPECT_EQ(all_pass[i].score, ex[i].score);
+  }
+  EXPECT_EQ(mt.windows, mt.windows_passed);
+  mt = MatchTimings();
+  const auto casc = Matcher(std::make_shared<Model>(trained)).match(*pyr, cascade, &mt);
+  EXPECT_LT(mt.windows_passed, mt.windows / 2) << "most windows end in the cascades";
+  ASSERT_FALSE(mt.stage_in.empty());
+  ASSERT_FALSE(casc.empty());
+  for (const Match& c : casc) {
+    const TemplateLevel& l0 = trained.templates[c.template_id].levels[0];
+    EXPECT_FLOAT_EQ(c.score, Matcher::scoreAt(l0, pyr->levels[0], c.x, c.y)) << "a cascade match scores as exhaustive";
+    bool found = false;
+    for (const Match& e : ex) found = found || (e.template_id == c.template_id && std::abs(e.x - c.x) <= 4 &&
+                                                std::abs(e.y - c.y) <= 4 && e.score >= c.score);
+    EXPECT_TRUE(found) << "template " << c.template_id << " at " << c.x << "," << c.y;
+  }
+  for (const cv::Point2f centre : {cv::Point2f(200, 160), cv::Point2f(90, 80)}) {
+    bool hit = false;
+    for (const Match& c : casc) {
+      const cv::Point2f mc(c.box.x + c.box.width / 2.0f, c.box.y + c.box.height / 2.0f);
+      hit = hit || cv::norm(mc - centre) < 10;
+    }
+    EXPECT_TRUE(hit) << "the arrow at " << centre.x << "," << centre.y;
+  }
+}
+
+std::vector<char> readFile(const std::string& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+void writeFile(const std::string& p, const std::vector<char>& d) {
+  std::ofstream(p, std::ios::binary | std::ios::trunc).write(d.data(), static_cast<std::streamsize>(d.size()));
+}
+constexpr size_t kHeader = 32, kCrcAt = 24;
+void fixCrc(std::vector<char>& d) {
+  const uint32_t crc = static_cast<uint32_t>(
+      crc32(0L, reinterpret_cast<const Bytef*>(d.data() + kHeader), static_cast<uInt>(d.size() - kHeader)));
+  std::memcpy(d.data() + kCrcAt, &crc, 4);
+}
+// Offset of the CASC chunk's header in a model file.
+size_t cascadeChunk(const std::vector<char>& d) {
+  for (size_t at = kHeader; at + 16 <= d.size();) {
+    uint64_t size = 0;
+    std::memcpy(&size, d.data() + at + 8, 8);
+    if (std::string(d.data() + at, 4) == "CASC") return at;
+    at += 16 + size;
+  }
+  return 0;
+}
+
+TEST(CascadeChunk, RoundTripsAndOlderReadersSkipIt) {
+  const Model m = withCascades();
+  const std::string p = scratch("opt.dttm");
+  saveModel(m, p);
+  const Model back = loadModel(p);
+  ASSERT_EQ(back.cascades.size(), m.cascades.size());
+  for (size_t i = 0; i < m.cascades.size(); ++i) {
+    EXPECT_EQ(back.cascades[i].object_id, m.cascades[i].object_id);
+    EXPECT_EQ(back.cascades[i].members, m.cascades[i].members);
+    ASSERT_EQ(back.cascades[i].stages.size(), m.cascades[i].stages.size());
+    for (size_t s = 0; s < m.cascades[i].stages.size(); ++s) {
+      EXPECT_EQ(back.cascades[i].stages[s].template_id, m.cascades[i].stages[s].template_id);
+      EXPECT_EQ(back.cascades[i].stages[s].tau, m.cascades[i].stages[s].tau);
+      EXPECT_EQ(back.cascades[i].stages[s].alpha, m.cascades[i].stages[s].alpha);
+      EXPECT_EQ(back.cascades[i].stages[s].reject, m.cascades[i].stages[s].reject);
+    }
+  }
+  // A reader that predates the chunk sees an unknown tag: renamed here, it is skipped.
+  auto d = readFile(p);
+  const size_t at = cascadeChunk(d);
+  ASSERT_GT(at, 0u);
+  std::memcpy(d.data() + at, "ZZZZ", 4);
+  fixCrc(d);
+  writeFile(p, d);
+  const Model old = loadModel(p);
+  EXPECT_TRUE(old.cascades.empty());
+  EXPECT_EQ(old.templates.size(), m.templates.size());
+  fs::remove_all(fs::path(p).parent_path());
+}
+
+void expectRefused(const std::vector<char>& d, const std::string& needle) {
+  const std::string p = scratch("bad.dttm");
+  writeFile(p, d);
+  try {
+    loadModel(p);
+    ADD_FAILURE() << "loaded a model with " << needle;
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find(needle), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << "names the file: " << e.what();
+  }
+}
+
+TEST(CascadeChunk, CorruptOrMismatchedCascadesAreRefused) {
+  Model m = withCascades();
+  const std::string p = scratch("good.dttm");
+  saveModel(m, p);
+  const auto good = readFile(p);
+  const size_t at = cascadeChunk(good);
+  ASSERT_GT(at, 0u);
+  const size_t body = at + 16;
+  // The first cascade's object id (body + 4) names a missing object.
+  auto d = good;
+  const int32_t bad_object = 7;
+  std::memcpy(d.data() + body + 4, &bad_object, 4);
+  fixCrc(d);
+  expectRefused(d, "cascade 0: object 7 does not exist");
+  // Its first member (after the member count) names a missing template.
+  d = good;
+  const int32_t bad_member = 99999;
+  std::memcpy(d.data() + body + 12, &bad_member, 4);
+  fixCrc(d);
+  expectRefused(d, "template 99999 does not exist");
+  // A huge member count is refused, not allocated.
+  d = good;
+  const uint32_t huge = 0x7fffffff;
+  std::memcpy(d.data() + body + 8, &huge, 4);
+  fixCrc(d);
+  expectRefused(d, "member count");
+  // A truncated chunk (its size cut, the rest dropped).
+  d = good;
+  uint64_t size = 0;
+  std::memcpy(&size, d.data() + at + 8, 8);
+  const size_t end = body + size;
+  d.erase(d.begin() + static_cast<long>(end - 6), d.begin() + static_cast<long>(end));
+  size -= 6;
+  std::memcpy(d.data() + at + 8, &size, 8);
+  const uint64_t payload = d.size() - kHeader;
+  std::memcpy(d.data() + 16, &payload, 8);
+  fixCrc(d);
+  expectRefused(d, "cascades");
+  // A model built in memory with a broken cascade is refused by the matcher.
+  Model broken = m;
+  broken.cascades[0].stages[0].template_id = -3;
+  EXPECT_THROW(Matcher(std::make_shared<Model>(broken)), std::invalid_argument);
+  broken = m;
+  broken.cascades[0].stages[0].alpha = std::numeric_limits<float>::quiet_NaN();
+  EXPECT_NE(validateCascades(broken), "");
+  fs::remove_all(fs::path(p).parent_path());
+}
+
+}  // namespace
