@@ -121,9 +121,10 @@ struct Scratch {
   std::vector<std::pair<cv::Point, int>> coarse;  // a group's coarsest-level candidates, template after template
   std::vector<size_t> coarse_end;                 // where each template's end in `coarse`
   std::vector<Match> out;
-  // Cascades: the windows alive (x, y) and their partial scores, the seeds of a member, and the
+  // Cascades: the windows alive (x, y) and their partial scores, the survivors' bitmap, and the
   // counts per stage (MatchTimings).
-  std::vector<cv::Point> alive, seeds;
+  std::vector<cv::Point> alive;
+  std::vector<uint8_t> survivors;
   std::vector<float> partial;
   std::vector<uint64_t> stage_in, stage_rejected;
   uint64_t windows = 0, windows_passed = 0;
@@ -326,10 +327,8 @@ void collectSpans(int gy0, int gy1, int gw, const simd::Kernels& k, Scratch& s) 
 // Level 0 keeps its local maxima within `margin` of the threshold. One level per call: `s.cells`
 // holds the coarser level's candidates on entry (none for the coarsest) and this level's on exit;
 // false when none are left.
-// With `seeds` (grid cells of the coarsest level), only those cells are scored there instead of the
-// whole grid: a cascade's survivors.
 bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float threshold, float coarse, float margin,
-               const simd::Kernels& k, Scratch& s, const std::vector<cv::Point>* seeds = nullptr) {
+               const simd::Kernels& k, Scratch& s) {
   const int L = static_cast<int>(pyr.levels.size());
   {
     const LevelView& tl = tpl[l];
@@ -343,23 +342,9 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
     newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
     s.row_lo.assign(lev.grid_h, INT32_MAX);
     s.row_hi.assign(lev.grid_h, -1);
-    const bool dense = l == L - 1 && !seeds;
+    const bool dense = l == L - 1;
     int gy0 = 0, gy1 = g.gy_max;
-    if (seeds) {
-      gy0 = INT32_MAX;
-      gy1 = -1;
-      for (const cv::Point& c : *seeds) {
-        if (c.x < 0 || c.y < 0 || c.x > g.gx_max || c.y > g.gy_max) continue;
-        *s.markAt(static_cast<size_t>(c.y) * gw + c.x) = s.gen;
-        s.row_lo[c.y] = std::min(s.row_lo[c.y], c.x);
-        s.row_hi[c.y] = std::max(s.row_hi[c.y], c.x);
-        gy0 = std::min(gy0, c.y);
-        gy1 = std::max(gy1, c.y);
-      }
-      s.cells.clear();
-      if (gy1 < 0) return false;
-      collectSpans(gy0, gy1, gw, k, s);
-    } else if (dense) {
+    if (dense) {
       // Rows are contiguous in the linearized memories: one span over all of them (the cells past
       // gx_max are scored too, cheaper than a short span per row, and skipped below).
       s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
@@ -512,8 +497,11 @@ void finishTemplate(const Item& t, const FeaturePyramid& pyr, const MatchOptions
   if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], opt.threshold, s.cells, k, s);
 }
 
+// Every template of the group. `keep(i, cell)` (optional) drops template i's coarsest-level
+// candidates outside a cascade's surviving windows.
+template <typename Keep>
 void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
-                const simd::Kernels& k, Scratch& s) {
+                const simd::Kernels& k, Scratch& s, Keep keep) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
   // The coarsest level of the whole group first: its memories then stay in cache from template to
   // template instead of being evicted by the finer levels' windows in between.
@@ -524,7 +512,8 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
     if (i + 1 < group.size()) prefetchFeatures(group[i + 1].levels[top]);
     s.cells.clear();
     levelPass(t.levels, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
-    s.coarse.insert(s.coarse.end(), s.cells.begin(), s.cells.end());
+    for (const auto& c : s.cells)
+      if (keep(i, c.first)) s.coarse.push_back(c);
     s.coarse_end.push_back(s.coarse.size());
   }
   size_t begin = 0;
@@ -541,14 +530,16 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
   }
 }
 
-// How far around a cascade's surviving window a member's coarsest-level cells are scored: the
+// How far around a cascade's surviving window a member's coarsest-level candidates are kept: the
 // anchors are rounded to whole cells, and the cascade was trained on windows up to a cell off.
 constexpr int kSeedRadius = 1;
 
 // A cascade on the coarsest level: windows are the cells where the object's anchor may lie, so
 // that every member's origin cell (window - anchorCells) is covered. Stage by stage, a window
 // whose template scores at least tau gains alpha; below the stage's rejection threshold it is
-// dropped. The windows that reach the end are scored by the members, and the members alone.
+// dropped. The members go on only from their candidates near a window that reached the end, and
+// not at all when none did. The coarsest grid is small (300 cells for VGA at 5,8,8): scoring it
+// whole is cheaper than scoring scattered cells, so stages and members score it densely.
 void runCascade(const Cascade& c, const std::vector<Item>& members, const PackedTemplates& p,
                 const FeaturePyramid& pyr, const MatchOptions& opt, const simd::Kernels& k, Scratch& s) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
@@ -580,24 +571,10 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
     const cv::Point d = p.anchor_cells[st.template_id];
     const Grid g = gridOf(tl, lev);
     s.stage_in[si] += s.alive.size();
-    if (g.fits()) {  // score the template at the origin cells of the alive windows
+    if (g.fits()) {
       newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
-      s.row_lo.assign(lev.grid_h, INT32_MAX);
-      s.row_hi.assign(lev.grid_h, -1);
-      int gy0 = INT32_MAX, gy1 = -1;
-      for (const cv::Point& w : s.alive) {
-        const int ox = w.x - d.x, oy = w.y - d.y;
-        if (ox < 0 || oy < 0 || ox > g.gx_max || oy > g.gy_max) continue;
-        *s.markAt(static_cast<size_t>(oy) * gw + ox) = s.gen;
-        s.row_lo[oy] = std::min(s.row_lo[oy], ox);
-        s.row_hi[oy] = std::max(s.row_hi[oy], ox);
-        gy0 = std::min(gy0, oy);
-        gy1 = std::max(gy1, oy);
-      }
-      if (gy1 >= 0) {
-        collectSpans(gy0, gy1, gw, k, s);
-        scoreSpans(tl, lev, k, s);
-      }
+      s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
+      scoreSpans(tl, lev, k, s);
     }
     const int thr = std::max(0, rawThreshold(st.tau, tl.features.size()));
     size_t kept = 0;
@@ -618,17 +595,21 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
   }
   s.windows_passed += s.alive.size();
   if (s.alive.empty()) return;
-  const std::vector<cv::Point> survivors = s.alive;
-  for (const Item& it : members) {
-    const cv::Point d = p.anchor_cells[it.tpl->id];
-    s.seeds.clear();
-    for (const cv::Point& w : survivors)
-      for (int dy = -kSeedRadius; dy <= kSeedRadius; ++dy)
-        for (int dx = -kSeedRadius; dx <= kSeedRadius; ++dx) s.seeds.emplace_back(w.x - d.x + dx, w.y - d.y + dy);
-    s.cells.clear();
-    levelPass(it.levels, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s, &s.seeds);
-    finishTemplate(it, pyr, opt, k, s);
-  }
+  // The surviving windows as a bitmap over the window range.
+  const int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
+  s.survivors.assign(static_cast<size_t>(ww) * wh, 0);
+  for (const cv::Point& w : s.alive) s.survivors[static_cast<size_t>(w.y - y0) * ww + (w.x - x0)] = 1;
+  auto nearSurvivor = [&](int wx, int wy) {
+    for (int y = std::max(y0, wy - kSeedRadius); y <= std::min(y1, wy + kSeedRadius); ++y)
+      for (int x = std::max(x0, wx - kSeedRadius); x <= std::min(x1, wx + kSeedRadius); ++x)
+        if (s.survivors[static_cast<size_t>(y - y0) * ww + (x - x0)]) return true;
+    return false;
+  };
+  const int T = lev.T;
+  matchGroup(members, pyr, opt, k, s, [&](size_t i, cv::Point cell) {
+    const cv::Point d = p.anchor_cells[members[i].tpl->id];
+    return nearSurvivor(cell.x / T + d.x, cell.y / T + d.y);
+  });
 }
 
 }  // namespace
@@ -696,7 +677,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   thread_local Scratch scratch;
   auto runTask = [&](const Task& t, Scratch& s) {
     if (t.cascade) runCascade(*t.cascade, t.items, p, pyr, opt, k, s);
-    else matchGroup(t.items, pyr, opt, k, s);
+    else matchGroup(t.items, pyr, opt, k, s, [](size_t, cv::Point) { return true; });
   };
   auto resetCounts = [](Scratch& s) {
     s.out.clear();

@@ -1,6 +1,7 @@
 // dtt-train: learns an object's templates from an image and adds them to a model file.
 #include "cli.hpp"
 
+#include "dtt/learn/dtt_opt.hpp"
 #include "dtt/learn/dtt_train.hpp"
 #include "dtt/learn/view_positives.hpp"
 #include "dtt/model.hpp"
@@ -27,6 +28,7 @@ void help() {
   std::printf(
       "Usage: dtt-train --image IMG (--mask MASK | --auto-mask) --name NAME --output MODEL [options]\n"
       "       dtt-train --mesh MESH --camera CAMERA.json --name NAME --output MODEL [view options]\n"
+      "       dtt-train --upgrade MODEL [--output OUT] [--clusters K] [--negatives DIR]\n"
       "Learns templates of one object and writes them to MODEL. When MODEL exists, the object is\n"
       "added to it (one model holds many objects) unless --overwrite is given.\n\n"
       "Input:\n"
@@ -51,9 +53,14 @@ void help() {
       "  --features N          features per template (default 63; more than 63 works)\n"
       "  --min-difference PCT  keep a view only if it differs this much from kept ones (default 6)\n"
       "Method:\n"
-      "  --method M            line2d (default) or dtt: learn --dtt-candidates times the features,\n"
-      "                        then keep --features of them by a linear SVM against clutter\n"
-      "                        (positives: the view jittered and pasted on the negatives; docs/DTT.md)\n"
+      "  --method M            line2d (default), dtt or dtt-opt. dtt: learn --dtt-candidates times the\n"
+      "                        features, then keep --features of them by a linear SVM against clutter\n"
+      "                        (positives: the view jittered and pasted on the negatives). dtt-opt:\n"
+      "                        dtt, then the object's templates clustered and a boosted cascade per\n"
+      "                        cluster, which matching runs before the templates (docs/DTT.md)\n"
+      "  --clusters K          clusters per object for dtt-opt and --upgrade (default 12)\n"
+      "  --upgrade MODEL       add cascades to every object of an existing model (LINE-2D or DTT\n"
+      "                        templates), written to --output or back to MODEL (atomically)\n"
       "  --negatives DIR       images and videos without the object, for dtt (repeatable; default\n"
       "                        %s)\n"
       "  --dtt-candidates K    candidate features per kept one, 1..8 (default 2)\n"
@@ -89,8 +96,13 @@ struct DttMethod {
   double ms = 0;
   int refined = 0, seen = 0;
 
+  // dtt-opt: the coarsest level of each view, for the cascades; views arrive in template order.
+  bool cascades = false;
+  std::vector<dtt::learn::PositiveView> views;
+
   void refine(dtt::Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0) {
     const auto t0 = std::chrono::steady_clock::now();
+    if (cascades) views.push_back(dtt::learn::positiveFromImage(t, view, origin0, params));
     const auto positives = dtt::learn::viewPositives(t, view, mask, origin0, params, backgrounds);
     refined += !dtt::learn::dttRefineTemplate(t, positives, pool, params, options).kept.empty();
     ++seen;
@@ -125,21 +137,84 @@ std::unique_ptr<DttMethod> makeDtt(dtt::cli::Args& args, const dtt::Params& para
   return d;
 }
 
+int writeModel(const dtt::Model& model, const std::string& output);
+
 // The --method flags: false with `err` on a bad one.
-bool methodArgs(dtt::cli::Args& args, bool& dtt, int& candidates, std::string& err) {
+bool methodArgs(dtt::cli::Args& args, bool& dtt, bool& cascades, int& candidates, std::string& err) {
   const std::string m = args.get("method", "line2d");
-  if (m != "line2d" && m != "dtt") {
-    err = "--method must be line2d or dtt";
+  if (m != "line2d" && m != "dtt" && m != "dtt-opt") {
+    err = "--method must be line2d, dtt or dtt-opt";
     return false;
   }
-  dtt = m == "dtt";
+  dtt = m != "line2d";
+  cascades = m == "dtt-opt";
   candidates = args.integer("dtt-candidates", 2, 1, 8);
   for (const char* f : {"negatives", "dtt-candidates", "cache"})
     if (!dtt && args.has(f)) {
-      err = std::string("--") + f + " applies to --method dtt only";
+      err = std::string("--") + f + " applies to --method dtt and dtt-opt only";
       return false;
     }
+  if (!cascades && args.has("clusters")) {
+    err = "--clusters applies to --method dtt-opt and --upgrade only";
+    return false;
+  }
   return args.ok() || (err = args.error(), false);
+}
+
+// DTT-OPT for one object: clusters and cascades from its views (templates without one use their
+// own features), with a progress line and the timings.
+void addCascades(dtt::cli::Args& args, dtt::Model& model, int object_id, const dtt::learn::NegativePool& pool,
+                 const std::vector<dtt::learn::PositiveView>& views) {
+  using namespace dtt;
+  learn::DttOptOptions o;
+  o.cluster.clusters = args.integer("clusters", o.cluster.clusters, 1, 1000);
+  cli::Progress progress("cascades " + model.objects[object_id].name);
+  learn::CascadeStats st;
+  auto cascades = learn::buildCascades(model, object_id, views, pool, o, &st,
+                                       [&](const std::string& stage, int done, int total) {
+                                         if (stage == "cascades") progress(done, total);
+                                       });
+  learn::setCascades(model, object_id, std::move(cascades));
+  char b[256];
+  std::snprintf(b, sizeof b,
+                "%d templates in %d clusters, %.1f stages each, %.2f %% of the pool's windows pass, %.1f s "
+                "(clustering %.1f s)",
+                st.templates, st.clusters, st.mean_stages, 100 * st.negatives_passed, st.total_ms / 1000,
+                st.cluster_ms / 1000);
+  progress.finish(b);
+}
+
+// --upgrade MODEL: cascades for every object of an existing model.
+int upgradeModel(dtt::cli::Args& args) {
+  using namespace dtt;
+  for (const char* f : {"image", "mask", "box", "auto-mask", "mesh", "camera", "name", "method", "rotations", "scales",
+                        "features", "dtt-candidates", "overwrite", "pyramid", "weak-threshold", "strong-threshold",
+                        "vote", "blur"})
+    if (args.has(f)) return cli::usageError(kTool, std::string("--") + f + " does not apply to --upgrade");
+  args.integer("clusters", 12, 1, 1000);
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+  const std::string in = args.get("upgrade"), output = args.get("output", in);
+  try {
+    Model model = loadModel(in);
+    if (model.templates.empty()) {
+      std::fprintf(stderr, "%s: %s: the model has no templates to build cascades on\n", kTool, in.c_str());
+      return cli::kFailure;
+    }
+    std::vector<std::string> sources = args.all("negatives");
+    if (sources.empty()) sources.push_back(learn::defaultNegativeFolder());
+    cli::Progress progress("negative pool");
+    std::string note;
+    const learn::NegativePool pool = learn::cachedNegativePool(
+        sources, model.params, learn::NegativeOptions(), args.get("cache", learn::defaultCacheFolder()),
+        std::ref(progress), &note);
+    progress.finish(std::to_string(pool.images()) + " images, " + std::to_string(pool.windows.size()) + " windows (" +
+                    note + ")");
+    for (size_t i = 0; i < model.objects.size(); ++i) addCascades(args, model, static_cast<int>(i), pool, {});
+    return writeModel(model, output);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+    return cli::kFailure;
+  }
 }
 
 // Saves the model (atomically) and says so; both training paths end here.
@@ -199,9 +274,9 @@ int trainMesh(dtt::cli::Args& args) {
   std::string err;
   if (!modelParams(args, params, err)) return cli::usageError(kTool, err);
   if (const std::string e = vs.validate(); !e.empty()) return cli::usageError(kTool, e);
-  bool use_dtt = false;
+  bool use_dtt = false, cascades = false;
   int candidates = 1;
-  if (!methodArgs(args, use_dtt, candidates, err)) return cli::usageError(kTool, err);
+  if (!methodArgs(args, use_dtt, cascades, candidates, err)) return cli::usageError(kTool, err);
 
   const std::string mesh_path = args.get("mesh"), output = args.get("output");
   try {
@@ -221,6 +296,7 @@ int trainMesh(dtt::cli::Args& args) {
                  sampleViews(vs).size());
     const std::unique_ptr<DttMethod> dtt = use_dtt ? makeDtt(args, model.params, fp.num_features) : nullptr;
     if (dtt) fp.num_features *= candidates;
+    if (dtt) dtt->cascades = cascades;
     const auto t0 = std::chrono::steady_clock::now();
     cli::Progress progress("training " + args.get("name"));
     const MeshTrainStats st = trainFromMesh(model, object_id, mesh, camera, vs, fp, std::ref(progress),
@@ -231,6 +307,7 @@ int trainMesh(dtt::cli::Args& args) {
                                                   static_cast<int>(std::lround(v.projection.x - t.anchor.x)),
                                                   static_cast<int>(std::lround(v.projection.y - t.anchor.y)));
                                               dtt->refine(t, v.image.colour, v.image.mask, origin0);
+                                              if (cascades) dtt->views.back().template_id = t.id;
                                             });
     const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     char summary[256];
@@ -241,6 +318,7 @@ int trainMesh(dtt::cli::Args& args) {
       std::fprintf(stderr, "%s: no template could be learnt from %s\n", kTool, mesh_path.c_str());
       return cli::kFailure;
     }
+    if (cascades) addCascades(args, model, object_id, dtt->pool, dtt->views);
     return writeModel(model, output);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
@@ -258,11 +336,13 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"image", "mask", "box", "name", "rotations", "scales", "features", "output", "min-difference",
                   "pyramid", "weak-threshold", "strong-threshold", "vote", "blur", "mesh", "camera", "subdivisions",
-                  "elevation", "azimuth", "inplane", "distances", "method", "negatives", "dtt-candidates", "cache"},
+                  "elevation", "azimuth", "inplane", "distances", "method", "negatives", "dtt-candidates", "cache",
+                  "clusters", "upgrade"},
                  {"auto-mask", "overwrite", "help"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (!args.positional().empty()) return cli::usageError(kTool, "unexpected argument '" + args.positional()[0] + "'");
+  if (args.has("upgrade")) return upgradeModel(args);
   if (args.has("mesh")) return trainMesh(args);
   for (const char* f : {"image", "name", "output"})
     if (!args.has(f)) return cli::usageError(kTool, std::string("--") + f + " is required");
@@ -297,10 +377,10 @@ int main(int argc, char** argv) {
   params.blur_ksize = args.integer("blur", params.blur_ksize, 0, 31);
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (const std::string e = params.validate(); !e.empty()) return cli::usageError(kTool, e);
-  bool use_dtt = false;
+  bool use_dtt = false, cascades = false;
   int candidates = 1;
   std::string method_err;
-  if (!methodArgs(args, use_dtt, candidates, method_err)) return cli::usageError(kTool, method_err);
+  if (!methodArgs(args, use_dtt, cascades, candidates, method_err)) return cli::usageError(kTool, method_err);
 
   const std::string image_path = args.get("image"), output = args.get("output");
   try {
@@ -363,7 +443,9 @@ int main(int argc, char** argv) {
     }
     const int object_id = model.addObject(args.get("name"), image_path);
     const std::unique_ptr<DttMethod> dtt = use_dtt ? makeDtt(args, model.params, opt.features.num_features) : nullptr;
+    const size_t first_new = model.templates.size();
     if (dtt) {
+      dtt->cascades = cascades;
       opt.features.num_features *= candidates;
       opt.refine = [&](Template& t, const cv::Mat& view, const cv::Mat& vmask, cv::Point origin0) {
         dtt->refine(t, view, vmask, origin0);
@@ -380,6 +462,12 @@ int main(int argc, char** argv) {
     if (st.kept == 0) {
       std::fprintf(stderr, "%s: no template could be learnt (too few strong gradients in the object)\n", kTool);
       return cli::kFailure;
+    }
+    if (cascades) {
+      // The refinement sees each kept view just before its template is added, in order.
+      for (size_t i = 0; i < dtt->views.size() && first_new + i < model.templates.size(); ++i)
+        dtt->views[i].template_id = static_cast<int>(first_new + i);
+      addCascades(args, model, object_id, dtt->pool, dtt->views);
     }
     return writeModel(model, output);
   } catch (const std::exception& e) {
