@@ -51,6 +51,7 @@ struct DttMatchImpl {
   int max_detections = 0;        // raw matches, before any NMS
   guint interval = 1;
   int threads = dtt::defaults::kThreads;
+  dtt::MatchMethod method = dtt::MatchMethod::Auto;
   std::string objects;           // comma list of names, empty = all
   Loaded loaded;                 // swapped as a whole under the lock
   std::vector<int> object_ids;   // `objects` resolved against loaded.model
@@ -81,10 +82,23 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
-  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS
+  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD
 };
 
 namespace {
+
+// The enum values are dtt::MatchMethod's.
+GType matchMethodType() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(dtt::MatchMethod::Auto), "The model's DTT-OPT cascades where it has them, else exhaustive",
+       "auto"},
+      {static_cast<gint>(dtt::MatchMethod::Exhaustive), "Every template everywhere (ignores cascades; to compare)",
+       "exhaustive"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttMatchMethod", values));
+  return type;
+}
 
 Loaded load(const std::string& path) {
   Loaded l;
@@ -141,6 +155,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_MAX_DETECTIONS: impl->max_detections = g_value_get_int(value); break;
       case PROP_INTERVAL: impl->interval = g_value_get_uint(value); break;
       case PROP_THREADS: impl->threads = g_value_get_int(value); break;
+      case PROP_METHOD: impl->method = static_cast<dtt::MatchMethod>(g_value_get_enum(value)); break;
       case PROP_OBJECTS: {
         const char* s = g_value_get_string(value);
         const std::string names = s ? s : "";
@@ -174,6 +189,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_MAX_DETECTIONS: g_value_set_int(value, impl->max_detections); break;
     case PROP_INTERVAL: g_value_set_uint(value, impl->interval); break;
     case PROP_THREADS: g_value_set_int(value, impl->threads); break;
+    case PROP_METHOD: g_value_set_enum(value, static_cast<gint>(impl->method)); break;
     case PROP_OBJECTS: g_value_set_string(value, impl->objects.c_str()); break;
     case PROP_OWN_PYRAMIDS: g_value_set_uint64(value, impl->own_pyramids.load()); break;
     case PROP_SHARED_PYRAMIDS: g_value_set_uint64(value, impl->shared_pyramids.load()); break;
@@ -245,6 +261,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     opt.color_check = impl->color_check;
     opt.max_detections = impl->max_detections;
     opt.threads = impl->threads;
+    opt.method = impl->method;
     opt.objects = impl->object_ids;
     const guint interval = impl->interval;
     GST_OBJECT_UNLOCK(trans);
@@ -327,6 +344,11 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
   g_object_class_install_property(gobject, PROP_THREADS,
       g_param_spec_int("threads", "Threads", "Matcher worker threads", 1, 256, dtt::defaults::kThreads,
                        DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_METHOD,
+      g_param_spec_enum("method", "Method",
+                        "How templates are searched: auto runs the model's DTT-OPT cascades (dtt-train --method "
+                        "dtt-opt or --upgrade) where it has them; exhaustive matches every template everywhere",
+                        matchMethodType(), static_cast<gint>(dtt::MatchMethod::Auto), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_OBJECTS,
       g_param_spec_string("objects", "Objects", "Comma-separated object names to look for (empty = all)", "",
                           DTT_PARAM_PLAYING));

@@ -164,3 +164,60 @@ TEST(DttTrainTool, MethodDttLearnsAndRefines) {
       << "a missing negatives folder fails";
   fs::remove_all(dir);
 }
+
+// dtt-train --method dtt-opt learns templates and their cascades; --upgrade adds cascades to a
+// LINE-2D model in place; the models load, and matching them through the cascades finds the pin
+// where exhaustive matching does.
+TEST(DttTrainTool, DttOptAndUpgradeWriteCascades) {
+  const std::string tool = std::string(DTT_BUILD_ROOT) + "/tools/dtt-train/dtt-train";
+  const std::string dir = (fs::temp_directory_path() / ("dtt-tool-opt-" + std::to_string(getpid()))).string();
+  fs::create_directories(dir + "/neg");
+  for (unsigned i = 0; i < 3; ++i) {
+    cv::Mat big;
+    cv::resize(stripedClutter(400 + i), big, {640, 480});
+    cv::imwrite(dir + "/neg/c" + std::to_string(i) + ".png", big);
+  }
+  const std::string image = std::string(DTT_SOURCE_ROOT) + "/examples/data/pin/train.png";
+  const std::string common = tool + " --image " + image + " --auto-mask --name pin --rotations -60:60:15 --overwrite";
+  const std::string opt = common + " --method dtt-opt --clusters 2 --negatives " + dir + "/neg --cache " + dir +
+                          "/cache --output " + dir + "/opt.dtt 2> " + dir + "/log";
+  ASSERT_EQ(std::system(opt.c_str()), 0) << opt;
+  std::ifstream log(dir + "/log");
+  const std::string text((std::istreambuf_iterator<char>(log)), std::istreambuf_iterator<char>());
+  EXPECT_NE(text.find("cascades pin"), std::string::npos) << text;
+  EXPECT_NE(text.find("in 2 clusters"), std::string::npos) << text;
+  const Model m = loadModel(dir + "/opt.dtt");
+  EXPECT_EQ(m.cascades.size(), 2u);
+  EXPECT_EQ(validateCascades(m), "");
+
+  ASSERT_EQ(std::system((common + " --output " + dir + "/plain.dtt 2>/dev/null").c_str()), 0);
+  const std::string up = tool + " --upgrade " + dir + "/plain.dtt --clusters 3 --negatives " + dir + "/neg --cache " +
+                         dir + "/cache 2>/dev/null";
+  ASSERT_EQ(std::system(up.c_str()), 0) << up;
+  const Model u = loadModel(dir + "/plain.dtt");
+  EXPECT_EQ(u.cascades.size(), 3u);
+  const Model plain_again = [&] {
+    Model x = u;
+    x.cascades.clear();
+    return x;
+  }();
+  const cv::Mat scene = cv::imread(image, cv::IMREAD_COLOR);
+  MatchOptions ex;
+  ex.method = MatchMethod::Exhaustive;
+  const auto e = Matcher(std::make_shared<Model>(plain_again)).detect(scene, ex);
+  const auto c = Matcher(std::make_shared<Model>(u)).detect(scene, MatchOptions());
+  ASSERT_FALSE(e.empty());
+  ASSERT_FALSE(c.empty()) << "the cascades let the training image through";
+  EXPECT_EQ(c[0].template_id, e[0].template_id);
+  EXPECT_EQ(c[0].score, e[0].score);
+  // Bad uses are usage errors; a missing model fails and names it.
+  EXPECT_EQ(std::system((tool + " --upgrade " + dir + "/plain.dtt --method dtt 2>/dev/null").c_str()) >> 8, 2);
+  EXPECT_EQ(std::system((common + " --clusters 3 --output " + dir + "/x.dtt 2>/dev/null").c_str()) >> 8, 2)
+      << "--clusters needs dtt-opt";
+  const std::string missing = tool + " --upgrade " + dir + "/absent.dtt 2> " + dir + "/err";
+  EXPECT_EQ(std::system(missing.c_str()) >> 8, 1);
+  std::ifstream err(dir + "/err");
+  const std::string etext((std::istreambuf_iterator<char>(err)), std::istreambuf_iterator<char>());
+  EXPECT_NE(etext.find("absent.dtt"), std::string::npos) << etext;
+  fs::remove_all(dir);
+}

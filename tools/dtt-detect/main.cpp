@@ -44,6 +44,8 @@ void help() {
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
       "  --objects A,B         only look for these objects\n"
       "  --threads N           matching threads (default %d)\n"
+      "  --method M            auto (default: the model's DTT-OPT cascades where it has them) or\n"
+      "                        exhaustive (every template everywhere)\n"
       "  --camera FILE         intrinsics JSON for the poses (default: the model's own camera)\n"
       "  --annotate DIR        write each image with boxes and template features to DIR\n"
       "  --repeat K            match each image K times and print the median milliseconds per stage\n"
@@ -101,7 +103,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
-                  "camera"},
+                  "camera", "method"},
                  {"help"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -115,6 +117,11 @@ int main(int argc, char** argv) {
   nms_opt.max_detections = args.integer("max-detections", nms_opt.max_detections, 0, 1000000);
   opt.threads = args.integer("threads", opt.threads, 1, 256);
   const int repeat = args.integer("repeat", 1, 1, 100000);
+  if (args.has("method")) {
+    const std::string m = args.get("method");
+    if (m != "auto" && m != "exhaustive") return cli::usageError(kTool, "--method must be auto or exhaustive");
+    opt.method = m == "auto" ? MatchMethod::Auto : MatchMethod::Exhaustive;
+  }
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
   if (!args.ok()) return cli::usageError(kTool, args.error());
