@@ -1,5 +1,5 @@
 subdir('common')
-foreach d : ['linemod', 'lmo', 'pipeline']
+foreach d : ['linemod', 'lmo', 'pipeline', 'cascade']
   if import('fs').exists(d / 'meson.build')
     subdir(d)
   endif

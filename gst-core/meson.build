@@ -29,6 +29,7 @@ core_sources = files(
   'src/learn/boost.cpp',
   'src/learn/mip.cpp',
   'src/learn/dtt_opt.cpp',
+  'src/learn/calibration.cpp',
 )
 
 # liblinear ships no pkg-config file on Debian 12.

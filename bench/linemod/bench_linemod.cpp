@@ -2,6 +2,7 @@
 // Templates are cut from LM-O frames at their ground-truth boxes (with in-plane rotations) and fed
 // feature for feature to both engines; timing uses one held-out frame, recall all held-out frames.
 #include "lmo_data.hpp"
+#include "lmo_templates.hpp"
 
 #include "dtt/matcher.hpp"
 #include "dtt/nms.hpp"
@@ -122,25 +123,11 @@ int main(int argc, char** argv) {
   dtt::Model model;
   model.params.T = {5, 8};  // cv::linemod's getDefaultLINE pyramid
   if (blur >= 0) model.params.blur_ksize = blur;
+  const auto t_train = Clock::now();
+  dtt::bench::cutLmoTemplates(model, pool, max_count);
   int instances = 0;
   for (const auto& f : pool)
     for (const auto& g : f.gt) instances += g.visib_fract >= 0.5 && g.box.width >= 16 && g.box.height >= 16;
-  const int views = std::max(1, (max_count + instances - 1) / instances + 1);
-  dtt::TrainOptions opt;
-  opt.features.num_features = 63;  // cv::linemod's limit
-  opt.rotations = {-180, 180, 360.0f / views};
-  opt.min_difference = 0;
-  const auto t_train = Clock::now();
-  for (const auto& f : pool) {
-    const cv::Mat img = cv::imread(f.path, cv::IMREAD_COLOR);
-    for (const auto& g : f.gt) {
-      if (g.visib_fract < 0.5 || g.box.width < 16 || g.box.height < 16) continue;
-      cv::Mat mask = cv::Mat::zeros(img.size(), CV_8U);
-      mask(g.box & cv::Rect(0, 0, img.cols, img.rows)).setTo(255);
-      const int obj = model.addObject(std::to_string(g.obj_id));
-      dtt::trainFromImage(model, obj, img, mask, opt);
-    }
-  }
   std::fprintf(stderr, "cut %zu templates from %d instances in %zu frames (%.1f s)\n", model.templates.size(),
                instances, pool.size(), ms(t_train, Clock::now()) / 1000);
   std::vector<int> order(model.templates.size());

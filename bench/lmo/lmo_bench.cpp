@@ -6,6 +6,7 @@
 
 #include "dtt/camera_io.hpp"
 #include "dtt/detection_json.hpp"
+#include "dtt/learn/calibration.hpp"
 #include "dtt/learn/dtt_opt.hpp"
 #include "dtt/learn/dtt_train.hpp"
 #include "dtt/learn/view_positives.hpp"
@@ -66,6 +67,7 @@ struct Settings {
   // templates matched exhaustively and through the cascades, frame by frame in turns.
   bool dtt_opt = false;
   int clusters = 12;
+  bool calibrate = false;  // calibrated scores (learn/calibration.hpp) for our engines
   std::string negatives = dtt::learn::defaultNegativeFolder();
 };
 
@@ -104,6 +106,7 @@ void help() {
       "                        templates with --dtt, else on the LINE-2D ones); scores both the\n"
       "                        exhaustive and the cascade matching of the same model\n"
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
+      "  --calibrate           calibrated scores per template against the negatives for our engines\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
@@ -217,7 +220,7 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
                   "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters"},
-                 {"no-linemod", "dtt", "dtt-opt", "help"});
+                 {"no-linemod", "dtt", "dtt-opt", "calibrate", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   Settings s;
@@ -244,6 +247,7 @@ int main(int argc, char** argv) {
   s.coarse_threshold = static_cast<float>(args.number("coarse-threshold", s.coarse_threshold, -1, 100));
   s.dtt = args.has("dtt");
   s.dtt_opt = args.has("dtt-opt");
+  s.calibrate = args.has("calibrate");
   s.clusters = args.integer("clusters", s.clusters, 1, 1000);
   s.negatives = args.get("negatives", s.negatives);
   if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
@@ -286,7 +290,7 @@ int main(int argc, char** argv) {
     learn::DttOptions dtt_opt;
     dtt_opt.keep = s.features.num_features;
     FeatureParams features = s.features;
-    if (s.dtt || s.dtt_opt) {
+    if (s.dtt || s.dtt_opt || s.calibrate) {
       std::string note;
       pool = learn::cachedNegativePool({s.negatives}, model->params, learn::NegativeOptions(),
                                        (out / "cache").string(), nullptr, &note);
@@ -373,6 +377,11 @@ int main(int argc, char** argv) {
     if (s.dtt)
       std::fprintf(stderr, "%s: DTT: %.1f ms wall per template (positives and feature SVM, all threads)\n", kTool,
                    dtt_ms / std::max<size_t>(1, model->templates.size()));
+    if (s.calibrate) {
+      const learn::CalibrationStats cs = learn::calibrateScores(*model, pool);
+      std::fprintf(stderr, "%s: calibration: %d templates, reference quantile %.1f %% (%.1f..%.1f), %.1f s\n", kTool,
+                   cs.templates, cs.reference, cs.quantile_min, cs.quantile_max, cs.ms / 1000);
+    }
     saveModel(*model, (out / "lmo.dttm").string());
 
     // One-thread pass, frame by frame in turns (ours, then cv::linemod), so the machine's noise
@@ -498,6 +507,7 @@ int main(int argc, char** argv) {
                            {"features", s.features.num_features},
                            {"dtt", s.dtt ? nlohmann::json{{"candidates", s.dtt_candidates}, {"negatives", s.negatives}}
                                          : nlohmann::json(nullptr)},
+                           {"calibrated", s.calibrate},
                            {"threshold", s.threshold},
                            {"color_check", s.color_check},
                            {"coarse_threshold", s.coarse_threshold},

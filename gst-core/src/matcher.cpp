@@ -415,8 +415,9 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
 }
 
 // The best candidates of a template get a pixel-accurate position and the final score.
-void refine(const Template& tpl, const LevelView& t0, const LevelMaps& lev0, float threshold, std::vector<std::pair<cv::Point, int>>& cells,
-            const simd::Kernels& k, Scratch& s) {
+void refine(const Template& tpl, const LevelView& t0, const LevelMaps& lev0, float threshold,
+            const ScoreCalibration* calibration, std::vector<std::pair<cv::Point, int>>& cells, const simd::Kernels& k,
+            Scratch& s) {
   if (cells.size() > kMaxCandidatesPerTemplate) {
     std::nth_element(cells.begin(), cells.begin() + kMaxCandidatesPerTemplate, cells.end(),
                      [](const auto& a, const auto& b) { return a.second > b.second; });
@@ -435,6 +436,7 @@ void refine(const Template& tpl, const LevelView& t0, const LevelMaps& lev0, flo
     m.x = bx;
     m.y = by;
     m.score = percentOf(raw, t0.features.size());
+    if (calibration) m.score = calibration->apply(m.score);
     m.template_id = tpl.id;
     m.object_id = tpl.object_id;
     m.box = cv::Rect(bx + tpl.box.x, by + tpl.box.y, tpl.box.width, tpl.box.height);
@@ -478,6 +480,10 @@ void sortMatches(std::vector<Match>& all) {
 struct Item {
   const Template* tpl;
   const LevelView* levels;
+  // Its plain-score threshold and coarse gate (the options' own unless calibrated), and its
+  // calibration (null = none).
+  float threshold = 0, coarse = 0;
+  const ScoreCalibration* calibration = nullptr;
 };
 
 // Below the coarsest level: `s.cells` holds the template's coarsest-level candidates.
@@ -486,7 +492,7 @@ void finishTemplate(const Item& t, const FeaturePyramid& pyr, const MatchOptions
   const int top = static_cast<int>(pyr.levels.size()) - 1;
   bool any = !s.cells.empty();
   for (int l = top - 1; any && l >= 0; --l)
-    any = levelPass(t.levels, pyr, l, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    any = levelPass(t.levels, pyr, l, t.threshold, t.coarse, opt.grid_margin, k, s);
   if (!any) return;
   if (opt.color_check > 0 && !t.tpl->colors.empty())  // cheap, and it spares most pixel searches on clutter
     s.cells.erase(std::remove_if(s.cells.begin(), s.cells.end(),
@@ -494,7 +500,7 @@ void finishTemplate(const Item& t, const FeaturePyramid& pyr, const MatchOptions
                                    return colorAgreement(*t.tpl, pyr.color_map, c.first.x, c.first.y) < opt.color_check;
                                  }),
                   s.cells.end());
-  if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], opt.threshold, s.cells, k, s);
+  if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], t.threshold, t.calibration, s.cells, k, s);
 }
 
 // Every template of the group. `keep(i, cell)` (optional) drops template i's coarsest-level
@@ -511,7 +517,7 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
     const Item& t = group[i];
     if (i + 1 < group.size()) prefetchFeatures(group[i + 1].levels[top]);
     s.cells.clear();
-    levelPass(t.levels, pyr, top, opt.threshold, opt.coarseGate(), opt.grid_margin, k, s);
+    levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s);
     for (const auto& c : s.cells)
       if (keep(i, c.first)) s.coarse.push_back(c);
     s.coarse_end.push_back(s.coarse.size());
@@ -617,6 +623,7 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
 Matcher::Matcher(std::shared_ptr<const Model> model) : model_(std::move(model)) {
   if (!model_) throw std::invalid_argument("no model");
   if (const std::string e = validateCascades(*model_); !e.empty()) throw std::invalid_argument("model: " + e);
+  if (const std::string e = validateCalibration(*model_); !e.empty()) throw std::invalid_argument("model: " + e);
   packed_ = std::make_shared<const PackedTemplates>(*model_);
 }
 
@@ -651,10 +658,20 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
            (opt.objects.empty() || std::find(opt.objects.begin(), opt.objects.end(), p.object_id[i]) != opt.objects.end());
   };
   const bool cascades = opt.method == MatchMethod::Auto && !m.cascades.empty();
+  const bool calibrated = opt.calibrated && !m.calibration.empty();
+  auto item = [&](size_t i) {
+    Item it{&m.templates[i], &p.views[p.first_view[i]], opt.threshold, opt.coarseGate(), nullptr};
+    if (calibrated) {
+      it.calibration = &m.calibration[i];
+      it.threshold = std::min(100.0f, std::max(0.0f, it.calibration->invert(opt.threshold)));
+      it.coarse = opt.coarse_threshold < 0 ? 50.0f + it.threshold / 2 : opt.coarse_threshold;
+    }
+    return it;
+  };
   std::vector<Item> todo;
   todo.reserve(m.templates.size());
   for (size_t i = 0; i < m.templates.size(); ++i)
-    if (wanted(i) && !(cascades && p.in_cascade[i])) todo.push_back({&m.templates[i], &p.views[p.first_view[i]]});
+    if (wanted(i) && !(cascades && p.in_cascade[i])) todo.push_back(item(i));
   // Tasks: first the cascades (the larger ones), then groups of the other templates.
   struct Task {
     const Cascade* cascade;
@@ -665,7 +682,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     for (const Cascade& c : m.cascades) {
       Task t{&c, {}};
       for (int id : c.members)
-        if (wanted(static_cast<size_t>(id))) t.items.push_back({&m.templates[id], &p.views[p.first_view[id]]});
+        if (wanted(static_cast<size_t>(id))) t.items.push_back(item(static_cast<size_t>(id)));
       if (!t.items.empty()) tasks.push_back(std::move(t));
     }
   for (size_t g = 0; g < todo.size(); g += kGroupSize)

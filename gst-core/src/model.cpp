@@ -1,5 +1,6 @@
 #include "dtt/model.hpp"
 
+#include <cmath>
 #include <sstream>
 
 namespace dtt {
@@ -116,6 +117,19 @@ Pose estimatePose(const Model& model, const Match& m, const Camera* camera) {
   p.R = turn * t.pose.R;
   p.t = to * dist;
   return p;
+}
+
+std::string validateCalibration(const Model& m) {
+  if (m.calibration.empty()) return {};
+  if (m.calibration.size() != m.templates.size())
+    return "calibration: " + std::to_string(m.calibration.size()) + " entries for " + std::to_string(m.templates.size()) +
+           " templates";
+  for (size_t i = 0; i < m.calibration.size(); ++i) {
+    const ScoreCalibration& c = m.calibration[i];
+    if (!(c.a > 0 && std::isfinite(c.a) && std::isfinite(c.b)))
+      return "calibration of template " + std::to_string(i) + ": the scale must be positive and both numbers finite";
+  }
+  return {};
 }
 
 }  // namespace dtt

@@ -30,11 +30,12 @@ constexpr uint32_t kTemplates = fourcc("TMPL");
 constexpr uint32_t kCamera = fourcc("CAMR");
 constexpr uint32_t kColors = fourcc("COLR");  // colour-check samples (optional)
 constexpr uint32_t kCascades = fourcc("CASC");  // DTT-OPT clusters and cascades (optional)
+constexpr uint32_t kCalibration = fourcc("TCAL");  // calibrated scores per template (optional)
 constexpr uint32_t kMaxColorSamples = 4096;
 
 // The version of each chunk this build writes and reads. A reader refuses a known chunk at a newer
 // version (its layout may have changed), and skips chunks it does not know.
-constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR, CASC
+constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR, CASC, TCAL
 
 std::string tagName(uint32_t tag) {
   std::string s(4, ' ');
@@ -178,6 +179,16 @@ std::vector<char> serialize(const Model& m) {
         w.put<int16_t>(s.y);
         w.put<uint8_t>(s.color);
       }
+    }
+    w.endChunk(c);
+  }
+
+  if (!m.calibration.empty()) {
+    c = w.beginChunk(kCalibration, kChunkVersion);
+    w.put<uint32_t>(static_cast<uint32_t>(m.calibration.size()));
+    for (const ScoreCalibration& k : m.calibration) {
+      w.put<float>(k.a);
+      w.put<float>(k.b);
     }
     w.endChunk(c);
   }
@@ -399,7 +410,8 @@ Model loadModel(const std::string& path) {
     const uint64_t size = chunks.get<uint64_t>();
     if (size > chunks.left()) chunks.fail("chunk larger than the file");
     const bool known =
-        tag == kParams || tag == kObjects || tag == kTemplates || tag == kColors || tag == kCamera || tag == kCascades;
+        tag == kParams || tag == kObjects || tag == kTemplates || tag == kColors || tag == kCamera || tag == kCascades ||
+        tag == kCalibration;
     if (known && (chunk_version == 0 || chunk_version > kChunkVersion))
       throw ModelError(path + ": " + tagName(tag) + " chunk version " + std::to_string(chunk_version) +
                        " is not supported (this build reads up to " + std::to_string(kChunkVersion) +
@@ -422,6 +434,18 @@ Model loadModel(const std::string& path) {
       if (!have_templates) chunks.fail("colour samples come before the templates");
       Reader r(body, size, path, "colour samples");
       parseColors(r, m);
+    } else if (tag == kCalibration) {
+      if (!have_templates) chunks.fail("calibration comes before the templates");
+      Reader r(body, size, path, "calibration");
+      const uint32_t n = r.get<uint32_t>();
+      if (n > r.left() / 8) r.fail("entry count larger than the section");
+      m.calibration.resize(n);
+      for (ScoreCalibration& k : m.calibration) {
+        k.a = r.get<float>();
+        k.b = r.get<float>();
+      }
+      if (r.left() != 0) r.fail("unexpected bytes at its end");
+      if (const std::string e = validateCalibration(m); !e.empty()) r.fail(e);
     } else if (tag == kCascades) {
       if (!have_templates) chunks.fail("cascades come before the templates");
       Reader r(body, size, path, "cascades");

@@ -1,6 +1,7 @@
 // DTT-OPT: clustering, boosting, Multiple Instance Pruning, the cascade chunk of the model file,
 // and the matcher's cascade stage against exhaustive matching.
 #include "../core/synthetic.hpp"
+#include "dtt/learn/calibration.hpp"
 #include "dtt/learn/dtt_opt.hpp"
 #include "dtt/learn/mip.hpp"
 #include "dtt/matcher.hpp"
@@ -344,6 +345,83 @@ TEST(CascadeChunk, CorruptOrMismatchedCascadesAreRefused) {
   broken = m;
   broken.cascades[0].stages[0].alpha = std::numeric_limits<float>::quiet_NaN();
   EXPECT_NE(validateCascades(broken), "");
+  fs::remove_all(fs::path(p).parent_path());
+}
+
+// Calibration: after it, every template's clutter quantile sits at the reference; a full score
+// stays 100; matching applies the threshold to the calibrated scores and reports them.
+TEST(Calibration, EqualisesTheClutterQuantileAcrossTemplates) {
+  const Fixture& f = fixture();
+  Model m = f.model;
+  const learn::CalibrationStats st = learn::calibrateScores(m, f.pool);
+  ASSERT_EQ(m.calibration.size(), m.templates.size());
+  EXPECT_EQ(st.templates, static_cast<int>(m.templates.size()));
+  EXPECT_LT(st.quantile_min, st.quantile_max) << "the templates differ in how clutter scores them";
+  EXPECT_EQ(validateCalibration(m), "");
+  for (size_t i = 0; i < m.templates.size(); ++i) {
+    const TemplateLevel& l = m.templates[i].levels[0];
+    std::vector<double> cal;
+    std::vector<uint8_t> r(l.features.size());
+    const size_t stride = std::max<size_t>(1, f.pool.windows.size() / 2000);
+    for (size_t k = 0; k < f.pool.windows.size() && cal.size() < 2000; k += stride) {
+      if (!learn::fits(f.pool, k, 0, l.width, l.height)) continue;
+      learn::andWindow(f.pool, k, 0, l, r.data());
+      int sum = 0;
+      for (uint8_t v : r) sum += v;
+      cal.push_back(m.calibration[i].apply(100.0f * sum / (4.0f * l.features.size())));
+    }
+    std::sort(cal.begin(), cal.end());
+    EXPECT_NEAR(cal[static_cast<size_t>(0.99 * cal.size())], st.reference, 0.5) << "template " << i;
+    EXPECT_FLOAT_EQ(m.calibration[i].apply(100), 100);
+  }
+  cv::Mat scene = test::clutter({400, 320}, 91);
+  test::drawArrow(scene, {200, 160}, 30, 1.0f, 80);
+  const auto pyr = buildPyramid(scene, m.params);
+  MatchOptions o;
+  o.threshold = 75;
+  const auto cal = Matcher(std::make_shared<Model>(m)).match(*pyr, o);
+  ASSERT_FALSE(cal.empty());
+  for (const Match& c : cal) {
+    EXPECT_GE(c.score, 75.0f);
+    const float plain = Matcher::scoreAt(m.templates[c.template_id].levels[0], pyr->levels[0], c.x, c.y);
+    EXPECT_NEAR(c.score, m.calibration[c.template_id].apply(plain), 1e-3);
+  }
+  o.calibrated = false;
+  Model identity = m;
+  identity.calibration.assign(m.templates.size(), ScoreCalibration());
+  MatchOptions on = o;
+  on.calibrated = true;
+  const auto a = Matcher(std::make_shared<Model>(m)).match(*pyr, o);
+  const auto b = Matcher(std::make_shared<Model>(identity)).match(*pyr, on);
+  ASSERT_EQ(a.size(), b.size()) << "calibration off equals an identity calibration";
+  for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].score, b[i].score);
+}
+
+TEST(CalibrationChunk, RoundTripsAndAMismatchIsRefused) {
+  const Fixture& f = fixture();
+  Model m = f.model;
+  learn::calibrateScores(m, f.pool);
+  const std::string p = scratch("cal.dttm");
+  saveModel(m, p);
+  const Model back = loadModel(p);
+  ASSERT_EQ(back.calibration.size(), m.calibration.size());
+  for (size_t i = 0; i < m.calibration.size(); ++i) {
+    EXPECT_EQ(back.calibration[i].a, m.calibration[i].a);
+    EXPECT_EQ(back.calibration[i].b, m.calibration[i].b);
+  }
+  Model bad = m;
+  bad.calibration.pop_back();
+  EXPECT_NE(validateCalibration(bad), "");
+  EXPECT_THROW(Matcher(std::make_shared<Model>(bad)), std::invalid_argument);
+  bad = m;
+  bad.calibration[0].a = -1;
+  saveModel(bad, p);
+  try {
+    loadModel(p);
+    ADD_FAILURE() << "loaded a negative calibration scale";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("calibration of template 0"), std::string::npos) << e.what();
+  }
   fs::remove_all(fs::path(p).parent_path());
 }
 

@@ -32,6 +32,9 @@ struct MatchOptions {
   // Needs a pyramid built with its colour map (PyramidBuilder::setColorMaps); templates without
   // samples always pass.
   float color_check = defaults::kColorCheck;
+  // Calibrated scores (Model::calibration) where the model has them: the threshold applies to
+  // them and matches report them. Off = the templates' plain scores.
+  bool calibrated = true;
   int max_detections = 0;         // keep the best N after matching (0 = all)
   int threads = defaults::kThreads;  // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all)

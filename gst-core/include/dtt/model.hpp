@@ -5,11 +5,22 @@
 #include "dtt/params.hpp"
 #include "dtt/types.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 #include <string>
 #include <vector>
 
 namespace dtt {
+
+// A template's calibrated score: a * score + b (percent, clamped to 0..100), so that one
+// threshold means about the same clutter rate for a simple template and for a rich one
+// (learn/calibration.hpp). The identity when a model has none.
+struct ScoreCalibration {
+  float a = 1, b = 0;
+  float apply(float score) const { return std::min(100.0f, std::max(0.0f, a * score + b)); }
+  // The raw score that calibrates to `calibrated`.
+  float invert(float calibrated) const { return (calibrated - b) / a; }
+};
 
 struct Model {
   Params params;
@@ -18,6 +29,8 @@ struct Model {
   Camera camera;  // intrinsics the posed templates were rendered with (optional)
   // DTT-OPT cascades (dtt/cascade.hpp), optional; templates in none are matched exhaustively.
   std::vector<Cascade> cascades;
+  // Per template (empty = none): calibrated scores.
+  std::vector<ScoreCalibration> calibration;
 
   // Index of the object called `name`, or -1.
   int findObject(const std::string& name) const;
@@ -31,6 +44,9 @@ struct Model {
   int addTemplate(Template t);
   int templateCount(int object_id) const;
 };
+
+// Empty when the calibration is absent or fits the templates; otherwise what is wrong.
+std::string validateCalibration(const Model& model);
 
 // Coarse 6D pose of a match: the template's pose turned from the ray the template saw the object
 // along onto the ray through where the template's anchor lands in the image (through `camera`,

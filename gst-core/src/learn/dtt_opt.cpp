@@ -188,7 +188,23 @@ std::vector<Cascade> buildCascades(const Model& m, int object_id, const std::vec
         const float tau = 100.0f * wc.raw_tau / (kMaxResponse * static_cast<float>(table.features[wc.candidate]));
         c.stages.push_back({id, tau, static_cast<float>(wc.alpha), 0.0f});
       }
-      const std::vector<float> reject = mipThresholds(fires, alpha, bags, std::numeric_limits<float>::quiet_NaN());
+      float theta = std::numeric_limits<float>::quiet_NaN();
+      if (o.bag_acceptance < 1.0) {  // the full classifier's threshold at that share of the bags' best windows
+        std::vector<float> best;
+        for (const auto& b : bags) {
+          float v = 0;
+          for (int w : b) {
+            float f = 0;
+            for (size_t k = 0; k < fires.size(); ++k) f += fires[k][w] ? alpha[k] : 0.0f;
+            v = std::max(v, f);
+          }
+          best.push_back(v);
+        }
+        std::sort(best.begin(), best.end());
+        const size_t drop = static_cast<size_t>(std::floor((1.0 - std::max(0.0, o.bag_acceptance)) * best.size()));
+        theta = best[std::min(drop, best.size() - 1)];
+      }
+      const std::vector<float> reject = mipThresholds(fires, alpha, bags, theta);
       // The matcher sums the same floats in the same order; the margin only guards the reading of
       // tau back as a raw threshold.
       for (size_t s = 0; s < reject.size(); ++s) c.stages[s].reject = reject[s] - 1e-4f;

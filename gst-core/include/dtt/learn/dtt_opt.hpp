@@ -34,6 +34,9 @@ struct DttOptOptions {
   // between grid cells), each bag the cells within +-bag_cells of the nearest.
   int bag_cells = 1;
   int negatives = 10000;  // pool windows to train and prune on (at most the pool's)
+  // Share of the training bags the full classifier accepts (MIP then keeps every one of them):
+  // 1 = all; lower drops the hardest views' bags for higher rejection thresholds.
+  double bag_acceptance = 1.0;
 };
 
 struct CascadeStats {

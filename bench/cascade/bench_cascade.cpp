@@ -1,0 +1,262 @@
+// DTT-OPT at scale: milliseconds per VGA frame against the number of templates, exhaustive
+// LINE-2D matching against the cascades of the same templates, their recall, and what each
+// cascade stage rejects. Template sets are cut from LM-O frames as in bench-linemod.
+#include "lmo_data.hpp"
+#include "lmo_templates.hpp"
+
+#include "dtt/learn/dtt_opt.hpp"
+#include "dtt/matcher.hpp"
+#include "dtt/nms.hpp"
+#include "dtt/pyramid.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <random>
+#include <set>
+#include <sstream>
+#include <thread>
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms(Clock::time_point a) { return std::chrono::duration<double, std::milli>(Clock::now() - a).count(); }
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
+}
+
+std::vector<int> parseCounts(const std::string& s) {
+  std::vector<int> v;
+  std::stringstream in(s);
+  std::string p;
+  while (std::getline(in, p, ',')) v.push_back(std::stoi(p));
+  return v;
+}
+
+// Instances (visible >= 50 %) with a detection of their object at IoU >= 0.5, by the template's extent.
+int found(const dtt::bench::Frame& f, const dtt::Model& m, const std::vector<dtt::Match>& dets, int& total) {
+  int hits = 0;
+  for (const auto& g : f.gt) {
+    if (g.visib_fract < 0.5) continue;
+    ++total;
+    for (const dtt::Match& d : dets) {
+      const dtt::TemplateLevel& l0 = m.templates[d.template_id].levels[0];
+      if (std::stoi(m.objects[d.object_id].name) == g.obj_id &&
+          dtt::iou(cv::Rect(d.x, d.y, l0.width, l0.height), g.box) >= 0.5f) {
+        ++hits;
+        break;
+      }
+    }
+  }
+  return hits;
+}
+
+void help() {
+  std::printf(
+      "Usage: dtt-bench-cascade [--data DIR] [--counts 1000,4000,8000,16000,30000] [options]\n"
+      "Cuts template sets from LM-O frames (as bench-linemod), builds DTT-OPT cascades for each set, and\n"
+      "times exhaustive matching against the cascades on one held-out VGA frame (one thread, in turns;\n"
+      "then two threads), with recall on every K-th frame. Prints a table; --json writes the figures.\n\n"
+      "  --threshold PCT       detection threshold (default 80, as bench-linemod)\n"
+      "  --pyramid T0,T1,..    spreading per level (default 5,8, cv::linemod's)\n"
+      "  --per-cluster N       templates per cluster, per object (default 150: 12 for 1,800)\n"
+      "  --bag-acceptance F    share of training bags the cascades must keep (default 1)\n"
+      "  --rounds N            boosting rounds per cluster (default 24)\n"
+      "  --negatives DIR       negative images (default: opencv-doc's)\n"
+      "  --cache DIR           negative pool cache (default the user's cache folder)\n"
+      "  --test-every K        recall frames (default 10; held out from cutting)\n"
+      "  --repeat N            timing turns (default 9)\n"
+      "  --json FILE           write the figures\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace dtt;
+  std::string data, json_out, negatives = learn::defaultNegativeFolder(), cache = learn::defaultCacheFolder();
+  std::vector<int> counts = {1000, 4000, 8000, 16000, 30000};
+  float threshold = 80;
+  int per_cluster = 150, test_every = 10, repeat = 9, rounds = learn::BoostOptions().rounds;
+  double bag_acceptance = 1.0;
+  std::vector<int> pyramid = {5, 8};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto next = [&]() -> std::string {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "dtt-bench-cascade: %s needs a value\n", a.c_str());
+        std::exit(2);
+      }
+      return argv[++i];
+    };
+    try {
+      if (a == "--data") data = next();
+      else if (a == "--counts") counts = parseCounts(next());
+      else if (a == "--threshold") threshold = std::stof(next());
+      else if (a == "--per-cluster") per_cluster = std::max(1, std::stoi(next()));
+      else if (a == "--negatives") negatives = next();
+      else if (a == "--bag-acceptance") bag_acceptance = std::stod(next());
+      else if (a == "--rounds") rounds = std::max(1, std::stoi(next()));
+      else if (a == "--cache") cache = next();
+      else if (a == "--test-every") test_every = std::max(2, std::stoi(next()));
+      else if (a == "--repeat") repeat = std::max(1, std::stoi(next()));
+      else if (a == "--json") json_out = next();
+      else if (a == "--pyramid") {
+        if (!Params::parseSpreading(next(), pyramid)) throw std::invalid_argument("bad --pyramid");
+      } else if (a == "--help" || a == "-h") {
+        help();
+        return 0;
+      } else {
+        std::fprintf(stderr, "dtt-bench-cascade: unknown argument %s (try --help)\n", a.c_str());
+        return 2;
+      }
+    } catch (const std::exception&) {
+      std::fprintf(stderr, "dtt-bench-cascade: bad value for %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (counts.empty()) return 2;
+  try {
+    const std::vector<bench::Frame> frames = bench::loadLmoScene(bench::dataDir(data));
+    std::vector<bench::Frame> test, cut;
+    for (size_t i = 0; i < frames.size(); ++i) (i % test_every == 0 ? test : cut).push_back(frames[i]);
+    Model all;
+    all.params.T = pyramid;
+    if (const std::string e = all.params.validate(); !e.empty()) throw std::invalid_argument("--pyramid: " + e);
+    std::map<int, learn::PositiveView> views;
+    const auto t_cut = Clock::now();
+    bench::cutLmoTemplates(all, cut, *std::max_element(counts.begin(), counts.end()),
+                           [&](const Template& t, const cv::Mat& v, cv::Point o0) {
+                             views[t.id] = learn::positiveFromImage(t, v, o0, all.params);
+                           });
+    std::fprintf(stderr, "dtt-bench-cascade: cut %zu templates (%.1f s)\n", all.templates.size(), ms(t_cut) / 1000);
+    std::string note;
+    const learn::NegativePool pool =
+        learn::cachedNegativePool({negatives}, all.params, learn::NegativeOptions(), cache, nullptr, &note);
+    std::fprintf(stderr, "dtt-bench-cascade: negative pool %zu images, %zu windows (%s)\n", pool.images(),
+                 pool.windows.size(), note.c_str());
+    std::vector<int> order(all.templates.size());
+    for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
+    std::shuffle(order.begin(), order.end(), std::mt19937(1));
+    const cv::Mat timing_frame = cv::imread(test[0].path, cv::IMREAD_COLOR);
+    std::vector<cv::Mat> test_images;
+    for (const auto& f : test) test_images.push_back(cv::imread(f.path, cv::IMREAD_COLOR));
+
+    nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"pyramid", pyramid},
+                             {"per_cluster", per_cluster}, {"bag_acceptance", bag_acceptance}, {"rounds", rounds}, {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
+    std::printf("| templates | clusters | build s | exhaustive ms | dtt-opt ms | speed-up (median) | exhaustive 2 thr | dtt-opt 2 thr |"
+                " recall exhaustive | recall dtt-opt | detections kept | windows passing |\n");
+    std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    for (int n : counts) {
+      n = std::min<int>(n, static_cast<int>(order.size()));
+      auto exh = std::make_shared<Model>();
+      exh->params = all.params;
+      exh->objects = all.objects;
+      std::vector<learn::PositiveView> pos;
+      for (int i = 0; i < n; ++i) {
+        const int id = exh->addTemplate(all.templates[order[i]]);
+        auto it = views.find(order[i]);
+        if (it == views.end()) continue;
+        pos.push_back(it->second);
+        pos.back().template_id = id;
+      }
+      auto opt_model = std::make_shared<Model>(*exh);
+      const auto t_build = Clock::now();
+      double worst_object_s = 0;
+      for (size_t o = 0; o < opt_model->objects.size(); ++o) {
+        const int count = opt_model->templateCount(static_cast<int>(o));
+        if (count == 0) continue;
+        learn::DttOptOptions oo;
+        oo.cluster.clusters = std::max(1, (count + per_cluster / 2) / per_cluster);
+        oo.bag_acceptance = bag_acceptance;
+        oo.boost.rounds = rounds;
+        learn::CascadeStats cs;
+        learn::setCascades(*opt_model, static_cast<int>(o), learn::buildCascades(*opt_model, static_cast<int>(o), pos, pool, oo, &cs));
+        worst_object_s = std::max(worst_object_s, cs.total_ms / 1000);
+      }
+      const double build_s = ms(t_build) / 1000;
+      const Matcher me(exh), mc(opt_model);
+      PyramidBuilder builder(all.params);
+      MatchOptions o1;
+      o1.threshold = threshold;
+      o1.method = MatchMethod::Exhaustive;
+      MatchOptions c1 = o1;
+      c1.method = MatchMethod::Auto;
+      std::vector<double> te, tc, ratio;
+      for (int r = 0; r < repeat; ++r) {
+        auto a = Clock::now();
+        me.match(*builder.build(timing_frame), o1);
+        te.push_back(ms(a));
+        a = Clock::now();
+        mc.match(*builder.build(timing_frame), c1);
+        tc.push_back(ms(a));
+        ratio.push_back(te.back() / tc.back());
+      }
+      MatchOptions o2 = o1, c2 = c1;
+      o2.threads = c2.threads = 2;
+      std::vector<double> te2, tc2;
+      for (int r = 0; r < repeat; ++r) {
+        auto a = Clock::now();
+        me.match(*builder.build(timing_frame), o2);
+        te2.push_back(ms(a));
+        a = Clock::now();
+        mc.match(*builder.build(timing_frame), c2);
+        tc2.push_back(ms(a));
+      }
+      int hits_e = 0, hits_c = 0, total_e = 0, total_c = 0;
+      size_t kept = 0, exhaustive_dets = 0;
+      MatchTimings sum;
+      for (size_t k = 0; k < test.size(); ++k) {
+        const auto pyr = builder.build(test_images[k]);
+        const auto de = me.match(*pyr, o1);
+        MatchTimings mt;
+        const auto dc = mc.match(*pyr, c1, &mt);
+        hits_e += found(test[k], *exh, de, total_e);
+        hits_c += found(test[k], *opt_model, dc, total_c);
+        std::set<std::tuple<int, int, int>> in_c;
+        for (const Match& m : dc) in_c.insert({m.template_id, m.x, m.y});
+        for (const Match& m : de) kept += in_c.count({m.template_id, m.x, m.y});
+        exhaustive_dets += de.size();
+        if (sum.stage_in.size() < mt.stage_in.size()) {
+          sum.stage_in.resize(mt.stage_in.size(), 0);
+          sum.stage_rejected.resize(mt.stage_in.size(), 0);
+        }
+        for (size_t i = 0; i < mt.stage_in.size(); ++i) {
+          sum.stage_in[i] += mt.stage_in[i];
+          sum.stage_rejected[i] += mt.stage_rejected[i];
+        }
+        sum.windows += mt.windows;
+        sum.windows_passed += mt.windows_passed;
+      }
+      const double re = total_e ? double(hits_e) / total_e : 0, rc = total_c ? double(hits_c) / total_c : 0;
+      const double kept_share = exhaustive_dets ? double(kept) / exhaustive_dets : 1.0;
+      const double pass = sum.windows ? double(sum.windows_passed) / sum.windows : 0;
+      std::printf("| %d | %zu | %.1f | %.1f | %.1f | %.2fx | %.1f | %.1f | %.3f | %.3f | %.3f | %.3f |\n", n,
+                  opt_model->cascades.size(), build_s, median(te), median(tc), median(ratio), median(te2), median(tc2),
+                  re, rc, kept_share, pass);
+      std::fflush(stdout);
+      nlohmann::json stages = nlohmann::json::array();
+      for (size_t i = 0; i < sum.stage_in.size(); ++i)
+        stages.push_back({{"in", sum.stage_in[i]}, {"rejected", sum.stage_rejected[i]},
+                          {"rejected_share", sum.stage_in[i] ? double(sum.stage_rejected[i]) / sum.stage_in[i] : 0.0}});
+      report["rows"].push_back({{"templates", n}, {"clusters", opt_model->cascades.size()}, {"build_s", build_s},
+                                {"build_s_worst_object", worst_object_s},
+                                {"exhaustive_ms_1thread", median(te)}, {"dtt_opt_ms_1thread", median(tc)},
+                                {"speedup_median", median(ratio)}, {"exhaustive_ms_2threads", median(te2)},
+                                {"dtt_opt_ms_2threads", median(tc2)}, {"recall_exhaustive", re}, {"recall_dtt_opt", rc},
+                                {"instances", total_e}, {"exhaustive_detections_kept", kept_share},
+                                {"windows", sum.windows}, {"windows_passed", sum.windows_passed}, {"stages", stages}});
+    }
+    if (!json_out.empty()) std::ofstream(json_out) << report.dump(2) << "\n";
+    return 0;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "dtt-bench-cascade: %s\n", e.what());
+    return 1;
+  }
+}
