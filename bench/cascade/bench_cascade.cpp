@@ -4,6 +4,7 @@
 #include "lmo_data.hpp"
 #include "lmo_templates.hpp"
 
+#include "dtt/learn/calibration.hpp"
 #include "dtt/learn/dtt_opt.hpp"
 #include "dtt/matcher.hpp"
 #include "dtt/nms.hpp"
@@ -61,9 +62,10 @@ int found(const dtt::bench::Frame& f, const dtt::Model& m, const std::vector<dtt
 void help() {
   std::printf(
       "Usage: dtt-bench-cascade [--data DIR] [--counts 1000,4000,8000,16000,30000] [options]\n"
-      "Cuts template sets from LM-O frames (as bench-linemod), builds DTT-OPT cascades for each set, and\n"
-      "times exhaustive matching against the cascades on one held-out VGA frame (one thread, in turns;\n"
-      "then two threads), with recall on every K-th frame. Prints a table; --json writes the figures.\n\n"
+      "Cuts template sets from LM-O frames (as bench-linemod), builds DTT-OPT cascades and calibrated\n"
+      "scores for each set, and times exhaustive matching, the cascades alone and DTT-OPT (cascades and\n"
+      "calibrated scores) on one held-out VGA frame (one thread, in turns; then two threads), with\n"
+      "recall on every K-th frame. Prints a table; --json writes the figures.\n\n"
       "  --threshold PCT       detection threshold (default 80, as bench-linemod)\n"
       "  --pyramid T0,T1,..    spreading per level (default 5,8, cv::linemod's)\n"
       "  --per-cluster N       templates per cluster, per object (default 150: 12 for 1,800)\n"
@@ -150,9 +152,9 @@ int main(int argc, char** argv) {
 
     nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"pyramid", pyramid},
                              {"per_cluster", per_cluster}, {"bag_acceptance", bag_acceptance}, {"rounds", rounds}, {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
-    std::printf("| templates | clusters | build s | exhaustive ms | dtt-opt ms | speed-up (median) | exhaustive 2 thr | dtt-opt 2 thr |"
-                " recall exhaustive | recall dtt-opt | detections kept | windows passing |\n");
-    std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
+    std::printf("| templates | clusters | build s | exhaustive ms | cascades ms | dtt-opt ms | speed-up cascades | dtt-opt |"
+                " exhaustive 2 thr | dtt-opt 2 thr | recall exhaustive | cascades | dtt-opt | detections kept | windows passing |\n");
+    std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (int n : counts) {
       n = std::min<int>(n, static_cast<int>(order.size()));
       auto exh = std::make_shared<Model>();
@@ -180,15 +182,20 @@ int main(int argc, char** argv) {
         learn::setCascades(*opt_model, static_cast<int>(o), learn::buildCascades(*opt_model, static_cast<int>(o), pos, pool, oo, &cs));
         worst_object_s = std::max(worst_object_s, cs.total_ms / 1000);
       }
+      const double cascades_s = ms(t_build) / 1000;
+      learn::calibrateScores(*opt_model, pool);
       const double build_s = ms(t_build) / 1000;
       const Matcher me(exh), mc(opt_model);
       PyramidBuilder builder(all.params);
       MatchOptions o1;
       o1.threshold = threshold;
       o1.method = MatchMethod::Exhaustive;
-      MatchOptions c1 = o1;
+      MatchOptions c1 = o1;  // the cascades alone: plain scores
       c1.method = MatchMethod::Auto;
-      std::vector<double> te, tc, ratio;
+      c1.calibrated = false;
+      MatchOptions d1 = c1;  // DTT-OPT: cascades and calibrated scores
+      d1.calibrated = true;
+      std::vector<double> te, tc, td, ratio, ratio_d;
       for (int r = 0; r < repeat; ++r) {
         auto a = Clock::now();
         me.match(*builder.build(timing_frame), o1);
@@ -196,20 +203,24 @@ int main(int argc, char** argv) {
         a = Clock::now();
         mc.match(*builder.build(timing_frame), c1);
         tc.push_back(ms(a));
+        a = Clock::now();
+        mc.match(*builder.build(timing_frame), d1);
+        td.push_back(ms(a));
         ratio.push_back(te.back() / tc.back());
+        ratio_d.push_back(te.back() / td.back());
       }
-      MatchOptions o2 = o1, c2 = c1;
-      o2.threads = c2.threads = 2;
-      std::vector<double> te2, tc2;
+      MatchOptions o2 = o1, d2 = d1;
+      o2.threads = d2.threads = 2;
+      std::vector<double> te2, td2;
       for (int r = 0; r < repeat; ++r) {
         auto a = Clock::now();
         me.match(*builder.build(timing_frame), o2);
         te2.push_back(ms(a));
         a = Clock::now();
-        mc.match(*builder.build(timing_frame), c2);
-        tc2.push_back(ms(a));
+        mc.match(*builder.build(timing_frame), d2);
+        td2.push_back(ms(a));
       }
-      int hits_e = 0, hits_c = 0, total_e = 0, total_c = 0;
+      int hits_e = 0, hits_c = 0, hits_d = 0, total_e = 0, total_c = 0, total_d = 0;
       size_t kept = 0, exhaustive_dets = 0;
       MatchTimings sum;
       for (size_t k = 0; k < test.size(); ++k) {
@@ -219,6 +230,7 @@ int main(int argc, char** argv) {
         const auto dc = mc.match(*pyr, c1, &mt);
         hits_e += found(test[k], *exh, de, total_e);
         hits_c += found(test[k], *opt_model, dc, total_c);
+        hits_d += found(test[k], *opt_model, mc.match(*pyr, d1), total_d);
         std::set<std::tuple<int, int, int>> in_c;
         for (const Match& m : dc) in_c.insert({m.template_id, m.x, m.y});
         for (const Match& m : de) kept += in_c.count({m.template_id, m.x, m.y});
@@ -235,21 +247,24 @@ int main(int argc, char** argv) {
         sum.windows_passed += mt.windows_passed;
       }
       const double re = total_e ? double(hits_e) / total_e : 0, rc = total_c ? double(hits_c) / total_c : 0;
+      const double rd = total_d ? double(hits_d) / total_d : 0;
       const double kept_share = exhaustive_dets ? double(kept) / exhaustive_dets : 1.0;
       const double pass = sum.windows ? double(sum.windows_passed) / sum.windows : 0;
-      std::printf("| %d | %zu | %.1f | %.1f | %.1f | %.2fx | %.1f | %.1f | %.3f | %.3f | %.3f | %.3f |\n", n,
-                  opt_model->cascades.size(), build_s, median(te), median(tc), median(ratio), median(te2), median(tc2),
-                  re, rc, kept_share, pass);
+      std::printf("| %d | %zu | %.1f | %.1f | %.1f | %.1f | %.2fx | %.2fx | %.1f | %.1f | %.3f | %.3f | %.3f | %.3f | %.3f |\n",
+                  n, opt_model->cascades.size(), build_s, median(te), median(tc), median(td), median(ratio),
+                  median(ratio_d), median(te2), median(td2), re, rc, rd, kept_share, pass);
       std::fflush(stdout);
       nlohmann::json stages = nlohmann::json::array();
       for (size_t i = 0; i < sum.stage_in.size(); ++i)
         stages.push_back({{"in", sum.stage_in[i]}, {"rejected", sum.stage_rejected[i]},
                           {"rejected_share", sum.stage_in[i] ? double(sum.stage_rejected[i]) / sum.stage_in[i] : 0.0}});
       report["rows"].push_back({{"templates", n}, {"clusters", opt_model->cascades.size()}, {"build_s", build_s},
-                                {"build_s_worst_object", worst_object_s},
-                                {"exhaustive_ms_1thread", median(te)}, {"dtt_opt_ms_1thread", median(tc)},
-                                {"speedup_median", median(ratio)}, {"exhaustive_ms_2threads", median(te2)},
-                                {"dtt_opt_ms_2threads", median(tc2)}, {"recall_exhaustive", re}, {"recall_dtt_opt", rc},
+                                {"cascades_build_s", cascades_s}, {"cascades_build_s_worst_object", worst_object_s},
+                                {"exhaustive_ms_1thread", median(te)}, {"cascades_ms_1thread", median(tc)},
+                                {"dtt_opt_ms_1thread", median(td)}, {"speedup_cascades_median", median(ratio)},
+                                {"speedup_dtt_opt_median", median(ratio_d)}, {"exhaustive_ms_2threads", median(te2)},
+                                {"dtt_opt_ms_2threads", median(td2)}, {"recall_exhaustive", re},
+                                {"recall_cascades", rc}, {"recall_dtt_opt", rd},
                                 {"instances", total_e}, {"exhaustive_detections_kept", kept_share},
                                 {"windows", sum.windows}, {"windows_passed", sum.windows_passed}, {"stages", stages}});
     }

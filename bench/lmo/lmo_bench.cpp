@@ -102,11 +102,11 @@ void help() {
       "  --pyramid T0,T1,..    our engine's spreading per pyramid level (default 5,8,8)\n"
       "  --dtt                 DTT for our engine: learn twice the features, keep --features of them by\n"
       "                        the feature SVM against negatives (docs/DTT.md)\n"
-      "  --dtt-opt             DTT-OPT: cascades per cluster of each object's templates (on the DTT\n"
-      "                        templates with --dtt, else on the LINE-2D ones); scores both the\n"
-      "                        exhaustive and the cascade matching of the same model\n"
+      "  --dtt-opt             DTT-OPT: cascades per cluster of each object's templates and calibrated\n"
+      "                        scores (on the DTT templates with --dtt, else on the LINE-2D ones);\n"
+      "                        scores the exhaustive and the DTT-OPT matching of the same templates\n"
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
-      "  --calibrate           calibrated scores per template against the negatives for our engines\n"
+      "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
@@ -377,7 +377,7 @@ int main(int argc, char** argv) {
     if (s.dtt)
       std::fprintf(stderr, "%s: DTT: %.1f ms wall per template (positives and feature SVM, all threads)\n", kTool,
                    dtt_ms / std::max<size_t>(1, model->templates.size()));
-    if (s.calibrate) {
+    if (s.calibrate || s.dtt_opt) {  // DTT-OPT's per-template thresholds
       const learn::CalibrationStats cs = learn::calibrateScores(*model, pool);
       std::fprintf(stderr, "%s: calibration: %d templates, reference quantile %.1f %% (%.1f..%.1f), %.1f s\n", kTool,
                    cs.templates, cs.reference, cs.quantile_min, cs.quantile_max, cs.ms / 1000);
@@ -391,6 +391,8 @@ int main(int argc, char** argv) {
     EngineRun cascade{"dtt-opt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000};
     std::vector<double> cascade_ratios;
     MatchTimings cascade_counts;
+    std::vector<std::vector<Match>> cascade_only;  // cascades without the calibration, per frame
+    double cascade_only_ms = 0;
     EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000};
     const Matcher matcher(model);
     PyramidBuilder builder(model->params);
@@ -400,12 +402,17 @@ int main(int argc, char** argv) {
     opt.color_check = s.color_check;
     opt.coarse_threshold = s.coarse_threshold;
     opt.method = MatchMethod::Exhaustive;
+    opt.calibrated = s.calibrate;
     auto ourFrame = [&](const Frame& f) { return postprocess(matcher.match(*builder.build(f.image), opt), s); };
-    auto cascadeFrame = [&](const Frame& f) {
+    // DTT-OPT: cascades and calibrated scores; `plain` for the cascades alone (recall against
+    // exhaustive matching of the same templates and scores).
+    auto cascadeFrame = [&](const Frame& f, bool plain = false) {
       MatchOptions o = opt;
       o.method = MatchMethod::Auto;
+      o.calibrated = !plain || s.calibrate;
       MatchTimings mt;
       auto r = postprocess(matcher.match(*builder.build(f.image), o, &mt), s);
+      if (!plain) return r;  // counted once a frame, on the one-thread pass of the cascades alone
       if (cascade_counts.stage_in.size() < mt.stage_in.size()) {
         cascade_counts.stage_in.resize(mt.stage_in.size(), 0);
         cascade_counts.stage_rejected.resize(mt.stage_in.size(), 0);
@@ -434,6 +441,9 @@ int main(int argc, char** argv) {
           const double c = msSince(t0);
           cascade.ms_1 += c / frames.size();
           cascade_ratios.push_back(a / std::max(c, 1e-6));
+          t0 = Clock::now();
+          cascade_only.push_back(cascadeFrame(f, true));
+          cascade_only_ms += msSince(t0) / frames.size();
         }
         if (!s.linemod) continue;
         t0 = Clock::now();
@@ -540,7 +550,7 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i < frames.size(); ++i)
         for (const Match& a : ours.detections[i]) {
           ++exh;
-          for (const Match& b : cascade.detections[i])
+          for (const Match& b : cascade_only[i])
             if (a.template_id == b.template_id && a.x == b.x && a.y == b.y) { ++same; break; }
         }
       std::sort(cascade_ratios.begin(), cascade_ratios.end());
@@ -553,6 +563,8 @@ int main(int argc, char** argv) {
           {"clusters", model->cascades.size()},
           {"build_s", cascade_ms / 1000},
           {"recall_vs_exhaustive", exh ? static_cast<double>(same) / exh : 1.0},
+          {"cascades_alone_ms_1_thread", cascade_only_ms},
+          {"calibrated", true},
           {"exhaustive_detections", exh},
           {"speedup_median_per_frame", cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]},
           {"windows", cascade_counts.windows},

@@ -82,6 +82,7 @@ int Model::addObject(const std::string& name, const std::string& source) {
 int Model::addTemplate(Template t) {
   t.id = static_cast<int>(templates.size());
   templates.push_back(std::move(t));
+  if (!calibration.empty()) calibration.emplace_back();  // uncalibrated until recalibrated
   return templates.back().id;
 }
 

@@ -347,6 +347,8 @@ std::string errnoText() { return std::strerror(errno); }
 }  // namespace
 
 void saveModel(const Model& model, const std::string& path) {
+  for (const std::string& e : {validateCascades(model), validateCalibration(model)})
+    if (!e.empty()) throw ModelError(path + ": not saved: " + e);
   std::vector<char> payload = serialize(model);
   const uint32_t crc = static_cast<uint32_t>(
       crc32(0L, reinterpret_cast<const Bytef*>(payload.data()), static_cast<uInt>(payload.size())));

@@ -52,6 +52,7 @@ struct DttMatchImpl {
   guint interval = 1;
   int threads = dtt::defaults::kThreads;
   dtt::MatchMethod method = dtt::MatchMethod::Auto;
+  bool calibrated = true;
   std::string objects;           // comma list of names, empty = all
   Loaded loaded;                 // swapped as a whole under the lock
   std::vector<int> object_ids;   // `objects` resolved against loaded.model
@@ -82,7 +83,7 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
-  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD
+  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED
 };
 
 namespace {
@@ -156,6 +157,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_INTERVAL: impl->interval = g_value_get_uint(value); break;
       case PROP_THREADS: impl->threads = g_value_get_int(value); break;
       case PROP_METHOD: impl->method = static_cast<dtt::MatchMethod>(g_value_get_enum(value)); break;
+      case PROP_CALIBRATED: impl->calibrated = g_value_get_boolean(value); break;
       case PROP_OBJECTS: {
         const char* s = g_value_get_string(value);
         const std::string names = s ? s : "";
@@ -190,6 +192,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_INTERVAL: g_value_set_uint(value, impl->interval); break;
     case PROP_THREADS: g_value_set_int(value, impl->threads); break;
     case PROP_METHOD: g_value_set_enum(value, static_cast<gint>(impl->method)); break;
+    case PROP_CALIBRATED: g_value_set_boolean(value, impl->calibrated); break;
     case PROP_OBJECTS: g_value_set_string(value, impl->objects.c_str()); break;
     case PROP_OWN_PYRAMIDS: g_value_set_uint64(value, impl->own_pyramids.load()); break;
     case PROP_SHARED_PYRAMIDS: g_value_set_uint64(value, impl->shared_pyramids.load()); break;
@@ -262,6 +265,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     opt.max_detections = impl->max_detections;
     opt.threads = impl->threads;
     opt.method = impl->method;
+    opt.calibrated = impl->calibrated;
     opt.objects = impl->object_ids;
     const guint interval = impl->interval;
     GST_OBJECT_UNLOCK(trans);
@@ -349,6 +353,11 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                         "How templates are searched: auto runs the model's DTT-OPT cascades (dtt-train --method "
                         "dtt-opt or --upgrade) where it has them; exhaustive matches every template everywhere",
                         matchMethodType(), static_cast<gint>(dtt::MatchMethod::Auto), DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_CALIBRATED,
+      g_param_spec_boolean("calibrated", "Calibrated",
+                           "Use the model's calibrated scores (dtt-train --method dtt-opt or --upgrade) where it has "
+                           "them: the threshold applies to them and detections carry them",
+                           TRUE, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_OBJECTS,
       g_param_spec_string("objects", "Objects", "Comma-separated object names to look for (empty = all)", "",
                           DTT_PARAM_PLAYING));

@@ -247,16 +247,17 @@ void fixCrc(std::vector<char>& d) {
       crc32(0L, reinterpret_cast<const Bytef*>(d.data() + kHeader), static_cast<uInt>(d.size() - kHeader)));
   std::memcpy(d.data() + kCrcAt, &crc, 4);
 }
-// Offset of the CASC chunk's header in a model file.
-size_t cascadeChunk(const std::vector<char>& d) {
+// Offset of a chunk's header in a model file (0 = none).
+size_t chunkAt(const std::vector<char>& d, const char* tag) {
   for (size_t at = kHeader; at + 16 <= d.size();) {
     uint64_t size = 0;
     std::memcpy(&size, d.data() + at + 8, 8);
-    if (std::string(d.data() + at, 4) == "CASC") return at;
+    if (std::string(d.data() + at, 4) == tag) return at;
     at += 16 + size;
   }
   return 0;
 }
+size_t cascadeChunk(const std::vector<char>& d) { return chunkAt(d, "CASC"); }
 
 TEST(CascadeChunk, RoundTripsAndOlderReadersSkipIt) {
   const Model m = withCascades();
@@ -413,15 +414,32 @@ TEST(CalibrationChunk, RoundTripsAndAMismatchIsRefused) {
   bad.calibration.pop_back();
   EXPECT_NE(validateCalibration(bad), "");
   EXPECT_THROW(Matcher(std::make_shared<Model>(bad)), std::invalid_argument);
-  bad = m;
-  bad.calibration[0].a = -1;
-  saveModel(bad, p);
+  try {
+    saveModel(bad, p);
+    ADD_FAILURE() << "saved a calibration that does not fit";
+  } catch (const ModelError& e) {
+    EXPECT_NE(std::string(e.what()).find("not saved"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(loadModel(p).calibration.size(), m.calibration.size()) << "the file on disk is untouched";
+  // A negative scale written into the file is refused on loading, by template.
+  auto d = readFile(p);
+  const size_t at = chunkAt(d, "TCAL");
+  ASSERT_GT(at, 0u);
+  const float neg = -1;
+  std::memcpy(d.data() + at + 16 + 4, &neg, 4);
+  fixCrc(d);
+  writeFile(p, d);
   try {
     loadModel(p);
     ADD_FAILURE() << "loaded a negative calibration scale";
   } catch (const ModelError& e) {
     EXPECT_NE(std::string(e.what()).find("calibration of template 0"), std::string::npos) << e.what();
   }
+  // Templates added to a calibrated model get the identity until recalibrated.
+  Model grown = m;
+  grown.addTemplate(m.templates[0]);
+  EXPECT_EQ(validateCalibration(grown), "");
+  EXPECT_EQ(grown.calibration.back().a, 1.0f);
   fs::remove_all(fs::path(p).parent_path());
 }
 

@@ -46,6 +46,8 @@ void help() {
       "  --threads N           matching threads (default %d)\n"
       "  --method M            auto (default: the model's DTT-OPT cascades where it has them) or\n"
       "                        exhaustive (every template everywhere)\n"
+      "  --plain-scores        ignore the model's calibrated scores (the threshold then applies to\n"
+      "                        the templates' own scores)\n"
       "  --camera FILE         intrinsics JSON for the poses (default: the model's own camera)\n"
       "  --annotate DIR        write each image with boxes and template features to DIR\n"
       "  --repeat K            match each image K times and print the median milliseconds per stage\n"
@@ -104,7 +106,7 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
                   "camera", "method"},
-                 {"help"});
+                 {"help", "plain-scores"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (!args.has("model")) return cli::usageError(kTool, "--model is required");
@@ -117,6 +119,7 @@ int main(int argc, char** argv) {
   nms_opt.max_detections = args.integer("max-detections", nms_opt.max_detections, 0, 1000000);
   opt.threads = args.integer("threads", opt.threads, 1, 256);
   const int repeat = args.integer("repeat", 1, 1, 100000);
+  opt.calibrated = !args.has("plain-scores");
   if (args.has("method")) {
     const std::string m = args.get("method");
     if (m != "auto" && m != "exhaustive") return cli::usageError(kTool, "--method must be auto or exhaustive");

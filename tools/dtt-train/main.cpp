@@ -1,6 +1,7 @@
 // dtt-train: learns an object's templates from an image and adds them to a model file.
 #include "cli.hpp"
 
+#include "dtt/learn/calibration.hpp"
 #include "dtt/learn/dtt_opt.hpp"
 #include "dtt/learn/dtt_train.hpp"
 #include "dtt/learn/view_positives.hpp"
@@ -57,10 +58,12 @@ void help() {
       "                        features, then keep --features of them by a linear SVM against clutter\n"
       "                        (positives: the view jittered and pasted on the negatives). dtt-opt:\n"
       "                        dtt, then the object's templates clustered and a boosted cascade per\n"
-      "                        cluster, which matching runs before the templates (docs/DTT.md)\n"
+      "                        cluster, which matching runs before the templates, and every\n"
+      "                        template's score calibrated against the negatives (docs/DTT.md)\n"
       "  --clusters K          clusters per object for dtt-opt and --upgrade (default 12)\n"
-      "  --upgrade MODEL       add cascades to every object of an existing model (LINE-2D or DTT\n"
-      "                        templates), written to --output or back to MODEL (atomically)\n"
+      "  --upgrade MODEL       add cascades and calibrated scores to every object of an existing model\n"
+      "                        (LINE-2D or DTT templates), written to --output or back to MODEL\n"
+      "                        (atomically)\n"
       "  --negatives DIR       images and videos without the object, for dtt (repeatable; default\n"
       "                        %s)\n"
       "  --dtt-candidates K    candidate features per kept one, 1..8 (default 2)\n"
@@ -184,6 +187,14 @@ void addCascades(dtt::cli::Args& args, dtt::Model& model, int object_id, const d
   progress.finish(b);
 }
 
+// The per-template thresholds: every template of the model calibrated against the same pool (one
+// reference for the whole model, so it is redone when an object is added).
+void calibrate(dtt::Model& model, const dtt::learn::NegativePool& pool) {
+  const dtt::learn::CalibrationStats c = dtt::learn::calibrateScores(model, pool);
+  std::fprintf(stderr, "%s: calibrated the scores of %d templates: reference %.1f %% (clutter quantiles %.1f..%.1f), %.1f s\n",
+               kTool, c.templates, c.reference, c.quantile_min, c.quantile_max, c.ms / 1000);
+}
+
 // --upgrade MODEL: cascades for every object of an existing model.
 int upgradeModel(dtt::cli::Args& args) {
   using namespace dtt;
@@ -210,6 +221,7 @@ int upgradeModel(dtt::cli::Args& args) {
     progress.finish(std::to_string(pool.images()) + " images, " + std::to_string(pool.windows.size()) + " windows (" +
                     note + ")");
     for (size_t i = 0; i < model.objects.size(); ++i) addCascades(args, model, static_cast<int>(i), pool, {});
+    calibrate(model, pool);
     return writeModel(model, output);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
@@ -219,6 +231,13 @@ int upgradeModel(dtt::cli::Args& args) {
 
 // Saves the model (atomically) and says so; both training paths end here.
 int writeModel(const dtt::Model& model, const std::string& output) {
+  if (!model.calibration.empty()) {
+    size_t plain = 0;
+    for (const dtt::ScoreCalibration& c : model.calibration) plain += c.a == 1 && c.b == 0;
+    if (plain)
+      std::fprintf(stderr, "%s: note: %zu templates have no calibrated score yet (dtt-train --upgrade %s calibrates them)\n",
+                   kTool, plain, output.c_str());
+  }
   dtt::saveModel(model, output);
   std::fprintf(stderr, "%s: wrote %s (%zu objects, %zu templates)\n", kTool, output.c_str(), model.objects.size(),
                model.templates.size());
@@ -318,7 +337,10 @@ int trainMesh(dtt::cli::Args& args) {
       std::fprintf(stderr, "%s: no template could be learnt from %s\n", kTool, mesh_path.c_str());
       return cli::kFailure;
     }
-    if (cascades) addCascades(args, model, object_id, dtt->pool, dtt->views);
+    if (cascades) {
+      addCascades(args, model, object_id, dtt->pool, dtt->views);
+      calibrate(model, dtt->pool);
+    }
     return writeModel(model, output);
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
@@ -468,6 +490,7 @@ int main(int argc, char** argv) {
       for (size_t i = 0; i < dtt->views.size() && first_new + i < model.templates.size(); ++i)
         dtt->views[i].template_id = static_cast<int>(first_new + i);
       addCascades(args, model, object_id, dtt->pool, dtt->views);
+      calibrate(model, dtt->pool);
     }
     return writeModel(model, output);
   } catch (const std::exception& e) {

@@ -40,7 +40,8 @@ struct Model {
   bool objectIds(const std::string& names, std::vector<int>& ids, std::string& error) const;
   // Index of the object called `name`, created when missing.
   int addObject(const std::string& name, const std::string& source = "");
-  // Appends a template, fixing its id; returns the id.
+  // Appends a template, fixing its id; returns the id. In a calibrated model it gets the identity
+  // calibration (learn::calibrateScores recalibrates the whole model).
   int addTemplate(Template t);
   int templateCount(int object_id) const;
 };
@@ -63,7 +64,9 @@ class ModelError : public std::runtime_error {
 // Model file format version written by this build.
 constexpr uint32_t kModelVersion = 1;
 
-// Writes atomically (temporary file in the same folder, fsync, rename).
+// Writes atomically (temporary file in the same folder, fsync, rename). Refuses (ModelError) a
+// model whose cascades or calibration do not fit its templates, rather than write a file no
+// reader would accept.
 void saveModel(const Model& model, const std::string& path);
 Model loadModel(const std::string& path);
 
