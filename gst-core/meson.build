@@ -30,6 +30,7 @@ core_sources = files(
   'src/learn/mip.cpp',
   'src/learn/dtt_opt.cpp',
   'src/learn/calibration.cpp',
+  'src/learn/feature_tuning.cpp',
 )
 
 # liblinear ships no pkg-config file on Debian 12.

@@ -67,7 +67,8 @@ struct Settings {
   // templates matched exhaustively and through the cascades, frame by frame in turns.
   bool dtt_opt = false;
   int clusters = 12;
-  bool calibrate = false;  // calibrated scores (learn/calibration.hpp) for our engines
+  bool calibrate = false;
+  int dtt_tune = 0;  // DTT-OPT's feature tuning: counts within features +- this (0 = off)  // calibrated scores (learn/calibration.hpp) for our engines
   std::string negatives = dtt::learn::defaultNegativeFolder();
 };
 
@@ -106,6 +107,7 @@ void help() {
       "                        scores (on the DTT templates with --dtt, else on the LINE-2D ones);\n"
       "                        scores the exhaustive and the DTT-OPT matching of the same templates\n"
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
+      "  --dtt-tune r          with --dtt: tune each template's feature count within --features +-r\n"
       "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
@@ -219,7 +221,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters"},
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune"},
                  {"no-linemod", "dtt", "dtt-opt", "calibrate", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -248,6 +250,7 @@ int main(int argc, char** argv) {
   s.dtt = args.has("dtt");
   s.dtt_opt = args.has("dtt-opt");
   s.calibrate = args.has("calibrate");
+  s.dtt_tune = args.integer("dtt-tune", 0, 0, 4096);
   s.clusters = args.integer("clusters", s.clusters, 1, 1000);
   s.negatives = args.get("negatives", s.negatives);
   if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
@@ -289,6 +292,8 @@ int main(int argc, char** argv) {
     std::vector<cv::Mat> backgrounds;
     learn::DttOptions dtt_opt;
     dtt_opt.keep = s.features.num_features;
+    dtt_opt.tune = s.dtt_tune > 0;
+    dtt_opt.tuning.r = s.dtt_tune;
     FeatureParams features = s.features;
     if (s.dtt || s.dtt_opt || s.calibrate) {
       std::string note;
@@ -515,7 +520,7 @@ int main(int argc, char** argv) {
                            {"distances_mm", s.views.distances},
                            {"views_per_object", sampleViews(s.views).size()},
                            {"features", s.features.num_features},
-                           {"dtt", s.dtt ? nlohmann::json{{"candidates", s.dtt_candidates}, {"negatives", s.negatives}}
+                           {"dtt", s.dtt ? nlohmann::json{{"candidates", s.dtt_candidates}, {"negatives", s.negatives}, {"tune", s.dtt_tune}}
                                          : nlohmann::json(nullptr)},
                            {"calibrated", s.calibrate},
                            {"threshold", s.threshold},

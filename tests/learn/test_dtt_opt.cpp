@@ -3,6 +3,8 @@
 #include "../core/synthetic.hpp"
 #include "dtt/learn/calibration.hpp"
 #include "dtt/learn/dtt_opt.hpp"
+#include "dtt/learn/feature_svm.hpp"
+#include "dtt/learn/feature_tuning.hpp"
 #include "dtt/learn/mip.hpp"
 #include "dtt/matcher.hpp"
 
@@ -441,6 +443,39 @@ TEST(CalibrationChunk, RoundTripsAndAMismatchIsRefused) {
   EXPECT_EQ(validateCalibration(grown), "");
   EXPECT_EQ(grown.calibration.back().a, 1.0f);
   fs::remove_all(fs::path(p).parent_path());
+}
+
+// Feature tuning: every tuned template keeps its error target on the pool, within R - r .. R + r
+// features, and the discriminative ones get fewer.
+TEST(FeatureTuning, TunedTemplatesKeepTheirErrorTarget) {
+  Params params;
+  params.T = {4, 8};
+  const Model m = test::arrowModel(80, {-180, 170, 30}, {1, 1, 1}, params, 126);
+  const learn::NegativePool& pool = fixture().pool;
+  learn::TuningOptions o;
+  o.r = 16;
+  o.error_score = 50;  // the synthetic clutter is milder than real clutter: errors at 65 % are rare
+  const int R = 40;
+  int shrunk = 0;
+  for (const Template& t : m.templates) {
+    const TemplateLevel& lev = t.levels[0];
+    learn::FeatureSvmOptions so;
+    so.keep = R + o.r;
+    const learn::FeatureSvmResult svm = learn::selectByFeatureSvm(lev, {}, pool, so);
+    ASSERT_GE(svm.kept.size(), static_cast<size_t>(R));
+    TemplateLevel tuned = lev;
+    const learn::TuningResult r = learn::tuneFeatureCount(tuned, svm.kept, R, pool, 0, o);
+    EXPECT_GE(r.after, R - o.r);
+    EXPECT_LE(r.after, static_cast<int>(svm.kept.size()));
+    EXPECT_EQ(tuned.features.size(), static_cast<size_t>(r.after));
+    EXPECT_LE(r.error, r.target + 1e-12);
+    EXPECT_NEAR(learn::poolError(tuned, pool, 0, o), r.error, 1e-12) << "the kept features err as reported";
+    shrunk += r.after < R;
+  }
+  EXPECT_GT(shrunk, 0) << "some templates need fewer than R features for the same error";
+  // A ranked index past the level's features is refused.
+  TemplateLevel lev = m.templates[0].levels[0];
+  EXPECT_THROW(learn::tuneFeatureCount(lev, {0, 1, 9999}, 2, pool, 0, o), std::invalid_argument);
 }
 
 }  // namespace

@@ -67,6 +67,8 @@ void help() {
       "  --negatives DIR       images and videos without the object, for dtt (repeatable; default\n"
       "                        %s)\n"
       "  --dtt-candidates K    candidate features per kept one, 1..8 (default 2)\n"
+      "  --dtt-tune r          tune each template's feature count within --features +-r against the\n"
+      "                        negatives' error (DTT-OPT's feature tuning; default 0 = off)\n"
       "  --cache DIR           where the negative pool is cached (default %s)\n"
       "Parameters of a new model (an existing model keeps its own):\n"
       "  --pyramid T0,T1,...   spreading size per pyramid level, 1 to 4 levels (default 4,8)\n"
@@ -125,6 +127,8 @@ std::unique_ptr<DttMethod> makeDtt(dtt::cli::Args& args, const dtt::Params& para
   auto d = std::make_unique<DttMethod>();
   d->params = params;
   d->options.keep = features;
+  d->options.tune = args.integer("dtt-tune", 0, 0, 4096) > 0;
+  d->options.tuning.r = args.integer("dtt-tune", 0, 0, 4096);
   std::vector<std::string> sources = args.all("negatives");
   if (sources.empty()) sources.push_back(learn::defaultNegativeFolder());
   cli::Progress progress("negative pool");
@@ -152,7 +156,7 @@ bool methodArgs(dtt::cli::Args& args, bool& dtt, bool& cascades, int& candidates
   dtt = m != "line2d";
   cascades = m == "dtt-opt";
   candidates = args.integer("dtt-candidates", 2, 1, 8);
-  for (const char* f : {"negatives", "dtt-candidates", "cache"})
+  for (const char* f : {"negatives", "dtt-candidates", "cache", "dtt-tune"})
     if (!dtt && args.has(f)) {
       err = std::string("--") + f + " applies to --method dtt and dtt-opt only";
       return false;
@@ -199,7 +203,7 @@ void calibrate(dtt::Model& model, const dtt::learn::NegativePool& pool) {
 int upgradeModel(dtt::cli::Args& args) {
   using namespace dtt;
   for (const char* f : {"image", "mask", "box", "auto-mask", "mesh", "camera", "name", "method", "rotations", "scales",
-                        "features", "dtt-candidates", "overwrite", "pyramid", "weak-threshold", "strong-threshold",
+                        "features", "dtt-candidates", "dtt-tune", "overwrite", "pyramid", "weak-threshold", "strong-threshold",
                         "vote", "blur"})
     if (args.has(f)) return cli::usageError(kTool, std::string("--") + f + " does not apply to --upgrade");
   args.integer("clusters", 12, 1, 1000);
@@ -359,7 +363,7 @@ int main(int argc, char** argv) {
                  {"image", "mask", "box", "name", "rotations", "scales", "features", "output", "min-difference",
                   "pyramid", "weak-threshold", "strong-threshold", "vote", "blur", "mesh", "camera", "subdivisions",
                   "elevation", "azimuth", "inplane", "distances", "method", "negatives", "dtt-candidates", "cache",
-                  "clusters", "upgrade"},
+                  "clusters", "upgrade", "dtt-tune"},
                  {"auto-mask", "overwrite", "help"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());

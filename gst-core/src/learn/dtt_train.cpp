@@ -49,6 +49,9 @@ FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<st
     FeatureSvmOptions so = o.svm;
     so.level = static_cast<int>(l);
     so.keep = o.keep > 0 ? std::min<int>(o.keep, static_cast<int>(lev.features.size())) : 0;
+    const bool tune = o.tune && so.keep > 0;
+    const int R = so.keep;
+    if (tune) so.keep = std::min<int>(R + o.tuning.r, static_cast<int>(lev.features.size()));
     bool fits_any = false;
     for (size_t w = 0; w < pool.windows.size() && !fits_any; ++w) fits_any = fits(pool, w, so.level, lev.width, lev.height);
     static const std::vector<std::vector<uint8_t>> none;
@@ -69,7 +72,15 @@ FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<st
     }
     FeatureSvmResult r = selectByFeatureSvm(lev, pos, pool, so);
     if (r.kept.size() < 8) continue;  // the matcher needs a few features; keep the level whole
-    t.levels[l] = keepFeatures(lev, r.kept);
+    if (tune) {
+      TemplateLevel tuned = lev;
+      TuningOptions to = o.tuning;
+      to.r = std::min(to.r, std::max(0, R - 8));  // never below the matcher's few features
+      tuneFeatureCount(tuned, r.kept, R, pool, static_cast<int>(l), to);
+      t.levels[l] = std::move(tuned);
+    } else {
+      t.levels[l] = keepFeatures(lev, r.kept);
+    }
     if (l == 0) level0 = std::move(r);
   }
   return level0;

@@ -3,6 +3,7 @@
 #pragma once
 
 #include "dtt/learn/feature_svm.hpp"
+#include "dtt/learn/feature_tuning.hpp"
 #include "dtt/model.hpp"
 
 #include <functional>
@@ -18,6 +19,10 @@ struct DttOptions {
   float max_scale_ratio = 1.2f;
   int keep = 0;                  // R per level (0 = the level's own count: drop only what the SVM weighs <= 0)
   FeatureSvmOptions svm;
+  // DTT-OPT's feature tuning: with `keep` set, the SVM ranks R + tuning.r features and each level
+  // keeps as few of them (down to R - r) as its error on the pool allows (learn/feature_tuning.hpp).
+  bool tune = false;
+  TuningOptions tuning;
 };
 
 struct DttStats {
