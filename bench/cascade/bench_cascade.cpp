@@ -2,6 +2,7 @@
 // LINE-2D matching against the cascades of the same templates, their recall, and what each
 // cascade stage rejects. Template sets are cut from LM-O frames as in bench-linemod.
 #include "lmo_data.hpp"
+#include "stats.hpp"
 #include "lmo_templates.hpp"
 
 #include "dtt/learn/calibration.hpp"
@@ -25,21 +26,10 @@
 
 namespace {
 
+using dtt::bench::median;
+using dtt::bench::parseCounts;
 using Clock = std::chrono::steady_clock;
 double ms(Clock::time_point a) { return std::chrono::duration<double, std::milli>(Clock::now() - a).count(); }
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
-
-std::vector<int> parseCounts(const std::string& s) {
-  std::vector<int> v;
-  std::stringstream in(s);
-  std::string p;
-  while (std::getline(in, p, ',')) v.push_back(std::stoi(p));
-  return v;
-}
 
 // Instances (visible >= 50 %) with a detection of their object at IoU >= 0.5, by the template's extent.
 int found(const dtt::bench::Frame& f, const dtt::Model& m, const std::vector<dtt::Match>& dets, int& total) {
@@ -235,16 +225,7 @@ int main(int argc, char** argv) {
         for (const Match& m : dc) in_c.insert({m.template_id, m.x, m.y});
         for (const Match& m : de) kept += in_c.count({m.template_id, m.x, m.y});
         exhaustive_dets += de.size();
-        if (sum.stage_in.size() < mt.stage_in.size()) {
-          sum.stage_in.resize(mt.stage_in.size(), 0);
-          sum.stage_rejected.resize(mt.stage_in.size(), 0);
-        }
-        for (size_t i = 0; i < mt.stage_in.size(); ++i) {
-          sum.stage_in[i] += mt.stage_in[i];
-          sum.stage_rejected[i] += mt.stage_rejected[i];
-        }
-        sum.windows += mt.windows;
-        sum.windows_passed += mt.windows_passed;
+        sum.addCounts(mt);
       }
       const double re = total_e ? double(hits_e) / total_e : 0, rc = total_c ? double(hits_c) / total_c : 0;
       const double rd = total_d ? double(hits_d) / total_d : 0;

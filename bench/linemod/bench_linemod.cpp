@@ -2,6 +2,7 @@
 // Templates are cut from LM-O frames at their ground-truth boxes (with in-plane rotations) and fed
 // feature for feature to both engines; timing uses one held-out frame, recall all held-out frames.
 #include "lmo_data.hpp"
+#include "stats.hpp"
 #include "lmo_templates.hpp"
 
 #include "dtt/matcher.hpp"
@@ -25,14 +26,11 @@
 
 namespace {
 
+using dtt::bench::median;
+using dtt::bench::parseCounts;
 using Clock = std::chrono::steady_clock;
 
 double ms(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double, std::milli>(b - a).count(); }
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : (v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]));
-}
 
 template <typename F>
 double timeMedian(int repeat, F&& f) {
@@ -59,14 +57,6 @@ void score(const dtt::bench::Frame& f, const std::vector<std::pair<int, cv::Rect
       if (d.first == g.obj_id && dtt::iou(d.second, g.box) >= 0.5f) { ++out.hits; break; }
   }
   out.detections += dets.size();
-}
-
-std::vector<int> parseCounts(const std::string& s) {
-  std::vector<int> v;
-  std::stringstream in(s);
-  std::string p;
-  while (std::getline(in, p, ',')) v.push_back(std::stoi(p));
-  return v;
 }
 
 }  // namespace

@@ -418,16 +418,7 @@ int main(int argc, char** argv) {
       MatchTimings mt;
       auto r = postprocess(matcher.match(*builder.build(f.image), o, &mt), s);
       if (!plain) return r;  // counted once a frame, on the one-thread pass of the cascades alone
-      if (cascade_counts.stage_in.size() < mt.stage_in.size()) {
-        cascade_counts.stage_in.resize(mt.stage_in.size(), 0);
-        cascade_counts.stage_rejected.resize(mt.stage_in.size(), 0);
-      }
-      for (size_t i = 0; i < mt.stage_in.size(); ++i) {
-        cascade_counts.stage_in[i] += mt.stage_in[i];
-        cascade_counts.stage_rejected[i] += mt.stage_rejected[i];
-      }
-      cascade_counts.windows += mt.windows;
-      cascade_counts.windows_passed += mt.windows_passed;
+      cascade_counts.addCounts(mt);
       return r;
     };
     std::vector<double> ratios;

@@ -126,8 +126,7 @@ struct Scratch {
   std::vector<cv::Point> alive;
   std::vector<uint8_t> survivors;
   std::vector<float> partial;
-  std::vector<uint64_t> stage_in, stage_rejected;
-  uint64_t windows = 0, windows_passed = 0;
+  MatchTimings counts;
 };
 
 int rawThreshold(float percent, size_t features) {
@@ -566,17 +565,18 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
   for (int y = y0; y <= y1; ++y)
     for (int x = x0; x <= x1; ++x) s.alive.emplace_back(x, y);
   s.partial.assign(s.alive.size(), 0.0f);
-  s.windows += s.alive.size();
-  if (s.stage_in.size() < c.stages.size()) {
-    s.stage_in.resize(c.stages.size(), 0);
-    s.stage_rejected.resize(c.stages.size(), 0);
+  MatchTimings& n = s.counts;
+  n.windows += s.alive.size();
+  if (n.stage_in.size() < c.stages.size()) {
+    n.stage_in.resize(c.stages.size(), 0);
+    n.stage_rejected.resize(c.stages.size(), 0);
   }
   for (size_t si = 0; si < c.stages.size() && !s.alive.empty(); ++si) {
     const CascadeStage& st = c.stages[si];
     const LevelView& tl = p.views[p.first_view[st.template_id] + top];
     const cv::Point d = p.anchor_cells[st.template_id];
     const Grid g = gridOf(tl, lev);
-    s.stage_in[si] += s.alive.size();
+    n.stage_in[si] += s.alive.size();
     if (g.fits()) {
       newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
       s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
@@ -595,11 +595,11 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
       s.alive[kept] = w;
       s.partial[kept++] = f;
     }
-    s.stage_rejected[si] += s.alive.size() - kept;
+    n.stage_rejected[si] += s.alive.size() - kept;
     s.alive.resize(kept);
     s.partial.resize(kept);
   }
-  s.windows_passed += s.alive.size();
+  n.windows_passed += s.alive.size();
   if (s.alive.empty()) return;
   // The surviving windows as a bitmap over the window range.
   const int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
@@ -696,69 +696,46 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     if (t.cascade) runCascade(*t.cascade, t.items, p, pyr, opt, k, s);
     else matchGroup(t.items, pyr, opt, k, s, [](size_t, cv::Point) { return true; });
   };
-  auto resetCounts = [](Scratch& s) {
+  auto reset = [](Scratch& s) {
     s.out.clear();
-    s.stage_in.clear();
-    s.stage_rejected.clear();
-    s.windows = s.windows_passed = 0;
+    s.counts = MatchTimings();
   };
-  auto addCounts = [&](const Scratch& s) {
-    if (!timings) return;
-    if (timings->stage_in.size() < s.stage_in.size()) {
-      timings->stage_in.resize(s.stage_in.size(), 0);
-      timings->stage_rejected.resize(s.stage_in.size(), 0);
-    }
-    for (size_t i = 0; i < s.stage_in.size(); ++i) {
-      timings->stage_in[i] += s.stage_in[i];
-      timings->stage_rejected[i] += s.stage_rejected[i];
-    }
-    timings->windows += s.windows;
-    timings->windows_passed += s.windows_passed;
-  };
-  if (timings) *timings = MatchTimings();
+  MatchTimings counts;
   if (opt.threads <= 1) {
-    resetCounts(scratch);
+    reset(scratch);
     for (const Task& t : tasks) runTask(t, scratch);
     all.swap(scratch.out);
-    addCounts(scratch);
+    counts.addCounts(scratch.counts);
   } else {
     struct Found {
       std::vector<Match> matches;
-      Scratch counts;
+      MatchTimings counts;
     };
     tbb::enumerable_thread_specific<Found> found;
     tbb::task_arena arena(opt.threads);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, tasks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
         Scratch& s = scratch;
-        resetCounts(s);
+        reset(s);
         for (size_t ti = r.begin(); ti != r.end(); ++ti) runTask(tasks[ti], s);
         Found& mine = found.local();
         mine.matches.insert(mine.matches.end(), s.out.begin(), s.out.end());
-        Scratch& c = mine.counts;
-        if (c.stage_in.size() < s.stage_in.size()) {
-          c.stage_in.resize(s.stage_in.size(), 0);
-          c.stage_rejected.resize(s.stage_in.size(), 0);
-        }
-        for (size_t i = 0; i < s.stage_in.size(); ++i) {
-          c.stage_in[i] += s.stage_in[i];
-          c.stage_rejected[i] += s.stage_rejected[i];
-        }
-        c.windows += s.windows;
-        c.windows_passed += s.windows_passed;
+        mine.counts.addCounts(s.counts);
       });
     });
     for (const auto& v : found) {
       all.insert(all.end(), v.matches.begin(), v.matches.end());
-      addCounts(v.counts);
+      counts.addCounts(v.counts);
     }
   }
   sortMatches(all);
   if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
     all.resize(opt.max_detections);
-  if (timings)
+  if (timings) {
+    *timings = counts;
     timings->matching_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
   return all;
 }
 

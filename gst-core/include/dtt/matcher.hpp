@@ -48,6 +48,20 @@ struct MatchTimings {
   // rejected, summed over the cascades run; then the windows that reached a cascade's end.
   std::vector<uint64_t> stage_in, stage_rejected;
   uint64_t windows = 0, windows_passed = 0;
+
+  // Adds another call's cascade counts (the times stay).
+  void addCounts(const MatchTimings& o) {
+    if (stage_in.size() < o.stage_in.size()) {
+      stage_in.resize(o.stage_in.size(), 0);
+      stage_rejected.resize(o.stage_in.size(), 0);
+    }
+    for (size_t i = 0; i < o.stage_in.size(); ++i) {
+      stage_in[i] += o.stage_in[i];
+      stage_rejected[i] += o.stage_rejected[i];
+    }
+    windows += o.windows;
+    windows_passed += o.windows_passed;
+  }
 };
 
 struct PackedTemplates;  // the matcher's copy of the features, in one block (matcher.cpp)
