@@ -68,6 +68,7 @@ struct Settings {
   bool dtt_opt = false;
   int clusters = 12;
   bool calibrate = false;
+  double calibration_quantile = dtt::learn::CalibrationOptions().quantile;
   int dtt_tune = 0;  // DTT-OPT's feature tuning: counts within features +- this (0 = off)  // calibrated scores (learn/calibration.hpp) for our engines
   std::string negatives = dtt::learn::defaultNegativeFolder();
 };
@@ -109,6 +110,7 @@ void help() {
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
       "  --dtt-tune r          with --dtt: tune each template's feature count within --features +-r\n"
       "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
+      "  --calibration-quantile Q  the clutter quantile calibration equalises (default 0.99)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
@@ -221,7 +223,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune"},
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune", "calibration-quantile"},
                  {"no-linemod", "dtt", "dtt-opt", "calibrate", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -251,6 +253,7 @@ int main(int argc, char** argv) {
   s.dtt_opt = args.has("dtt-opt");
   s.calibrate = args.has("calibrate");
   s.dtt_tune = args.integer("dtt-tune", 0, 0, 4096);
+  s.calibration_quantile = args.number("calibration-quantile", s.calibration_quantile, 0.5, 0.9999);
   s.clusters = args.integer("clusters", s.clusters, 1, 1000);
   s.negatives = args.get("negatives", s.negatives);
   if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
@@ -383,7 +386,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: DTT: %.1f ms wall per template (positives and feature SVM, all threads)\n", kTool,
                    dtt_ms / std::max<size_t>(1, model->templates.size()));
     if (s.calibrate || s.dtt_opt) {  // DTT-OPT's per-template thresholds
-      const learn::CalibrationStats cs = learn::calibrateScores(*model, pool);
+      learn::CalibrationOptions co;
+      co.quantile = s.calibration_quantile;
+      const learn::CalibrationStats cs = learn::calibrateScores(*model, pool, co);
       std::fprintf(stderr, "%s: calibration: %d templates, reference quantile %.1f %% (%.1f..%.1f), %.1f s\n", kTool,
                    cs.templates, cs.reference, cs.quantile_min, cs.quantile_max, cs.ms / 1000);
     }
@@ -514,6 +519,7 @@ int main(int argc, char** argv) {
                            {"dtt", s.dtt ? nlohmann::json{{"candidates", s.dtt_candidates}, {"negatives", s.negatives}, {"tune", s.dtt_tune}}
                                          : nlohmann::json(nullptr)},
                            {"calibrated", s.calibrate},
+                           {"calibration_quantile", s.calibration_quantile},
                            {"threshold", s.threshold},
                            {"color_check", s.color_check},
                            {"coarse_threshold", s.coarse_threshold},
