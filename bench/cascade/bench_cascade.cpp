@@ -61,6 +61,7 @@ void help() {
       "  --per-cluster N       templates per cluster, per object (default 150: 12 for 1,800)\n"
       "  --bag-acceptance F    share of training bags the cascades must keep (default 1)\n"
       "  --rounds N            boosting rounds per cluster (default 24)\n"
+      "  --bootstrap           retrain each cluster with the pool windows its first cascade passes\n"
       "  --negatives DIR       negative images (default: opencv-doc's)\n"
       "  --cache DIR           negative pool cache (default the user's cache folder)\n"
       "  --test-every K        recall frames (default 10; held out from cutting)\n"
@@ -77,6 +78,7 @@ int main(int argc, char** argv) {
   float threshold = 80;
   int per_cluster = 150, test_every = 10, repeat = 9, rounds = learn::BoostOptions().rounds;
   double bag_acceptance = 1.0;
+  bool bootstrap = false;
   std::vector<int> pyramid = {5, 8};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -94,6 +96,7 @@ int main(int argc, char** argv) {
       else if (a == "--per-cluster") per_cluster = std::max(1, std::stoi(next()));
       else if (a == "--negatives") negatives = next();
       else if (a == "--bag-acceptance") bag_acceptance = std::stod(next());
+      else if (a == "--bootstrap") bootstrap = true;
       else if (a == "--rounds") rounds = std::max(1, std::stoi(next()));
       else if (a == "--cache") cache = next();
       else if (a == "--test-every") test_every = std::max(2, std::stoi(next()));
@@ -141,7 +144,7 @@ int main(int argc, char** argv) {
     for (const auto& f : test) test_images.push_back(cv::imread(f.path, cv::IMREAD_COLOR));
 
     nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"pyramid", pyramid},
-                             {"per_cluster", per_cluster}, {"bag_acceptance", bag_acceptance}, {"rounds", rounds}, {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
+                             {"per_cluster", per_cluster}, {"bag_acceptance", bag_acceptance}, {"bootstrap", bootstrap}, {"rounds", rounds}, {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
     std::printf("| templates | clusters | build s | exhaustive ms | cascades ms | dtt-opt ms | speed-up cascades | dtt-opt |"
                 " exhaustive 2 thr | dtt-opt 2 thr | recall exhaustive | cascades | dtt-opt | detections kept | windows passing |\n");
     std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
@@ -167,6 +170,7 @@ int main(int argc, char** argv) {
         learn::DttOptOptions oo;
         oo.cluster.clusters = std::max(1, (count + per_cluster / 2) / per_cluster);
         oo.bag_acceptance = bag_acceptance;
+        oo.bootstrap = bootstrap;
         oo.boost.rounds = rounds;
         learn::CascadeStats cs;
         learn::setCascades(*opt_model, static_cast<int>(o), learn::buildCascades(*opt_model, static_cast<int>(o), pos, pool, oo, &cs));

@@ -125,11 +125,10 @@ std::vector<Cascade> buildCascades(const Model& m, int object_id, const std::vec
       dmax.x = std::max(dmax.x, d.x);
       dmax.y = std::max(dmax.y, d.y);
     }
-    // Windows: per view and phase a bag of cells around the anchor; then the pool's.
-    std::vector<Window> windows;
+    // Windows: per view and phase a bag of cells around the anchor.
+    std::vector<Window> positives_w;
     std::vector<std::vector<int>> bags;
-    std::vector<uint8_t> positive;  // the boosting samples: the centre window of each bag
-    std::vector<int> train;         // window indices the boosting sees
+    std::vector<int> centres;  // the boosting's positives: the centre window of each bag
     for (int id : members)
       for (const PositiveView* v : views[id])
         for (const cv::Point& e : phases) {
@@ -137,56 +136,63 @@ std::vector<Cascade> buildCascades(const Model& m, int object_id, const std::vec
           std::vector<int> bag;
           for (int dy = -o.bag_cells; dy <= o.bag_cells; ++dy)
             for (int dx = -o.bag_cells; dx <= o.bag_cells; ++dx) {
-              if (dx == 0 && dy == 0) {
-                train.push_back(static_cast<int>(windows.size()));
-                positive.push_back(1);
-              }
-              bag.push_back(static_cast<int>(windows.size()));
-              windows.push_back({&v->spread, c + cv::Point(dx * T, dy * T)});
+              if (dx == 0 && dy == 0) centres.push_back(static_cast<int>(positives_w.size()));
+              bag.push_back(static_cast<int>(positives_w.size()));
+              positives_w.push_back({&v->spread, c + cv::Point(dx * T, dy * T)});
             }
           bags.push_back(std::move(bag));
         }
-    const size_t first_neg = windows.size();
+    // Negatives: the pool's windows, placed so that every member's origin lies inside the image.
+    std::vector<Window> negatives_w;
     for (size_t k = 0; k < num_neg; ++k) {
       const NegativePool::Window& w = pool.windows[k];
-      train.push_back(static_cast<int>(windows.size()));
-      positive.push_back(0);
-      windows.push_back({&pool.spread[L][w.image], cv::Point((w.x >> L) + dmax.x * T, (w.y >> L) + dmax.y * T)});
+      negatives_w.push_back({&pool.spread[L][w.image], cv::Point((w.x >> L) + dmax.x * T, (w.y >> L) + dmax.y * T)});
     }
-    // Every member's raw score on every window.
-    std::vector<std::vector<uint16_t>> raw(members.size());
-    tbb::parallel_for(size_t(0), members.size(), [&](size_t j) {
+    std::vector<int> stage_member;  // per stage, the member index
+    auto scores = [&](const std::vector<Window>& ws, size_t j) {
       const Template& t = m.templates[members[j]];
       const cv::Point d = anchorCells(t, m.params) * T;
-      raw[j].resize(windows.size());
-      for (size_t w = 0; w < windows.size(); ++w)
-        raw[j][w] = rawScore(t.levels[L], *windows[w].spread, windows[w].pos.x - d.x, windows[w].pos.y - d.y);
-    });
-    ScoreTable table;
-    table.positive = positive;
-    for (size_t j = 0; j < members.size(); ++j) {
-      table.features.push_back(static_cast<int>(m.templates[members[j]].levels[L].features.size()));
-      std::vector<uint16_t> r(train.size());
-      for (size_t i = 0; i < train.size(); ++i) r[i] = raw[j][train[i]];
-      table.raw.push_back(std::move(r));
-    }
-    const std::vector<WeakClassifier> weak = adaBoost(table, o.boost);
+      std::vector<uint16_t> r(ws.size());
+      for (size_t w = 0; w < ws.size(); ++w) r[w] = rawScore(t.levels[L], *ws[w].spread, ws[w].pos.x - d.x, ws[w].pos.y - d.y);
+      return r;
+    };
     Cascade& c = out[ci];
     c.object_id = object_id;
     c.members = members;
-    if (weak.empty()) {  // nothing tells the views from clutter: one stage that rejects nothing
-      c.stages.push_back({members.front(), 0.0f, 1.0f, 0.0f});
-    } else {
+    // Boosting and MIP on the positives and `negs`; fills the cascade's stages.
+    auto train = [&](const std::vector<Window>& negs) {
+      std::vector<Window> windows = positives_w;
+      windows.insert(windows.end(), negs.begin(), negs.end());
+      std::vector<std::vector<uint16_t>> raw(members.size());
+      tbb::parallel_for(size_t(0), members.size(), [&](size_t j) { raw[j] = scores(windows, j); });
+      ScoreTable table;
+      std::vector<int> sample = centres;
+      for (size_t k = positives_w.size(); k < windows.size(); ++k) sample.push_back(static_cast<int>(k));
+      for (int i : sample) table.positive.push_back(static_cast<size_t>(i) < positives_w.size());
+      for (size_t j = 0; j < members.size(); ++j) {
+        table.features.push_back(static_cast<int>(m.templates[members[j]].levels[L].features.size()));
+        std::vector<uint16_t> r(sample.size());
+        for (size_t i = 0; i < sample.size(); ++i) r[i] = raw[j][sample[i]];
+        table.raw.push_back(std::move(r));
+      }
+      const std::vector<WeakClassifier> weak = adaBoost(table, o.boost);
+      c.stages.clear();
+      stage_member.clear();
+      if (weak.empty()) {  // nothing tells the views from clutter: one stage that rejects nothing
+        c.stages.push_back({members.front(), 0.0f, 1.0f, 0.0f});
+        stage_member.push_back(0);
+        return;
+      }
       std::vector<std::vector<uint8_t>> fires;
       std::vector<float> alpha;
       for (const WeakClassifier& wc : weak) {
-        const int id = members[wc.candidate];
-        std::vector<uint8_t> f(windows.size());
-        for (size_t w = 0; w < windows.size(); ++w) f[w] = raw[wc.candidate][w] >= wc.raw_tau;
+        std::vector<uint8_t> f(positives_w.size());
+        for (size_t w = 0; w < f.size(); ++w) f[w] = raw[wc.candidate][w] >= wc.raw_tau;
         fires.push_back(std::move(f));
         alpha.push_back(static_cast<float>(wc.alpha));
         const float tau = 100.0f * wc.raw_tau / (kMaxResponse * static_cast<float>(table.features[wc.candidate]));
-        c.stages.push_back({id, tau, static_cast<float>(wc.alpha), 0.0f});
+        c.stages.push_back({members[wc.candidate], tau, static_cast<float>(wc.alpha), 0.0f});
+        stage_member.push_back(wc.candidate);
       }
       float theta = std::numeric_limits<float>::quiet_NaN();
       if (o.bag_acceptance < 1.0) {  // the full classifier's threshold at that share of the bags' best windows
@@ -207,26 +213,67 @@ std::vector<Cascade> buildCascades(const Model& m, int object_id, const std::vec
       const std::vector<float> reject = mipThresholds(fires, alpha, bags, theta);
       // The matcher sums the same floats in the same order; the margin only guards the reading of
       // tau back as a raw threshold.
-      for (size_t s = 0; s < reject.size(); ++s) c.stages[s].reject = reject[s] - 1e-4f;
       std::vector<float> rj(reject.size());
-      for (size_t s = 0; s < reject.size(); ++s) rj[s] = c.stages[s].reject;
+      for (size_t s = 0; s < reject.size(); ++s) rj[s] = c.stages[s].reject = reject[s] - 1e-4f;
+      lost[ci] = 0;
       for (const auto& b : bags) {
         bool any = false;
         for (int w : b) any = any || passesCascade(fires, alpha, rj, static_cast<size_t>(w));
         lost[ci] += any ? 0 : 1;
       }
-      std::vector<size_t> alive(reject.size(), 0);
-      for (size_t w = first_neg; w < windows.size(); ++w) {
-        float s = 0;
-        for (size_t k = 0; k < fires.size(); ++k) {
-          s += fires[k][w] ? alpha[k] : 0.0f;
-          if (s < rj[k]) break;
-          ++alive[k];
+    };
+    // How many of `ws` are alive after each stage of the cascade.
+    auto alive = [&](const std::vector<Window>& ws, std::vector<uint8_t>* passing) {
+      std::vector<float> f(ws.size(), 0.0f);
+      std::vector<uint8_t> on(ws.size(), 1);
+      std::vector<size_t> count;
+      for (size_t k = 0; k < c.stages.size(); ++k) {
+        const Template& t = m.templates[c.stages[k].template_id];
+        const cv::Point d = anchorCells(t, m.params) * T;
+        const int thr = static_cast<int>(
+            std::ceil(c.stages[k].tau * kMaxResponse * t.levels[L].features.size() / 100.0 - 1e-6));
+        size_t n = 0;
+        for (size_t w = 0; w < ws.size(); ++w) {
+          if (!on[w]) continue;  // only the windows still alive are scored
+          const int r = rawScore(t.levels[L], *ws[w].spread, ws[w].pos.x - d.x, ws[w].pos.y - d.y);
+          f[w] += r >= thr ? c.stages[k].alpha : 0.0f;
+          on[w] = f[w] >= c.stages[k].reject;
+          n += on[w];
         }
+        count.push_back(n);
       }
-      for (size_t k = 0; k < alive.size(); ++k) alive_after[ci].push_back(static_cast<double>(alive[k]) / num_neg);
-      passed[ci] = static_cast<double>(alive.back()) / num_neg;
+      if (passing) *passing = on;
+      return count;
+    };
+    train(negatives_w);
+    if (o.bootstrap) {
+      // Viola-Jones bootstrapping: every grid window of the pool's images that the first cascade
+      // lets through becomes a negative too, and the cluster is trained again.
+      std::vector<Window> dense;
+      for (size_t img = 0; img < pool.images(); ++img) {
+        const cv::Mat& sp = pool.spread[L][img];
+        for (int y = 0; y + T <= sp.rows; y += T)
+          for (int x = 0; x + T <= sp.cols; x += T) dense.push_back({&sp, cv::Point(x, y) + dmax * T});
+      }
+      std::vector<uint8_t> passing;
+      alive(dense, &passing);
+      std::vector<Window> hard;
+      for (size_t w = 0; w < dense.size(); ++w)
+        if (passing[w]) hard.push_back(dense[w]);
+      if (hard.size() > num_neg) {  // evenly thinned
+        std::vector<Window> thin;
+        for (size_t k = 0; k < num_neg; ++k) thin.push_back(hard[k * hard.size() / num_neg]);
+        hard.swap(thin);
+      }
+      if (!hard.empty()) {
+        std::vector<Window> negs = negatives_w;
+        negs.insert(negs.end(), hard.begin(), hard.end());
+        train(negs);
+      }
     }
+    const std::vector<size_t> left = alive(negatives_w, nullptr);
+    for (size_t k = 0; k < left.size(); ++k) alive_after[ci].push_back(static_cast<double>(left[k]) / num_neg);
+    passed[ci] = left.empty() ? 1.0 : static_cast<double>(left.back()) / num_neg;
     npos[ci] = static_cast<int>(bags.size());
     if (progress) progress("cascades", ++done, static_cast<int>(clusters.size()));
   }

@@ -37,6 +37,9 @@ struct DttOptOptions {
   // Share of the training bags the full classifier accepts (MIP then keeps every one of them):
   // 1 = all; lower drops the hardest views' bags for higher rejection thresholds.
   double bag_acceptance = 1.0;
+  // Bootstrapping (Viola-Jones): train, then add the grid windows of the pool's images that the
+  // cascade lets through as negatives and train again.
+  bool bootstrap = false;
 };
 
 struct CascadeStats {
