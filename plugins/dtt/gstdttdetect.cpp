@@ -122,6 +122,9 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
     else if (G_IS_PARAM_SPEC_ENUM(src))
       spec = g_param_spec_enum(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
                                src->value_type, g_value_get_enum(&def), flags);
+    else if (G_IS_PARAM_SPEC_BOOLEAN(src))
+      spec = g_param_spec_boolean(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                                  g_value_get_boolean(&def), flags);
     g_value_unset(&def);
     g_assert(spec != nullptr);
     g_object_class_install_property(gobject, i + 1, spec);

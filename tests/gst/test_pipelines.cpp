@@ -307,22 +307,31 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
   constexpr int kFrames = 6;
   std::string images;
   for (int i = 0; i < kFrames; ++i) images += " " + frames + "/segseg_i" + std::to_string(i) + ".png";
+  // The same model with DTT-OPT cascades and calibrated scores (negatives: opencv-doc's photos).
+  const std::string opt_model = scratchDir() + "/pin-opt.dtt";
+  const std::string upgrade = build + "/tools/dtt-train/dtt-train --upgrade " + model + " --output " + opt_model +
+                              " --clusters 4 --cache " + scratchDir() + "/cache 2>/dev/null";
+  ASSERT_EQ(std::system(upgrade.c_str()), 0) << upgrade;
   struct Setting {
-    std::string tool_flags, bin_props;
+    std::string model, tool_flags, bin_props;
   };
   const Setting settings[] = {
-      {"", ""},
-      {"--threshold 70 --nms 0.2 --nms-mode across-objects --max-detections 3 --color-check 0.5",
-       "threshold=70 iou-threshold=0.2 nms-mode=across-objects max-detections=3 color-check=0.5"}};
+      {model, "", ""},
+      {model, "--threshold 70 --nms 0.2 --nms-mode across-objects --max-detections 3 --color-check 0.5",
+       "threshold=70 iou-threshold=0.2 nms-mode=across-objects max-detections=3 color-check=0.5"},
+      {opt_model, "", ""},
+      {opt_model, "--method exhaustive --plain-scores", "method=exhaustive calibrated=false"}};
+  std::vector<std::vector<nlohmann::json>> results;
   for (const Setting& s : settings) {
-    SCOPED_TRACE(s.tool_flags.empty() ? "defaults" : s.tool_flags);
+    SCOPED_TRACE((s.model == model ? "LINE-2D model, " : "DTT-OPT model, ") +
+                 (s.tool_flags.empty() ? std::string("defaults") : s.tool_flags));
     const std::string tool_out = scratchDir() + "/tool.jsonl", bin_out = scratchDir() + "/bin.jsonl";
-    const std::string detect = build + "/tools/dtt-detect/dtt-detect --model " + model + " " + s.tool_flags +
+    const std::string detect = build + "/tools/dtt-detect/dtt-detect --model " + s.model + " " + s.tool_flags +
                                images + " > " + tool_out;
     ASSERT_EQ(std::system(detect.c_str()), 0) << detect;
     GstElement* pipe = launch("multifilesrc location=" + frames + "/segseg_i%d.png index=0 stop-index=" +
                               std::to_string(kFrames - 1) + " caps=image/png,framerate=1/1 ! pngdec ! videoconvert ! "
-                              "video/x-raw,format=BGR ! dttdetect model=" + model + " " + s.bin_props +
+                              "video/x-raw,format=BGR ! dttdetect model=" + s.model + " " + s.bin_props +
                               " ! dttjson location=" + bin_out + " ! fakesink sync=false");
     ASSERT_NE(pipe, nullptr);
     gst_element_set_state(pipe, GST_STATE_PLAYING);
@@ -338,6 +347,10 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
       total += tool[i]["detections"].size();
     }
     EXPECT_GE(total, static_cast<size_t>(kFrames)) << "the pin is in every frame";
+    results.push_back(tool);
   }
+  // Exhaustive matching with plain scores ignores the new chunks: the LINE-2D model's detections.
+  ASSERT_EQ(results.size(), 4u);
+  for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[3][i]["detections"], results[0][i]["detections"]) << "frame " << i;
 }
 
