@@ -189,6 +189,15 @@ TEST(DttTrainTool, DttOptAndUpgradeWriteCascades) {
   const Model m = loadModel(dir + "/opt.dtt");
   EXPECT_EQ(m.cascades.size(), 2u);
   EXPECT_EQ(validateCascades(m), "");
+  EXPECT_EQ(m.calibration.size(), m.templates.size()) << "dtt-opt calibrates the scores";
+  // dtt-inspect reports them.
+  const std::string inspect = std::string(DTT_BUILD_ROOT) + "/tools/dtt-inspect/dtt-inspect --json " + dir +
+                              "/opt.dtt > " + dir + "/inspect.json";
+  ASSERT_EQ(std::system(inspect.c_str()), 0);
+  std::ifstream ij(dir + "/inspect.json");
+  const std::string itext((std::istreambuf_iterator<char>(ij)), std::istreambuf_iterator<char>());
+  EXPECT_NE(itext.find("\"cascades\":2"), std::string::npos) << itext;
+  EXPECT_NE(itext.find("\"calibrated\":true"), std::string::npos) << itext;
 
   ASSERT_EQ(std::system((common + " --output " + dir + "/plain.dtt 2>/dev/null").c_str()), 0);
   const std::string up = tool + " --upgrade " + dir + "/plain.dtt --clusters 3 --negatives " + dir + "/neg --cache " +

@@ -15,7 +15,8 @@ const char* kTool = "dtt-inspect";
 void help() {
   std::printf(
       "Usage: dtt-inspect [--json] MODEL\n"
-      "Prints the objects of a model, their template counts and the model's parameters.\n\n"
+      "Prints the objects of a model, their template counts and DTT-OPT cascades, whether its scores\n"
+      "are calibrated, and the model's parameters.\n\n"
       "  --json       print one JSON object: {\"objects\": [{\"name\": ..., \"templates\": N}], ...}\n"
       "  -h, --help   this help\n\n"
       "Exit codes: 0 ok, 1 failure (unreadable or corrupt model), 2 usage error.\n");
@@ -40,14 +41,26 @@ int main(int argc, char** argv) {
           posed += t.pose.valid;
           if (!t.levels.empty()) features += t.levels[0].features.size();
         }
+      int clusters = 0, in_cascades = 0;
+      size_t stages = 0;
+      for (const dtt::Cascade& c : m.cascades)
+        if (c.object_id == static_cast<int>(i)) {
+          ++clusters;
+          in_cascades += static_cast<int>(c.members.size());
+          stages += c.stages.size();
+        }
       objects.push_back({{"name", m.objects[i].name},
                          {"templates", n},
+                         {"cascades", clusters},
+                         {"templates_in_cascades", in_cascades},
+                         {"mean_stages", clusters ? static_cast<double>(stages) / clusters : 0.0},
                          {"posed_templates", posed},
                          {"mean_features", n ? static_cast<double>(features) / n : 0.0},
                          {"source", m.objects[i].source}});
     }
     nlohmann::json j = {{"objects", objects},
                         {"templates", m.templates.size()},
+                        {"calibrated", !m.calibration.empty()},
                         {"version", dtt::kModelVersion},
                         {"params",
                          {{"pyramid_T", m.params.T},
@@ -70,10 +83,15 @@ int main(int argc, char** argv) {
                 m.params.vote_min, m.params.blur_ksize);
     if (m.camera.valid)
       std::printf("camera: fx %.3f fy %.3f cx %.3f cy %.3f\n", m.camera.fx, m.camera.fy, m.camera.cx, m.camera.cy);
-    for (const auto& o : objects)
+    if (!m.calibration.empty()) std::printf("scores: calibrated per template (DTT-OPT)\n");
+    for (const auto& o : objects) {
       std::printf("  %-20s %6d templates (%d posed), %.1f features each, from %s\n",
                   o["name"].get<std::string>().c_str(), o["templates"].get<int>(), o["posed_templates"].get<int>(),
                   o["mean_features"].get<double>(), o["source"].get<std::string>().c_str());
+      if (o["cascades"].get<int>() > 0)
+        std::printf("  %-20s %6d cascades over %d templates, %.1f stages each\n", "", o["cascades"].get<int>(),
+                    o["templates_in_cascades"].get<int>(), o["mean_stages"].get<double>());
+    }
     return dtt::cli::kOk;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "%s: %s\n", kTool, e.what());
