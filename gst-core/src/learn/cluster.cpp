@@ -119,9 +119,11 @@ std::vector<std::vector<int>> clusterTemplates(const Model& m, const std::vector
     members[b].clear();
     active[b] = 0;
     --count;
-    for (size_t j = 0; j < n; ++j)
-      if (active[j] && (j == a || best[j] == a || best[j] == b || (best[j] < n && sim[j * n + a] > sim[j * n + best[j]])))
-        rescan(j);
+    for (size_t j = 0; j < n; ++j) {
+      if (!active[j]) continue;
+      if (j == a || best[j] == a || best[j] == b) rescan(j);  // its best partner changed or went
+      else if (best[j] < n && sim[j * n + a] > sim[j * n + best[j]]) best[j] = a;
+    }
   }
   std::vector<std::vector<int>> out;
   for (size_t i = 0; i < n; ++i)
