@@ -581,7 +581,8 @@ int main(int argc, char** argv) {
                                    {"median_per_frame_ratio", median_ratio}};
 
     // Markdown table, both engines side by side.
-    std::string md = "| object | engine | AP@0.5 | AP@0.7 | AuC | P@R50 | rot. err. median (deg) |\n|---|---|---|---|---|---|---|\n";
+    std::string md =
+        "| object | engine | AP@0.5 | AP@0.7 | AuC | P@R50 | P@R70 | rot. err. median (deg) |\n|---|---|---|---|---|---|---|---|\n";
     std::vector<std::string> names;
     for (const auto& o : kObjects) names.push_back(o.second);
     names.push_back("mean");
@@ -590,7 +591,8 @@ int main(int argc, char** argv) {
         const auto& m = summary["engines"][r->name]["metrics"];
         const nlohmann::json& j = n == "mean" ? m["mean"] : m["objects"].value(n, nlohmann::json::object());
         md += "| " + n + " | " + r->name + " | " + cell(num(j, "ap50")) + " | " + cell(num(j, "ap70")) + " | " +
-              cell(num(j, "auc")) + " | " + cell(num(j, "p_at_r50")) + " | " + cell(num(j, "rot_err_median_deg"), 1) +
+              cell(num(j, "auc")) + " | " + cell(num(j, "p_at_r50")) + " | " + cell(num(j, "p_at_r70")) + " | " +
+              cell(num(j, "rot_err_median_deg"), 1) +
               " |\n";
       }
     md += "\n| engine | templates | ms/frame, 1 thread | ms/frame, " + std::to_string(s.threads) + " threads |\n|---|---|---|---|\n";
