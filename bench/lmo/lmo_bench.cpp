@@ -69,6 +69,7 @@ struct Settings {
   int clusters = 12;
   bool calibrate = false;
   double calibration_quantile = dtt::learn::CalibrationOptions().quantile;
+  int calibration_windows = dtt::learn::CalibrationOptions().windows;
   int dtt_tune = 0;  // DTT-OPT's feature tuning: counts within features +- this (0 = off)  // calibrated scores (learn/calibration.hpp) for our engines
   std::string negatives = dtt::learn::defaultNegativeFolder();
 };
@@ -110,7 +111,8 @@ void help() {
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
       "  --dtt-tune r          with --dtt: tune each template's feature count within --features +-r\n"
       "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
-      "  --calibration-quantile Q  the clutter quantile calibration equalises (default 0.99)\n"
+      "  --calibration-quantile Q  the clutter quantile calibration equalises (default the library's)\n"
+      "  --calibration-windows N   pool windows per template for it (default the library's)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
@@ -223,7 +225,8 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune", "calibration-quantile"},
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune", "calibration-quantile",
+                  "calibration-windows"},
                  {"no-linemod", "dtt", "dtt-opt", "calibrate", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -254,6 +257,7 @@ int main(int argc, char** argv) {
   s.calibrate = args.has("calibrate");
   s.dtt_tune = args.integer("dtt-tune", 0, 0, 4096);
   s.calibration_quantile = args.number("calibration-quantile", s.calibration_quantile, 0.5, 0.9999);
+  s.calibration_windows = args.integer("calibration-windows", s.calibration_windows, 100, 1000000);
   s.clusters = args.integer("clusters", s.clusters, 1, 1000);
   s.negatives = args.get("negatives", s.negatives);
   if (args.has("pyramid") && !Params::parseSpreading(args.get("pyramid"), s.pyramid))
@@ -388,6 +392,7 @@ int main(int argc, char** argv) {
     if (s.calibrate || s.dtt_opt) {  // DTT-OPT's per-template thresholds
       learn::CalibrationOptions co;
       co.quantile = s.calibration_quantile;
+      co.windows = s.calibration_windows;
       const learn::CalibrationStats cs = learn::calibrateScores(*model, pool, co);
       std::fprintf(stderr, "%s: calibration: %d templates, reference quantile %.1f %% (%.1f..%.1f), %.1f s\n", kTool,
                    cs.templates, cs.reference, cs.quantile_min, cs.quantile_max, cs.ms / 1000);
@@ -520,6 +525,7 @@ int main(int argc, char** argv) {
                                          : nlohmann::json(nullptr)},
                            {"calibrated", s.calibrate},
                            {"calibration_quantile", s.calibration_quantile},
+                           {"calibration_windows", s.calibration_windows},
                            {"threshold", s.threshold},
                            {"color_check", s.color_check},
                            {"coarse_threshold", s.coarse_threshold},
