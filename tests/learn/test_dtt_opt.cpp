@@ -365,8 +365,10 @@ TEST(Calibration, EqualisesTheClutterQuantileAcrossTemplates) {
     const TemplateLevel& l = m.templates[i].levels[0];
     std::vector<double> cal;
     std::vector<uint8_t> r(l.features.size());
-    const size_t stride = std::max<size_t>(1, f.pool.windows.size() / 2000);
-    for (size_t k = 0; k < f.pool.windows.size() && cal.size() < 2000; k += stride) {
+    const learn::CalibrationOptions co;
+    const size_t want = static_cast<size_t>(co.windows);
+    const size_t stride = std::max<size_t>(1, f.pool.windows.size() / want);
+    for (size_t k = 0; k < f.pool.windows.size() && cal.size() < want; k += stride) {
       if (!learn::fits(f.pool, k, 0, l.width, l.height)) continue;
       learn::andWindow(f.pool, k, 0, l, r.data());
       int sum = 0;
@@ -374,7 +376,8 @@ TEST(Calibration, EqualisesTheClutterQuantileAcrossTemplates) {
       cal.push_back(m.calibration[i].apply(100.0f * sum / (4.0f * l.features.size())));
     }
     std::sort(cal.begin(), cal.end());
-    EXPECT_NEAR(cal[static_cast<size_t>(0.99 * cal.size())], st.reference, 0.5) << "template " << i;
+    EXPECT_NEAR(cal[std::min(cal.size() - 1, static_cast<size_t>(co.quantile * cal.size()))], st.reference, 0.5)
+        << "template " << i;
     EXPECT_FLOAT_EQ(m.calibration[i].apply(100), 100);
   }
   cv::Mat scene = test::clutter({400, 320}, 91);

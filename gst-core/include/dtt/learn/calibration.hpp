@@ -9,9 +9,12 @@
 
 namespace dtt::learn {
 
+// The detection threshold cuts deep in the clutter's tail, so the quantile is taken there, from
+// enough windows that about ten lie above it (docs/DTT.md: 0.95 / 0.99 / 0.999 gave LM-O mean
+// AP@0.5 0.171 / 0.187 / 0.198).
 struct CalibrationOptions {
-  double quantile = 0.99;  // of each template's scores on the pool's windows
-  int windows = 2000;      // pool windows per template (where it fits)
+  double quantile = 0.999;  // of each template's scores on the pool's windows
+  int windows = 10000;      // pool windows per template (where it fits): the default pool's all
 };
 
 struct CalibrationStats {
