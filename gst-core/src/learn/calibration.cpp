@@ -11,9 +11,7 @@ namespace dtt::learn {
 
 CalibrationStats calibrateScores(Model& m, const NegativePool& pool, const CalibrationOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  if (pool.windows.empty() || pool.levels() < 1) throw std::invalid_argument("calibration: the negative pool is empty");
-  if (pool.params.T.empty() || m.params.T.empty() || pool.params.T[0] != m.params.T[0])
-    throw std::invalid_argument("calibration: the negative pool was built with other spreading than the model's");
+  requirePoolFor(pool, m.params, 1, "calibration");  // level 0 only
   if (!(o.quantile > 0 && o.quantile < 1)) throw std::invalid_argument("calibration: the quantile must lie in (0, 1)");
   const size_t n = m.templates.size();
   std::vector<double> q(n, -1);

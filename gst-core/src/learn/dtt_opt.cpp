@@ -75,11 +75,7 @@ std::vector<Cascade> buildCascades(const Model& m, int object_id, const std::vec
   if (object_id < 0 || object_id >= static_cast<int>(m.objects.size()))
     throw std::invalid_argument("DTT-OPT: unknown object id");
   const int L = m.params.levels() - 1, T = m.params.T[L];
-  if (pool.levels() < m.params.levels() || pool.windows.empty())
-    throw std::invalid_argument("DTT-OPT: the negative pool lacks the model's pyramid levels");
-  for (int l = 0; l < m.params.levels(); ++l)
-    if (pool.params.T.size() <= static_cast<size_t>(l) || pool.params.T[l] != m.params.T[l])
-      throw std::invalid_argument("DTT-OPT: the negative pool was built with other spreading than the model's");
+  requirePoolFor(pool, m.params, m.params.levels(), "DTT-OPT");
   std::vector<int> ids;
   for (const Template& t : m.templates)
     if (t.object_id == object_id && t.levels.size() == static_cast<size_t>(m.params.levels()) &&

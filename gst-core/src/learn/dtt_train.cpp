@@ -90,11 +90,7 @@ DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const 
                    const DttProgress& progress) {
   if (object_id < 0 || object_id >= static_cast<int>(model.objects.size()))
     throw std::invalid_argument("DTT: unknown object id");
-  if (pool.levels() < model.params.levels() || pool.windows.empty())
-    throw std::invalid_argument("DTT: the negative pool lacks the model's pyramid levels");
-  for (int l = 0; l < model.params.levels(); ++l)
-    if (pool.params.T.size() <= static_cast<size_t>(l) || pool.params.T[l] != model.params.T[l])
-      throw std::invalid_argument("DTT: the negative pool was built with other spreading than the model's");
+  requirePoolFor(pool, model.params, model.params.levels(), "DTT");
   std::vector<int> ids;
   for (const Template& t : model.templates)
     if (t.object_id == object_id) ids.push_back(t.id);

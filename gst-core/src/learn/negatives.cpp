@@ -339,4 +339,13 @@ NegativePool cachedNegativePool(const std::vector<std::string>& paths, const Par
   return pool;
 }
 
+void requirePoolFor(const NegativePool& pool, const Params& params, int levels, const char* who) {
+  if (pool.windows.empty() || pool.levels() < levels)
+    throw std::invalid_argument(std::string(who) + ": the negative pool lacks the model's pyramid levels");
+  for (int l = 0; l < levels; ++l)
+    if (pool.params.T.size() <= static_cast<size_t>(l) || params.T.size() <= static_cast<size_t>(l) ||
+        pool.params.T[l] != params.T[l])
+      throw std::invalid_argument(std::string(who) + ": the negative pool was built with other spreading than the model's");
+}
+
 }  // namespace dtt::learn

@@ -70,6 +70,11 @@ void saveNegativePool(const NegativePool& pool, const std::string& path);
 // Throws NegativeError naming the file on anything but an intact pool file.
 NegativePool loadNegativePool(const std::string& path);
 
+// Throws std::invalid_argument, the message starting with `who`, unless the pool has windows and
+// the first `levels` pyramid levels of `params` with the same spreading (what the learning
+// stages need of it).
+void requirePoolFor(const NegativePool& pool, const Params& params, int levels, const char* who);
+
 // Whether a template level of extent w x h fits at window `k` on pyramid level `l`.
 inline bool fits(const NegativePool& pool, size_t k, int l, int w, int h) {
   const NegativePool::Window& win = pool.windows[k];
