@@ -1,5 +1,5 @@
 subdir('common')
-foreach d : ['linemod', 'lmo', 'pipeline', 'cascade']
+foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine']
   if import('fs').exists(d / 'meson.build')
     subdir(d)
   endif

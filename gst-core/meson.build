@@ -13,6 +13,8 @@ core_sources = files(
   'src/model.cpp',
   'src/model_io.cpp',
   'src/nms.cpp',
+  'src/refine.cpp',
+  'src/shape.cpp',
   'src/atomic_file.cpp',
   'src/cascade.cpp',
   'src/color.cpp',
@@ -35,7 +37,7 @@ core_sources = files(
 
 # liblinear ships no pkg-config file on Debian 12.
 liblinear_dep = cxx.find_library('linear', has_headers : ['linear.h'])
-core_deps = [opencv_dep, zlib_dep, tbb_dep, thread_dep, json_dep, liblinear_dep]
+core_deps = [opencv_dep, eigen_dep, zlib_dep, tbb_dep, thread_dep, json_dep, liblinear_dep]
 dttcore_lib = static_library('dttcore', core_sources,
   include_directories : core_inc,
   dependencies : core_deps,

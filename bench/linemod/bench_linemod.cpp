@@ -162,6 +162,7 @@ int main(int argc, char** argv) {
     auto sub = std::make_shared<dtt::Model>();
     sub->params = model.params;
     sub->objects = model.objects;
+    sub->shapes = model.shapes;
     cv::Ptr<cv::linemod::Detector> lm = cv::linemod::getDefaultLINE();
     for (int i = 0; i < n; ++i) {
       const dtt::Template& t = model.templates[order[i]];

@@ -2,7 +2,7 @@
 eval_inc = include_directories('include')
 dtteval_lib = static_library('dtteval',
   files('src/json_util.cpp', 'src/ground_truth.cpp', 'src/detections_io.cpp', 'src/metrics.cpp',
-        'src/evaluate.cpp', 'src/report.cpp', 'src/plot.cpp'),
+        'src/evaluate.cpp', 'src/report.cpp', 'src/plot.cpp', 'src/composites.cpp'),
   include_directories : eval_inc,
   dependencies : [dttcore_dep, opencv_dep, json_dep],
   pic : true)

@@ -731,6 +731,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   sortMatches(all);
   if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
     all.resize(opt.max_detections);
+  for (Match& m : all) placeMatch(*model_, m);  // rotated boxes and placements (dtt/shape.hpp)
   if (timings) {
     *timings = counts;
     timings->matching_ms =

@@ -31,11 +31,12 @@ constexpr uint32_t kCamera = fourcc("CAMR");
 constexpr uint32_t kColors = fourcc("COLR");  // colour-check samples (optional)
 constexpr uint32_t kCascades = fourcc("CASC");  // DTT-OPT clusters and cascades (optional)
 constexpr uint32_t kCalibration = fourcc("TCAL");  // calibrated scores per template (optional)
+constexpr uint32_t kShapes = fourcc("SHAP");  // image-learnt parts' shapes, and which templates use them (optional)
 constexpr uint32_t kMaxColorSamples = 4096;
 
 // The version of each chunk this build writes and reads. A reader refuses a known chunk at a newer
 // version (its layout may have changed), and skips chunks it does not know.
-constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR, CASC, TCAL
+constexpr uint32_t kChunkVersion = 1;  // PARM, OBJS, TMPL, CAMR, COLR, CASC, TCAL, SHAP
 
 std::string tagName(uint32_t tag) {
   std::string s(4, ' ');
@@ -211,6 +212,37 @@ std::vector<char> serialize(const Model& m) {
     w.endChunk(c);
   }
 
+  if (!m.shapes.empty()) {
+    // Shapes (object, rotated box, outline, edge points), then every template's shape index.
+    c = w.beginChunk(kShapes, kChunkVersion);
+    w.put<uint32_t>(static_cast<uint32_t>(m.shapes.size()));
+    for (const ObjectShape& sh : m.shapes) {
+      w.put<int32_t>(sh.object_id);
+      w.put<float>(sh.origin.x);
+      w.put<float>(sh.origin.y);
+      w.put<float>(sh.rbox.center.x);
+      w.put<float>(sh.rbox.center.y);
+      w.put<float>(sh.rbox.size.width);
+      w.put<float>(sh.rbox.size.height);
+      w.put<float>(sh.rbox.angle);
+      w.put<uint32_t>(static_cast<uint32_t>(sh.outline.size()));
+      for (const cv::Point2f& p : sh.outline) {
+        w.put<float>(p.x);
+        w.put<float>(p.y);
+      }
+      w.put<uint32_t>(static_cast<uint32_t>(sh.edges.size()));
+      for (const EdgePoint& e : sh.edges) {
+        w.put<float>(e.x);
+        w.put<float>(e.y);
+        w.put<float>(e.nx);
+        w.put<float>(e.ny);
+      }
+    }
+    w.put<uint32_t>(static_cast<uint32_t>(m.templates.size()));
+    for (const Template& t : m.templates) w.put<int32_t>(t.shape_id);
+    w.endChunk(c);
+  }
+
   if (m.camera.valid) {
     c = w.beginChunk(kCamera, kChunkVersion);
     w.put<double>(m.camera.fx);
@@ -222,6 +254,45 @@ std::vector<char> serialize(const Model& m) {
     w.endChunk(c);
   }
   return std::move(w.bytes());
+}
+
+void parseShapes(Reader& r, Model& m) {
+  const uint32_t n = r.get<uint32_t>();
+  if (n > r.left() / 32) r.fail("shape count larger than the section");
+  m.shapes.resize(n);
+  for (ObjectShape& sh : m.shapes) {
+    sh.object_id = r.get<int32_t>();
+    sh.origin.x = r.get<float>();
+    sh.origin.y = r.get<float>();
+    sh.rbox.center.x = r.get<float>();
+    sh.rbox.center.y = r.get<float>();
+    sh.rbox.size.width = r.get<float>();
+    sh.rbox.size.height = r.get<float>();
+    sh.rbox.angle = r.get<float>();
+    const uint32_t points = r.get<uint32_t>();
+    if (points > r.left() / 8) r.fail("outline point count larger than the section");
+    sh.outline.resize(points);
+    for (cv::Point2f& p : sh.outline) {
+      p.x = r.get<float>();
+      p.y = r.get<float>();
+    }
+    const uint32_t edges = r.get<uint32_t>();
+    if (edges > r.left() / 16) r.fail("edge point count larger than the section");
+    sh.edges.resize(edges);
+    for (EdgePoint& e : sh.edges) {
+      e.x = r.get<float>();
+      e.y = r.get<float>();
+      e.nx = r.get<float>();
+      e.ny = r.get<float>();
+    }
+  }
+  const uint32_t count = r.get<uint32_t>();
+  if (count != m.templates.size())
+    r.fail("it names the shapes of " + std::to_string(count) + " templates, the model has " +
+           std::to_string(m.templates.size()));
+  for (Template& t : m.templates) t.shape_id = r.get<int32_t>();
+  if (r.left() != 0) r.fail("unexpected bytes at its end");
+  if (const std::string e = validateShapes(m); !e.empty()) r.fail(e);
 }
 
 void parseCascades(Reader& r, Model& m) {
@@ -347,7 +418,7 @@ std::string errnoText() { return std::strerror(errno); }
 }  // namespace
 
 void saveModel(const Model& model, const std::string& path) {
-  for (const std::string& e : {validateCascades(model), validateCalibration(model)})
+  for (const std::string& e : {validateCascades(model), validateCalibration(model), validateShapes(model)})
     if (!e.empty()) throw ModelError(path + ": not saved: " + e);
   std::vector<char> payload = serialize(model);
   const uint32_t crc = static_cast<uint32_t>(
@@ -413,7 +484,7 @@ Model loadModel(const std::string& path) {
     if (size > chunks.left()) chunks.fail("chunk larger than the file");
     const bool known =
         tag == kParams || tag == kObjects || tag == kTemplates || tag == kColors || tag == kCamera || tag == kCascades ||
-        tag == kCalibration;
+        tag == kCalibration || tag == kShapes;
     if (known && (chunk_version == 0 || chunk_version > kChunkVersion))
       throw ModelError(path + ": " + tagName(tag) + " chunk version " + std::to_string(chunk_version) +
                        " is not supported (this build reads up to " + std::to_string(kChunkVersion) +
@@ -448,6 +519,10 @@ Model loadModel(const std::string& path) {
       }
       if (r.left() != 0) r.fail("unexpected bytes at its end");
       if (const std::string e = validateCalibration(m); !e.empty()) r.fail(e);
+    } else if (tag == kShapes) {
+      if (!have_templates) chunks.fail("shapes come before the templates");
+      Reader r(body, size, path, "shapes");
+      parseShapes(r, m);
     } else if (tag == kCascades) {
       if (!have_templates) chunks.fail("cascades come before the templates");
       Reader r(body, size, path, "cascades");

@@ -302,6 +302,12 @@ TrainStats trainFromImage(Model& model, int object_id, const cv::Mat& image_in, 
   src_mask = src_mask(take).clone();
   const cv::Point2f c(static_cast<float>(half), static_cast<float>(half));
 
+  // The part's shape, in coordinates about the rotation centre (the crop's centre pixel).
+  const int shape_id = static_cast<int>(model.shapes.size());
+  model.shapes.push_back(makeObjectShape(image, mask, cv::Point2f(static_cast<float>(src_rect.x + half),
+                                                                 static_cast<float>(src_rect.y + half))));
+  model.shapes.back().object_id = object_id;
+
   const std::vector<float> rotations = opt.rotations.values();
   const std::vector<float> scales = opt.scales.values();
   const int total = static_cast<int>(rotations.size() * scales.size());
@@ -349,6 +355,7 @@ TrainStats trainFromImage(Model& model, int object_id, const cv::Mat& image_in, 
           t.view_id = this_view;
           t.rotation = r;
           t.scale = s;
+          t.shape_id = shape_id;
           const int id = model.addTemplate(std::move(t));
           kept.push_back({id, r, s, v->anchor});
           ++st.kept;

@@ -3,6 +3,7 @@
 
 #include "dtt/cascade.hpp"
 #include "dtt/params.hpp"
+#include "dtt/shape.hpp"
 #include "dtt/types.hpp"
 
 #include <algorithm>
@@ -31,6 +32,8 @@ struct Model {
   std::vector<Cascade> cascades;
   // Per template (empty = none): calibrated scores.
   std::vector<ScoreCalibration> calibration;
+  // Shapes of image-learnt parts (dtt/shape.hpp), referenced by Template::shape_id; optional.
+  std::vector<ObjectShape> shapes;
 
   // Index of the object called `name`, or -1.
   int findObject(const std::string& name) const;

@@ -63,6 +63,9 @@ struct Template {
   cv::Point2f anchor = cv::Point2f(0, 0);
   std::vector<TemplateLevel> levels;
   std::vector<ColorSample> colors;  // optional colour check; empty = none
+  // Index in Model::shapes of the image shape this template was warped from, -1 = none. Then a
+  // shape point p lies at anchor + scale * R(rotation) * p relative to the level-0 origin.
+  int shape_id = -1;
 };
 
 // Pinhole intrinsics in pixels.
@@ -77,6 +80,16 @@ struct ObjectInfo {
   std::string source;  // where it was learnt from (image or mesh path), informational
 };
 
+// A 2D similarity: p -> (x, y) + scale * R * p, R turning by `angle` degrees counter-clockwise
+// on screen (cv::getRotationMatrix2D's sense; y points down). Where an image-learnt part lies.
+struct Similarity2D {
+  double x = 0, y = 0;   // where the shape's origin lands, pixels
+  double angle = 0;      // degrees
+  double scale = 1;
+  cv::Point2d apply(cv::Point2d p) const;
+  cv::Vec2d turn(cv::Vec2d v) const;  // the rotation alone (normals)
+};
+
 // A detection: template `template_id` placed with its level-0 origin at (x, y).
 struct Match {
   int x = 0;
@@ -85,6 +98,13 @@ struct Match {
   int template_id = -1;
   int object_id = -1;
   cv::Rect box;         // object box in image coordinates
+  // Rotated box: for templates with a shape (image-learnt, dtt/shape.hpp) the part's minimal box
+  // at its placement; otherwise `box` at angle 0. cv::RotatedRect's angle is clockwise on screen.
+  cv::RotatedRect rbox;
+  bool placed = false;  // `placement` is known (the template has a shape)
+  Similarity2D placement;
+  bool refined = false; // placement, rbox and box come from refinement (dtt/refine.hpp)
+  float fit = 0;        // refinement: fraction of the shape's edge points found in the frame
 };
 
 }  // namespace dtt
