@@ -1,6 +1,6 @@
 #!/bin/sh
 # The main job as a real pipeline: learn the pin from the bundled sample, record the bundled
-# frames into a clip, replay it through dttgradient ! dttmatch ! dttnms ! dttoverlay ! dttjson
+# frames into a clip, replay it through dttgradient ! dttmatch (refined) ! dttnms ! dttoverlay ! dttjson
 # into an annotated video, and print a summary.
 #   BUILD_DIR  meson build folder (default: build)
 #   OUT_DIR    where the results go (default: out/demo)
@@ -30,8 +30,8 @@ gst-launch-1.0 -q multifilesrc location="$DATA/frames/%02d.jpg" start-index=0 st
 echo "demo: replaying through dttgradient ! dttmatch ! dttnms ! dttoverlay ! dttjson"
 start=$(date +%s.%N)
 gst-launch-1.0 -q filesrc location="$OUT_DIR/clip.avi" ! decodebin ! videoconvert ! video/x-raw,format=BGR ! \
-  dttgradient model="$OUT_DIR/pin.dtt" ! dttmatch model="$OUT_DIR/pin.dtt" threshold=75 threads=2 ! \
-  dttnms iou-threshold=0.3 mode=across-objects ! dttoverlay model="$OUT_DIR/pin.dtt" ! \
+  dttgradient model="$OUT_DIR/pin.dtt" ! dttmatch model="$OUT_DIR/pin.dtt" threshold=75 threads=2 refine=full ! \
+  dttnms overlap=mask ! dttoverlay model="$OUT_DIR/pin.dtt" draw=contour+rbox+label ! \
   dttjson location="$OUT_DIR/detections.jsonl" ! videoconvert ! jpegenc ! avimux ! \
   filesink location="$OUT_DIR/annotated.avi"
 end=$(date +%s.%N)
@@ -39,16 +39,19 @@ end=$(date +%s.%N)
 python3 - "$OUT_DIR/detections.jsonl" "$start" "$end" "$OUT_DIR" <<'PY'
 import collections, json, sys
 path, start, end, out = sys.argv[1], float(sys.argv[2]), float(sys.argv[3]), sys.argv[4]
-frames, per_object = 0, collections.Counter()
+frames, per_object, per_frame = 0, collections.Counter(), []
 with open(path) as f:
     for line in f:
         frames += 1
-        for o in json.loads(line)["objects"]:
+        objs = json.loads(line)["objects"]
+        per_frame.append(len(objs))
+        for o in objs:
             per_object[o["object"]] += 1
 secs = end - start
 names = ", ".join(f"{k}: {v}" for k, v in sorted(per_object.items())) or "none"
 print(f"demo: {frames} frames in {secs:.2f} s ({frames / secs:.1f} fps including start-up), "
       f"{sum(per_object.values())} detections ({names})")
+print("demo: detections per frame: " + " ".join(str(n) for n in per_frame))
 print(f"demo: annotated video {out}/annotated.avi, detections {out}/detections.jsonl")
 if frames == 0:
     sys.exit("demo: no frames came through the pipeline")

@@ -14,6 +14,7 @@ core_sources = files(
   'src/model_io.cpp',
   'src/nms.cpp',
   'src/refine.cpp',
+  'src/draw.cpp',
   'src/shape.cpp',
   'src/atomic_file.cpp',
   'src/cascade.cpp',

@@ -9,7 +9,8 @@ namespace {
 // field of every detection, which dominated attaching and reading hundreds of them per frame.
 struct Quarks {
   GQuark detection, dtt, label, label_id, confidence, x_min, y_min, x_max, y_max, score, object_id, template_id,
-      view_id, rotation, scale, origin_x, origin_y, box_x, box_y, box_width, box_height, pose_R, pose_t;
+      view_id, rotation, scale, origin_x, origin_y, box_x, box_y, box_width, box_height, pose_R, pose_t, rbox,
+      placement, refined, fit, contour;
 };
 const Quarks& quarks() {
   static const Quarks q = {
@@ -23,7 +24,10 @@ const Quarks& quarks() {
       g_quark_from_static_string("origin-x"), g_quark_from_static_string("origin-y"),
       g_quark_from_static_string("box-x"), g_quark_from_static_string("box-y"),
       g_quark_from_static_string("box-width"), g_quark_from_static_string("box-height"),
-      g_quark_from_static_string("pose-R"), g_quark_from_static_string("pose-t")};
+      g_quark_from_static_string("pose-R"), g_quark_from_static_string("pose-t"),
+      g_quark_from_static_string("rbox"), g_quark_from_static_string("placement"),
+      g_quark_from_static_string("refined"), g_quark_from_static_string("fit"),
+      g_quark_from_static_string("contour")};
   return q;
 }
 
@@ -114,6 +118,16 @@ void dtt_detection_from_roi(GstVideoRegionOfInterestMeta* roi, DttDetection* out
     getInt(s, q.box_width, &d.width);
     getInt(s, q.box_height, &d.height);
     d.has_pose = readDoubles(s, q.pose_R, d.R, 9) && readDoubles(s, q.pose_t, d.t, 3);
+    d.has_rbox = readDoubles(s, q.rbox, d.rbox, 5);
+    gdouble xy[2];
+    d.placed = readDoubles(s, q.placement, xy, 2);
+    if (d.placed) {
+      d.placement_x = xy[0];
+      d.placement_y = xy[1];
+    }
+    const GValue* r = gst_structure_id_get_value(s, q.refined);
+    d.refined = r && G_VALUE_HOLDS_BOOLEAN(r) && g_value_get_boolean(r);
+    getDouble(s, q.fit, &d.fit);
   }
   *out = d;
 }
@@ -152,8 +166,53 @@ GstVideoRegionOfInterestMeta* dtt_buffer_add_detection(GstBuffer* buffer, const 
     setDoubles(s, q.pose_R, d->R, 9);
     setDoubles(s, q.pose_t, d->t, 3);
   }
+  if (d->has_rbox) setDoubles(s, q.rbox, d->rbox, 5);
+  if (d->placed) {
+    const gdouble xy[2] = {d->placement_x, d->placement_y};
+    setDoubles(s, q.placement, xy, 2);
+  }
+  if (d->refined) {
+    gst_structure_id_set(s, q.refined, G_TYPE_BOOLEAN, TRUE, q.fit, G_TYPE_DOUBLE, d->fit, NULL);
+  }
   gst_video_region_of_interest_meta_add_param(roi, s);
   return roi;
+}
+
+static GstStructure* dttStructure(GstVideoRegionOfInterestMeta* roi) {
+  for (GList* l = roi ? roi->params : nullptr; l; l = l->next) {
+    GstStructure* p = static_cast<GstStructure*>(l->data);
+    if (gst_structure_get_name_id(p) == quarks().dtt) return p;
+  }
+  return nullptr;
+}
+
+void dtt_detection_set_contour(GstVideoRegionOfInterestMeta* roi, const gfloat* xy, guint n) {
+  g_return_if_fail(roi != nullptr && (xy != nullptr || n == 0));
+  GstStructure* s = dttStructure(roi);
+  if (!s) return;
+  GValue arr = G_VALUE_INIT;
+  gst_value_array_init(&arr, 2 * n);
+  for (guint i = 0; i < 2 * n; ++i) {
+    GValue e = G_VALUE_INIT;
+    g_value_init(&e, G_TYPE_FLOAT);
+    g_value_set_float(&e, xy[i]);
+    gst_value_array_append_and_take_value(&arr, &e);
+  }
+  gst_structure_id_take_value(s, quarks().contour, &arr);
+}
+
+guint dtt_detection_get_contour(const DttDetection* d, gfloat* xy, guint max) {
+  g_return_val_if_fail(d != nullptr, 0);
+  const GstStructure* s = dttStructure(d->meta);
+  const GValue* v = s ? gst_structure_id_get_value(s, quarks().contour) : nullptr;
+  if (!v || !GST_VALUE_HOLDS_ARRAY(v)) return 0;
+  const guint n = gst_value_array_get_size(v) / 2;
+  for (guint i = 0; i < n && i < max && xy; ++i)
+    for (guint k = 0; k < 2; ++k) {
+      const GValue* e = gst_value_array_get_value(v, 2 * i + k);
+      xy[2 * i + k] = G_VALUE_HOLDS_FLOAT(e) ? g_value_get_float(e) : 0.0f;
+    }
+  return n;
 }
 
 }  // extern "C"

@@ -37,17 +37,36 @@ DttDetection fromMatch(const Model& model, const Match& m, const Pose* pose) {
   d.has_pose = r.pose.valid;
   for (int i = 0; i < 9; ++i) d.R[i] = r.pose.R.val[i];
   for (int i = 0; i < 3; ++i) d.t[i] = r.pose.t[i];
+  d.has_rbox = r.has_rbox;
+  d.rbox[0] = r.rbox.center.x;
+  d.rbox[1] = r.rbox.center.y;
+  d.rbox[2] = r.rbox.size.width;
+  d.rbox[3] = r.rbox.size.height;
+  d.rbox[4] = r.rbox.angle;
+  d.placed = r.placed;
+  d.placement_x = r.placement.x;
+  d.placement_y = r.placement.y;
+  d.refined = r.refined;
+  d.fit = r.fit;
   return d;
 }
 
 void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Match>& matches, guint width,
-                   guint height, const std::vector<size_t>* keep) {
+                   guint height, const std::vector<size_t>* keep, bool contour) {
   const size_t n = keep ? keep->size() : matches.size();
   for (size_t k = 0; k < n; ++k) {
     const Match& m = matches[keep ? (*keep)[k] : k];
     const Pose pose = estimatePose(model, m);
     const DttDetection d = fromMatch(model, m, &pose);
-    dtt_buffer_add_detection(buffer, &d, width, height);
+    GstVideoRegionOfInterestMeta* roi = dtt_buffer_add_detection(buffer, &d, width, height);
+    if (contour && roi) {
+      std::vector<float> xy;
+      for (const cv::Point2f& p : matchContour(model, m)) {
+        xy.push_back(p.x);
+        xy.push_back(p.y);
+      }
+      dtt_detection_set_contour(roi, xy.data(), static_cast<guint>(xy.size() / 2));
+    }
   }
 }
 
@@ -59,6 +78,17 @@ Match toMatch(const DttDetection& d) {
   m.template_id = d.template_id;
   m.object_id = d.object_id;
   m.box = cv::Rect(d.x, d.y, d.width, d.height);
+  if (d.has_rbox)
+    m.rbox = cv::RotatedRect(cv::Point2f(static_cast<float>(d.rbox[0]), static_cast<float>(d.rbox[1])),
+                             cv::Size2f(static_cast<float>(d.rbox[2]), static_cast<float>(d.rbox[3])),
+                             static_cast<float>(d.rbox[4]));
+  else
+    m.rbox = cv::RotatedRect(cv::Point2f(d.x + d.width * 0.5f, d.y + d.height * 0.5f),
+                             cv::Size2f(static_cast<float>(d.width), static_cast<float>(d.height)), 0.0f);
+  m.placed = d.placed;
+  m.placement = Similarity2D{d.placement_x, d.placement_y, d.rotation, d.scale};
+  m.refined = d.refined;
+  m.fit = static_cast<float>(d.fit);
   return m;
 }
 
@@ -75,6 +105,19 @@ DetectionRecord toRecord(const DttDetection& d) {
     r.pose.valid = true;
     for (int i = 0; i < 9; ++i) r.pose.R.val[i] = d.R[i];
     for (int i = 0; i < 3; ++i) r.pose.t[i] = d.t[i];
+  }
+  const Match m = toMatch(d);
+  r.has_rbox = d.has_rbox;
+  r.rbox = m.rbox;
+  r.placed = d.placed;
+  r.placement = cv::Point2d(d.placement_x, d.placement_y);
+  r.refined = d.refined;
+  r.fit = m.fit;
+  const guint n = dtt_detection_get_contour(&d, nullptr, 0);
+  if (n > 0) {
+    std::vector<float> xy(2 * n);
+    dtt_detection_get_contour(&d, xy.data(), n);
+    for (guint i = 0; i < n; ++i) r.contour.emplace_back(xy[2 * i], xy[2 * i + 1]);
   }
   return r;
 }

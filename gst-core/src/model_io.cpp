@@ -236,6 +236,7 @@ std::vector<char> serialize(const Model& m) {
         w.put<float>(e.y);
         w.put<float>(e.nx);
         w.put<float>(e.ny);
+        w.put<uint8_t>(e.silhouette ? 1 : 0);
       }
     }
     w.put<uint32_t>(static_cast<uint32_t>(m.templates.size()));
@@ -277,13 +278,16 @@ void parseShapes(Reader& r, Model& m) {
       p.y = r.get<float>();
     }
     const uint32_t edges = r.get<uint32_t>();
-    if (edges > r.left() / 16) r.fail("edge point count larger than the section");
+    if (edges > r.left() / 17) r.fail("edge point count larger than the section");
     sh.edges.resize(edges);
     for (EdgePoint& e : sh.edges) {
       e.x = r.get<float>();
       e.y = r.get<float>();
       e.nx = r.get<float>();
       e.ny = r.get<float>();
+      const uint8_t flags = r.get<uint8_t>();
+      if (flags > 1) r.fail("an edge point has unknown flags");
+      e.silhouette = flags == 1;
     }
   }
   const uint32_t count = r.get<uint32_t>();

@@ -39,11 +39,13 @@ struct Stage {
 // spreading cell and half a rotation step, several pixels at a long part's ends), then narrow
 // searches on the sharper image pin the edges down.
 std::vector<Stage> stagesFor(RefineMode mode) {
-  if (mode == RefineMode::Fast) return {{2.0, 8.0f, 2}, {1.0, 2.5f, 2}};
+  if (mode == RefineMode::Fast) return {{3.0, 12.0f, 2}, {1.5, 4.0f, 2}, {1.0, 1.5f, 2}};
   return {{3.0, 12.0f, 4}, {1.5, 4.0f, 4}, {1.0, 1.5f, 6}};
 }
 
 constexpr float kMinMagnitude = 12.0f;  // Sobel magnitude a frame edge needs (0..255 grey)
+constexpr float kFitRadius = 1.0f;      // px: an edge point is found when an edge lies this close (2 px let
+                                        // partial matches on neighbouring parts pass: pile precision 0.97 -> 0.68)
 
 // Tukey's biweight: 0 beyond c.
 double tukey(double r, double c) {
@@ -146,20 +148,25 @@ bool refineMatch(const cv::Mat& gray, const Model& model, Match& m, RefineMode m
       if (moved < 1e-3) break;
     }
   }
-  // Fit: the share of the shape's points with an edge within a pixel at the final placement.
-  int near = 0;
+  // Fit: the share of the shape's silhouette points (all points when it has none) with an edge
+  // within a pixel at the final placement. The outline is what every instance shows; texture
+  // and highlights inside differ from part to part.
+  int near = 0, counted = 0;
+  const bool any_silhouette = std::any_of(pts.begin(), pts.end(), [](const EdgePoint* e) { return e->silhouette; });
   for (const EdgePoint* e : pts) {
+    if (any_silhouette && !e->silhouette) continue;
+    ++counted;
     const cv::Point2d q = s.apply(cv::Point2d(e->x, e->y));
     const cv::Vec2d n = s.turn(cv::Vec2d(e->nx, e->ny));
     const float t = findEdgeAlong(gx, gy, cv::Point2f(static_cast<float>(q.x) - off.x, static_cast<float>(q.y) - off.y),
-                                  cv::Vec2f(static_cast<float>(n[0]), static_cast<float>(n[1])), 1.0f, kMinMagnitude, true);
+                                  cv::Vec2f(static_cast<float>(n[0]), static_cast<float>(n[1])), kFitRadius, kMinMagnitude, true);
     near += std::isfinite(t);
   }
   s.angle = std::remainder(s.angle, 360.0);
   m.placement = s;
   m.placed = true;
   m.refined = true;
-  m.fit = static_cast<float>(near) / static_cast<float>(pts.size());
+  m.fit = counted ? static_cast<float>(near) / static_cast<float>(counted) : 0.0f;
   m.rbox = placeBox(shape, s);
   const std::vector<cv::Point2f> outline = placeOutline(shape, s);
   m.box = cv::boundingRect(outline);

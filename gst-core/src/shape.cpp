@@ -130,8 +130,11 @@ ObjectShape makeObjectShape(const cv::Mat& image, const cv::Mat& mask_in, cv::Po
     return std::make_pair(static_cast<long>(std::floor(p.x / cell)), static_cast<long>(std::floor(p.y / cell)));
   };
   std::set<std::pair<long, long>> used;
-  for (const Cand& c : cands)
-    if (used.insert(key(c.p)).second) s.edges.push_back(c.p);
+  for (Cand& c : cands)
+    if (used.insert(key(c.p)).second) {
+      c.p.silhouette = std::fabs(cv::pointPolygonTest(s.outline, cv::Point2f(c.p.x, c.p.y), true)) <= 2.0;
+      s.edges.push_back(c.p);
+    }
   if (static_cast<int>(s.edges.size()) > sp.max_points) {  // thin evenly, keeping the order of strength
     std::vector<EdgePoint> thin;
     const double step = static_cast<double>(s.edges.size()) / sp.max_points;

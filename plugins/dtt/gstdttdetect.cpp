@@ -48,8 +48,12 @@ const Proxy kProxies[] = {{"model", 1, "model"},
                           {"method", 1, "method"},
                           {"calibrated", 1, "calibrated"},
                           {"objects", 1, "objects"},
+                          {"refine", 1, "refine"},
+                          {"min-fit", 1, "min-fit"},
+                          {"contour", 1, "contour"},
                           {"iou-threshold", 2, "iou-threshold"},
                           {"nms-mode", 2, "mode"},
+                          {"nms-overlap", 2, "overlap"},
                           {"max-detections", 2, "max-detections"}};
 constexpr guint kNumProxies = sizeof(kProxies) / sizeof(kProxies[0]);
 

@@ -26,6 +26,7 @@
 #include "dtt/gst/detections.hpp"
 #include "dtt/defaults.hpp"
 #include "dtt/matcher.hpp"
+#include "dtt/refine.hpp"
 
 #include <gst/video/gstvideofilter.h>
 
@@ -53,6 +54,8 @@ struct DttMatchImpl {
   int threads = dtt::defaults::kThreads;
   dtt::MatchMethod method = dtt::MatchMethod::Auto;
   bool calibrated = true;
+  dtt::RefineOptions refine;
+  bool contour = false;
   std::string objects;           // comma list of names, empty = all
   Loaded loaded;                 // swapped as a whole under the lock
   std::vector<int> object_ids;   // `objects` resolved against loaded.model
@@ -83,7 +86,8 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
-  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED
+  PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED, PROP_REFINE, PROP_MIN_FIT,
+  PROP_CONTOUR
 };
 
 namespace {
@@ -98,6 +102,19 @@ GType matchMethodType() {
        "exhaustive"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttMatchMethod", values));
+  return type;
+}
+
+// The enum values are dtt::RefineMode's.
+GType refineModeType() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(dtt::RefineMode::None), "Template grid positions, angles and scales", "none"},
+      {static_cast<gint>(dtt::RefineMode::Fast), "Refined on up to 128 edge points (about 1 ms a part)", "fast"},
+      {static_cast<gint>(dtt::RefineMode::Full), "Refined on every edge point to convergence (about 4.5 ms a part)",
+       "full"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttRefineMode", values));
   return type;
 }
 
@@ -158,6 +175,9 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_THREADS: impl->threads = g_value_get_int(value); break;
       case PROP_METHOD: impl->method = static_cast<dtt::MatchMethod>(g_value_get_enum(value)); break;
       case PROP_CALIBRATED: impl->calibrated = g_value_get_boolean(value); break;
+      case PROP_REFINE: impl->refine.mode = static_cast<dtt::RefineMode>(g_value_get_enum(value)); break;
+      case PROP_MIN_FIT: impl->refine.min_fit = g_value_get_float(value); break;
+      case PROP_CONTOUR: impl->contour = g_value_get_boolean(value); break;
       case PROP_OBJECTS: {
         const char* s = g_value_get_string(value);
         const std::string names = s ? s : "";
@@ -193,6 +213,9 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_THREADS: g_value_set_int(value, impl->threads); break;
     case PROP_METHOD: g_value_set_enum(value, static_cast<gint>(impl->method)); break;
     case PROP_CALIBRATED: g_value_set_boolean(value, impl->calibrated); break;
+    case PROP_REFINE: g_value_set_enum(value, static_cast<gint>(impl->refine.mode)); break;
+    case PROP_MIN_FIT: g_value_set_float(value, impl->refine.min_fit); break;
+    case PROP_CONTOUR: g_value_set_boolean(value, impl->contour); break;
     case PROP_OBJECTS: g_value_set_string(value, impl->objects.c_str()); break;
     case PROP_OWN_PYRAMIDS: g_value_set_uint64(value, impl->own_pyramids.load()); break;
     case PROP_SHARED_PYRAMIDS: g_value_set_uint64(value, impl->shared_pyramids.load()); break;
@@ -267,6 +290,8 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     opt.method = impl->method;
     opt.calibrated = impl->calibrated;
     opt.objects = impl->object_ids;
+    const dtt::RefineOptions refine = impl->refine;
+    const bool contour = impl->contour;
     const guint interval = impl->interval;
     GST_OBJECT_UNLOCK(trans);
     const guint64 frame = impl->frame++;
@@ -295,12 +320,22 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
       opt.color_check = 0;
     }
     std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
+    if (refine.mode != dtt::RefineMode::None && !matches.empty()) {
+      // Refinement reads the frame's own pixels (the pyramid keeps only quantized maps).
+      DttMappedFrame mapped(&filter->in_info, buf, GST_MAP_READ);
+      if (!mapped.ok()) {
+        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
+        return GST_FLOW_ERROR;
+      }
+      matches = dtt::refineMatches(dttAnalysisImage(mapped.frame()), *l.model, matches, refine);
+    }
     GST_LOG_OBJECT(trans, "frame %" G_GUINT64_FORMAT ": %zu detections", frame, matches.size());
     if (dttPeerTakesRawMatches(GST_BASE_TRANSFORM_SRC_PAD(trans)))  // a dttnms right after: one meta
       dttRawMatchesMeta().attach(buf, std::make_shared<const DttRawMatches>(DttRawMatches{
-                                          l.model, std::move(matches), static_cast<guint>(w), static_cast<guint>(h)}));
+                                          l.model, std::move(matches), static_cast<guint>(w), static_cast<guint>(h),
+                                          contour}));
     else
-      dtt::gst::attachMatches(buf, *l.model, matches, static_cast<guint>(w), static_cast<guint>(h));
+      dtt::gst::attachMatches(buf, *l.model, matches, static_cast<guint>(w), static_cast<guint>(h), nullptr, contour);
     return GST_FLOW_OK;
   });
 }
@@ -358,6 +393,22 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                            "Use the model's calibrated scores (dtt-train --method dtt-opt or --upgrade) where it has "
                            "them: the threshold applies to them and detections carry them",
                            TRUE, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_REFINE,
+      g_param_spec_enum("refine", "Refine",
+                        "Sub-pixel, sub-degree position, angle and scale of parts learnt from images: duplicates of a "
+                        "part (rotated boxes overlapping by IoU > 0.5) are dropped first, so each part is refined "
+                        "once; refined matches that find fewer than min-fit of their edges are dropped",
+                        refineModeType(), static_cast<gint>(dtt::RefineMode::None), DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_MIN_FIT,
+      g_param_spec_float("min-fit", "Minimum fit",
+                         "With refine: the fraction of a part's edge points that must find the frame's edges within "
+                         "a pixel (0 = keep every match, refined or not)",
+                         0.0f, 1.0f, dtt::RefineOptions().min_fit, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_CONTOUR,
+      g_param_spec_boolean("contour", "Contour",
+                           "Attach each detection's contour (the part's outline at its pose, or the template's "
+                           "feature points) to its ROI's \"dtt\" structure",
+                           FALSE, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_OBJECTS,
       g_param_spec_string("objects", "Objects", "Comma-separated object names to look for (empty = all)", "",
                           DTT_PARAM_PLAYING));
@@ -385,6 +436,7 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
   trans->stop = stop;
   trans->transform_ip = transformIp;
   GST_VIDEO_FILTER_CLASS(klass)->set_info = setInfo;
+  gst_type_mark_as_plugin_api(refineModeType(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void gst_dtt_match_init(GstDttMatch* self) {

@@ -4,7 +4,8 @@
  *
  * Non-maximum suppression of the detections dttmatch attached: removes the
  * GstVideoRegionOfInterestMeta of every suppressed detection. ROIs from other elements are
- * left alone.
+ * left alone. `overlap=rbox` or `mask` measures overlap by the parts' rotated boxes or outlines,
+ * which fits elongated parts lying side by side or crossing.
  *
  * ## Example launch line
  * |[
@@ -39,7 +40,7 @@ G_DEFINE_TYPE(GstDttNms, gst_dtt_nms, GST_TYPE_BASE_TRANSFORM)
 
 GST_ELEMENT_REGISTER_DEFINE(dttnms, "dttnms", GST_RANK_NONE, gst_dtt_nms_get_type())
 
-enum { PROP_0, PROP_IOU, PROP_MODE, PROP_MAX_DETECTIONS };
+enum { PROP_0, PROP_IOU, PROP_MODE, PROP_MAX_DETECTIONS, PROP_OVERLAP };
 
 namespace {
 
@@ -58,6 +59,19 @@ GType nmsModeType() {
   return type;
 }
 
+// The enum values are dtt::NmsOverlap's.
+GType nmsOverlapType() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(dtt::NmsOverlap::Box), "Axis-aligned boxes", "box"},
+      {static_cast<gint>(dtt::NmsOverlap::RotatedBox), "Rotated boxes of parts learnt from images", "rbox"},
+      {static_cast<gint>(dtt::NmsOverlap::Mask),
+       "The parts' outlines at their poses (from a dttmatch linked right before; rotated boxes otherwise)", "mask"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttNmsOverlap", values));
+  return type;
+}
+
 void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
   GstDttNms* self = DTT_NMS(object);
   GST_OBJECT_LOCK(object);
@@ -65,6 +79,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     case PROP_IOU: self->options.iou = g_value_get_float(value); break;
     case PROP_MODE: self->options.mode = static_cast<dtt::NmsMode>(g_value_get_enum(value)); break;
     case PROP_MAX_DETECTIONS: self->options.max_detections = g_value_get_int(value); break;
+    case PROP_OVERLAP: self->options.overlap = static_cast<dtt::NmsOverlap>(g_value_get_enum(value)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(object);
@@ -77,6 +92,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_IOU: g_value_set_float(value, self->options.iou); break;
     case PROP_MODE: g_value_set_enum(value, static_cast<gint>(self->options.mode)); break;
     case PROP_MAX_DETECTIONS: g_value_set_int(value, self->options.max_detections); break;
+    case PROP_OVERLAP: g_value_set_enum(value, static_cast<gint>(self->options.overlap)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(object);
@@ -91,8 +107,8 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     const auto& raw_meta = dttRawMatchesMeta();
     if (const auto raw = raw_meta.find(buf, [](const DttRawMatches&) { return true; })) {  // from a dttmatch right before
       raw_meta.remove(buf);
-      const std::vector<size_t> keep = dtt::nmsKeep(raw->matches, options);
-      dtt::gst::attachMatches(buf, *raw->model, raw->matches, raw->width, raw->height, &keep);
+      const std::vector<size_t> keep = dtt::nmsKeep(raw->matches, options, raw->model.get());
+      dtt::gst::attachMatches(buf, *raw->model, raw->matches, raw->width, raw->height, &keep, raw->contour);
       GST_LOG_OBJECT(trans, "kept %zu of %zu raw matches", keep.size(), raw->matches.size());
       return GST_FLOW_OK;
     }
@@ -140,6 +156,11 @@ static void gst_dtt_nms_class_init(GstDttNmsClass* klass) {
   g_object_class_install_property(gobject, PROP_MAX_DETECTIONS,
       g_param_spec_int("max-detections", "Max detections", "Keep the best N detections after NMS (0 = all)", 0,
                        G_MAXINT, d.max_detections, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_OVERLAP,
+      g_param_spec_enum("overlap", "Overlap",
+                        "How overlap is measured: box, rbox (rotated boxes: elongated parts at any angle) or mask "
+                        "(the parts' outlines)",
+                        nmsOverlapType(), static_cast<gint>(d.overlap), DTT_PARAM_PLAYING));
   GstCaps* caps = gst_caps_from_string("video/x-raw(ANY)");
   gst_element_class_add_pad_template(element, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));
   gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
@@ -150,6 +171,7 @@ static void gst_dtt_nms_class_init(GstDttNmsClass* klass) {
       "gst-dtt developers");
   trans->transform_ip = transformIp;
   gst_type_mark_as_plugin_api(nmsModeType(), static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(nmsOverlapType(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void gst_dtt_nms_init(GstDttNms* self) {

@@ -2,19 +2,22 @@
  * SECTION:element-dttoverlay
  * @title: dttoverlay
  *
- * Draws the detections on the picture: boxes, labels and scores and, optionally, the matched
- * template's features and the pose axes (both need the model). Works on BGR, BGRx, RGB, RGBx,
+ * Draws the detections on the picture as `draw` says (combinable flags): box, rbox (the rotated
+ * box), contour (the part's outline at its found pose, as shape matchers show it), label (name
+ * and score), features (the matched template's) and pose (6D axes). Contours and features need
+ * the model, unless dttmatch attached the contours (contour=true). Works on BGR, BGRx, RGB, RGBx,
  * I420 and NV12 frames and respects their strides.
  *
  * ## Example launch line
  * |[
- * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=part.dtt ! dttnms ! dttoverlay model=part.dtt draw-features=true ! videoconvert ! autovideosink
+ * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=part.dtt ! dttnms overlap=rbox ! dttoverlay model=part.dtt draw=contour+rbox+label ! videoconvert ! autovideosink
  * ]|
  */
 #include "elements.hpp"
 #include "model_cache.hpp"
 #include "video_mat.hpp"
 
+#include "dtt/draw.hpp"
 #include "dtt/gst/detections.hpp"
 
 #include <gst/video/gstvideofilter.h>
@@ -27,9 +30,7 @@ GST_DEBUG_CATEGORY_STATIC(dtt_overlay_debug);
 
 struct DttOverlayImpl {
   std::string model_path;  // under the object lock, like the flags
-  bool draw_labels = true;
-  bool draw_features = false;
-  bool draw_pose = true;
+  unsigned draw = dtt::kDrawDefault;  // dtt::DrawFlags
   int thickness = 2;
   std::shared_ptr<const dtt::Model> model;
 };
@@ -47,64 +48,57 @@ G_DEFINE_TYPE(GstDttOverlay, gst_dtt_overlay, GST_TYPE_VIDEO_FILTER)
 
 GST_ELEMENT_REGISTER_DEFINE(dttoverlay, "dttoverlay", GST_RANK_NONE, gst_dtt_overlay_get_type())
 
-enum { PROP_0, PROP_MODEL, PROP_LABELS, PROP_FEATURES, PROP_POSE, PROP_THICKNESS };
+enum { PROP_0, PROP_MODEL, PROP_LABELS, PROP_FEATURES, PROP_POSE, PROP_THICKNESS, PROP_DRAW };
 
 namespace {
 
-cv::Scalar objectColour(int object_id) {
-  static const cv::Scalar palette[] = {{0, 255, 0}, {0, 128, 255}, {255, 0, 255}, {255, 255, 0},
-                                       {0, 0, 255}, {255, 0, 0},   {0, 255, 255}, {128, 255, 128}};
-  return palette[(object_id < 0 ? 0 : object_id) % 8];
+// The flag values are dtt::DrawFlags'.
+GType drawFlagsType() {
+  static GType type = 0;
+  static const GFlagsValue values[] = {
+      {dtt::kDrawBox, "The axis-aligned box", "box"},
+      {dtt::kDrawRotatedBox, "The rotated box (parts learnt from images)", "rbox"},
+      {dtt::kDrawContour, "The part's outline at its pose (needs model), else the template's features", "contour"},
+      {dtt::kDrawLabel, "Object name and score", "label"},
+      {dtt::kDrawFeatures, "The matched template's features (needs model)", "features"},
+      {dtt::kDrawPose, "6D pose axes (needs model and a posed detection)", "pose"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_flags_register_static("GstDttDrawFlags", values));
+  return type;
 }
-
-cv::Point scaled(cv::Point2d p, double s) { return cv::Point(cvRound(p.x * s), cvRound(p.y * s)); }
 
 void drawDetection(DttCanvas& canvas, const DttDetection& d, const dtt::Model* model, const DttOverlayImpl& opt) {
-  const cv::Scalar colour = objectColour(d.object_id);
-  const int th = opt.thickness;
-  canvas.draw(colour, [&](cv::Mat& m, double s, const cv::Scalar& c) {
-    cv::rectangle(m, scaled({double(d.x), double(d.y)}, s), scaled({double(d.x + d.width), double(d.y + d.height)}, s),
-                  c, std::max(1, cvRound(th * s)));
-  });
-  if (opt.draw_labels) {
-    char text[160];
-    std::snprintf(text, sizeof text, "%s %.1f%%", d.object ? d.object : "?", d.score);
-    const cv::Point at(d.x, std::max(12, d.y - 4));
-    canvas.draw(colour, [&](cv::Mat& m, double s, const cv::Scalar& c) {
-      cv::putText(m, text, scaled(at, s), cv::FONT_HERSHEY_SIMPLEX, 0.5 * s, c, std::max(1, cvRound(s + 0.4)),
-                  cv::LINE_AA);
-    });
+  const dtt::Match m = dtt::gst::toMatch(d);
+  dtt::Pose pose;
+  pose.valid = d.has_pose;
+  for (int i = 0; i < 9; ++i) pose.R.val[i] = d.R[i];
+  for (int i = 0; i < 3; ++i) pose.t[i] = d.t[i];
+  // A contour the ROI carries (dttmatch contour=true) needs no model.
+  std::vector<dtt::DrawPrimitive> prims;
+  unsigned flags = opt.draw;
+  const guint n = (flags & dtt::kDrawContour) ? dtt_detection_get_contour(&d, nullptr, 0) : 0;
+  if (n > 0) {
+    std::vector<float> xy(2 * n);
+    dtt_detection_get_contour(&d, xy.data(), n);
+    dtt::DrawPrimitive p;
+    p.colour = dtt::objectColour(d.object_id);
+    for (guint i = 0; i < n; ++i) p.points.emplace_back(xy[2 * i], xy[2 * i + 1]);
+    p.closed = d.placed;
+    p.kind = d.placed ? dtt::DrawPrimitive::Polyline : dtt::DrawPrimitive::Dot;
+    p.size = d.placed ? static_cast<float>(opt.thickness) : 1.5f;
+    prims.push_back(p);
+    flags &= ~static_cast<unsigned>(dtt::kDrawContour);
   }
-  if (!model || d.template_id < 0 || d.template_id >= static_cast<int>(model->templates.size())) return;
-  const dtt::Template& t = model->templates[d.template_id];
-  if (opt.draw_features && !t.levels.empty()) {
-    for (const dtt::Feature& f : t.levels[0].features) {
-      const cv::Point2d p(d.origin_x + f.x, d.origin_y + f.y);
-      canvas.draw(objectColour(f.label + 1), [&](cv::Mat& m, double s, const cv::Scalar& c) {
-        cv::circle(m, scaled(p, s), std::max(1, cvRound(2 * s)), c, cv::FILLED);
-      });
-    }
-  }
-  const dtt::Camera& cam = model->camera;
-  if (opt.draw_pose && d.has_pose && cam.valid && d.t[2] > 0) {
-    // Axes as long as half the box, at the object's depth.
-    const double len = 0.5 * std::max(d.width, d.height) * d.t[2] / cam.fx;
-    auto project = [&](const cv::Vec3d& p) {
-      return cv::Point2d(cam.fx * p[0] / p[2] + cam.cx, cam.fy * p[1] / p[2] + cam.cy);
-    };
-    const cv::Vec3d o(d.t[0], d.t[1], d.t[2]);
-    const cv::Point2d po = project(o);
-    const cv::Scalar axis_colour[3] = {{0, 0, 255}, {0, 255, 0}, {255, 0, 0}};
-    for (int a = 0; a < 3; ++a) {
-      const cv::Vec3d e = o + len * cv::Vec3d(d.R[a], d.R[3 + a], d.R[6 + a]);  // column a of R
-      if (e[2] <= 0) continue;
-      const cv::Point2d pe = project(e);
-      canvas.draw(axis_colour[a], [&](cv::Mat& m, double s, const cv::Scalar& c) {
-        cv::line(m, scaled(po, s), scaled(pe, s), c, std::max(1, cvRound(th * s)), cv::LINE_AA);
-      });
-    }
-  }
+  const bool model_fits = model && d.template_id >= 0 && d.template_id < static_cast<int>(model->templates.size());
+  const std::vector<dtt::DrawPrimitive> more = dtt::detectionPrimitives(
+      model_fits ? model : nullptr, m, d.object ? d.object : "?", &pose, model_fits ? &model->camera : nullptr, flags,
+      opt.thickness);
+  prims.insert(prims.end(), more.begin(), more.end());
+  for (const dtt::DrawPrimitive& p : prims)
+    canvas.draw(p.colour, [&](cv::Mat& plane, double s, const cv::Scalar& c) { dtt::renderPrimitive(plane, p, s, &c); });
 }
+
+void setFlag(unsigned& flags, unsigned bit, bool on) { flags = on ? (flags | bit) : (flags & ~bit); }
 
 void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
   DttOverlayImpl* impl = DTT_OVERLAY(object)->impl;
@@ -115,9 +109,11 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       impl->model_path = s ? s : "";
       break;
     }
-    case PROP_LABELS: impl->draw_labels = g_value_get_boolean(value); break;
-    case PROP_FEATURES: impl->draw_features = g_value_get_boolean(value); break;
-    case PROP_POSE: impl->draw_pose = g_value_get_boolean(value); break;
+    // The booleans of earlier releases set one flag each.
+    case PROP_LABELS: setFlag(impl->draw, dtt::kDrawLabel, g_value_get_boolean(value)); break;
+    case PROP_FEATURES: setFlag(impl->draw, dtt::kDrawFeatures, g_value_get_boolean(value)); break;
+    case PROP_POSE: setFlag(impl->draw, dtt::kDrawPose, g_value_get_boolean(value)); break;
+    case PROP_DRAW: impl->draw = g_value_get_flags(value); break;
     case PROP_THICKNESS: impl->thickness = g_value_get_int(value); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
@@ -129,9 +125,10 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
   GST_OBJECT_LOCK(object);
   switch (id) {
     case PROP_MODEL: g_value_set_string(value, impl->model_path.empty() ? nullptr : impl->model_path.c_str()); break;
-    case PROP_LABELS: g_value_set_boolean(value, impl->draw_labels); break;
-    case PROP_FEATURES: g_value_set_boolean(value, impl->draw_features); break;
-    case PROP_POSE: g_value_set_boolean(value, impl->draw_pose); break;
+    case PROP_LABELS: g_value_set_boolean(value, (impl->draw & dtt::kDrawLabel) != 0); break;
+    case PROP_FEATURES: g_value_set_boolean(value, (impl->draw & dtt::kDrawFeatures) != 0); break;
+    case PROP_POSE: g_value_set_boolean(value, (impl->draw & dtt::kDrawPose) != 0); break;
+    case PROP_DRAW: g_value_set_flags(value, impl->draw); break;
     case PROP_THICKNESS: g_value_set_int(value, impl->thickness); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
@@ -199,6 +196,11 @@ static void gst_dtt_overlay_class_init(GstDttOverlayClass* klass) {
   g_object_class_install_property(gobject, PROP_POSE,
       g_param_spec_boolean("draw-pose", "Draw pose", "Draw the pose axes when a detection has a pose (needs model)",
                            TRUE, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_DRAW,
+      g_param_spec_flags("draw", "Draw",
+                         "What to draw, combinable: box, rbox, contour, label, features, pose (e.g. "
+                         "draw=contour+rbox+label); the draw-* booleans set one flag each",
+                         drawFlagsType(), dtt::kDrawDefault, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_THICKNESS,
       g_param_spec_int("thickness", "Thickness", "Line thickness in pixels", 1, 32, 2, DTT_PARAM_PLAYING));
   GstCaps* caps = gst_caps_from_string(GST_VIDEO_CAPS_MAKE(DTT_DRAW_FORMATS));
@@ -211,6 +213,7 @@ static void gst_dtt_overlay_class_init(GstDttOverlayClass* klass) {
       "gst-dtt developers");
   GST_BASE_TRANSFORM_CLASS(klass)->start = start;
   GST_VIDEO_FILTER_CLASS(klass)->transform_frame_ip = transformFrameIp;
+  gst_type_mark_as_plugin_api(drawFlagsType(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void gst_dtt_overlay_init(GstDttOverlay* self) {

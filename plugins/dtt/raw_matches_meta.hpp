@@ -15,6 +15,7 @@ struct DttRawMatches {
   std::shared_ptr<const dtt::Model> model;  // keeps the object names alive
   std::vector<dtt::Match> matches;
   guint width = 0, height = 0;              // the frame's, for clipping the ROIs
+  bool contour = false;                     // attach the contours (dttmatch contour=true)
 };
 
 // The raw matches meta type ("DttRawMatchesMetaAPI").

@@ -4,9 +4,12 @@
 #include "dtt/detection_json.hpp"
 #include "dtt/gst/detections.hpp"
 #include "dtt/matcher.hpp"
+#include "dtt/draw.hpp"
 #include "dtt/nms.hpp"
+#include "dtt/refine.hpp"
 
 #include <gst/check/gstharness.h>
+#include <opencv2/imgproc.hpp>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -650,4 +653,153 @@ TEST(MetaLibrary, RoundTripWithPoseAndForeignRois) {
   const DttDetection fm = dtt::gst::fromMatch(model, m, &p);
   EXPECT_EQ(dtt::toJson(dtt::gst::toRecord(fm)), dtt::detectionToJson(model, m, &p));
   gst_buffer_unref(buf);
+}
+
+// Issue 11: rotated boxes, placements, refinement flags and contours ride on the ROI metas.
+TEST(Meta, RoundTripsRotatedBoxPlacementAndContour) {
+  GstBuffer* buf = gst_buffer_new();
+  DttDetection d{};
+  d.object = "pin";
+  d.object_id = 0;
+  d.x = 10;
+  d.y = 20;
+  d.width = 100;
+  d.height = 60;
+  d.score = 91.5;
+  d.template_id = 3;
+  d.rotation = 44.25;
+  d.scale = 0.975;
+  d.from_dtt = TRUE;
+  d.has_rbox = TRUE;
+  const double rbox[5] = {60.25, 50.5, 110.0, 24.0, -44.25};
+  for (int i = 0; i < 5; ++i) d.rbox[i] = rbox[i];
+  d.placed = TRUE;
+  d.placement_x = 58.125;
+  d.placement_y = 49.875;
+  d.refined = TRUE;
+  d.fit = 0.82;
+  GstVideoRegionOfInterestMeta* roi = dtt_buffer_add_detection(buf, &d, 640, 480);
+  ASSERT_NE(roi, nullptr);
+  const gfloat xy[6] = {1.5f, 2.5f, 30.0f, 4.0f, 16.0f, 40.25f};
+  dtt_detection_set_contour(roi, xy, 3);
+  const std::vector<DttDetection> back = dtt::gst::detections(buf);
+  ASSERT_EQ(back.size(), 1u);
+  const DttDetection& b = back[0];
+  EXPECT_TRUE(b.has_rbox);
+  for (int i = 0; i < 5; ++i) EXPECT_DOUBLE_EQ(b.rbox[i], rbox[i]);
+  EXPECT_TRUE(b.placed);
+  EXPECT_DOUBLE_EQ(b.placement_x, 58.125);
+  EXPECT_DOUBLE_EQ(b.placement_y, 49.875);
+  EXPECT_TRUE(b.refined);
+  EXPECT_DOUBLE_EQ(b.fit, 0.82);
+  gfloat got[6] = {};
+  ASSERT_EQ(dtt_detection_get_contour(&b, got, 3), 3u);
+  for (int i = 0; i < 6; ++i) EXPECT_FLOAT_EQ(got[i], xy[i]);
+  // The JSON record (dttjson, dtt-detect) carries the same fields.
+  const nlohmann::json j = dtt::toJson(dtt::gst::toRecord(b));
+  EXPECT_NEAR(j["rbox"][4].get<double>(), -44.25, 1e-9);
+  EXPECT_NEAR(j["placement"][0].get<double>(), 58.125, 1e-9);
+  EXPECT_NEAR(j["rotation"].get<double>(), 44.25, 1e-9);
+  EXPECT_EQ(j["refined"], true);
+  EXPECT_EQ(j["contour"].size(), 3u);
+  const dtt::DetectionRecord r = dtt::recordFromJson(j);
+  EXPECT_TRUE(r.has_rbox && r.placed && r.refined);
+  EXPECT_NEAR(r.rbox.center.x, 60.25, 1e-3);
+  EXPECT_EQ(r.contour.size(), 3u);
+  // A ROI without these fields reads as unplaced, with no contour.
+  GstBuffer* plain = gst_buffer_new();
+  DttDetection p{};
+  p.object = "pin";
+  p.from_dtt = TRUE;
+  dtt_buffer_add_detection(plain, &p, 640, 480);
+  const std::vector<DttDetection> pb = dtt::gst::detections(plain);
+  ASSERT_EQ(pb.size(), 1u);
+  EXPECT_FALSE(pb[0].has_rbox || pb[0].placed || pb[0].refined);
+  EXPECT_EQ(dtt_detection_get_contour(&pb[0], nullptr, 0), 0u);
+  gst_buffer_unref(plain);
+  gst_buffer_unref(buf);
+}
+
+TEST(Overlay, DrawsRotatedBoxes) {
+  const cv::Size size(320, 240);
+  GstHarness* h = harnessFor(makeElement("dttoverlay"), GST_VIDEO_FORMAT_BGR, size);
+  gst_util_set_object_arg(G_OBJECT(h->element), "draw", "rbox");
+  const cv::Mat frame(size, CV_8UC3, cv::Scalar(128, 128, 128));
+  GstVideoInfo info;
+  GstBuffer* in = frameBuffer(frame, GST_VIDEO_FORMAT_BGR, &info);
+  DttDetection d{};
+  d.object = "pin";
+  d.score = 90;
+  d.from_dtt = TRUE;
+  // A thin part at 45 degrees centred at (160, 120): its axis-aligned box is mostly empty.
+  d.x = 100;
+  d.y = 60;
+  d.width = 120;
+  d.height = 120;
+  d.has_rbox = TRUE;
+  const double rbox[5] = {160, 120, 160, 20, 45};
+  for (int i = 0; i < 5; ++i) d.rbox[i] = rbox[i];
+  dtt_buffer_add_detection(in, &d, size.width, size.height);
+  gst_harness_push(h, in);
+  GstBuffer* out = gst_harness_pull(h);
+  const cv::Mat drawn = bufferToBgr(out, info);
+  cv::Mat diff;
+  cv::absdiff(drawn, frame, diff);
+  cv::Mat changed;
+  cv::cvtColor(diff, changed, cv::COLOR_BGR2GRAY);
+  // The rotated box's long side runs through (160 + 10 sin45 + t cos45, ...): pixels change near
+  // the corner of the rotated box and not at the axis-aligned box's corner.
+  cv::Point2f q[4];
+  cv::RotatedRect(cv::Point2f(160, 120), cv::Size2f(160, 20), 45).points(q);
+  int near_corner = 0;
+  for (const cv::Point2f& c : q) near_corner += cv::countNonZero(changed(cv::Rect(cvRound(c.x) - 2, cvRound(c.y) - 2, 5, 5)) > 40) > 0;
+  EXPECT_EQ(near_corner, 4);
+  // The corner of the rotated box's own axis-aligned box farthest from it stays untouched.
+  const std::vector<cv::Point2f> poly(q, q + 4);
+  const cv::Rect bb = cv::RotatedRect(cv::Point2f(160, 120), cv::Size2f(160, 20), 45).boundingRect();
+  cv::Point far = bb.tl();
+  double far_d = 0;
+  for (const cv::Point c : {bb.tl(), cv::Point(bb.br().x - 1, bb.y), cv::Point(bb.x, bb.br().y - 1), bb.br() - cv::Point(1, 1)})
+    if (const double dist = -cv::pointPolygonTest(poly, cv::Point2f(c), true); dist > far_d) { far_d = dist; far = c; }
+  ASSERT_GT(far_d, 30);
+  EXPECT_EQ(cv::countNonZero(changed(cv::Rect(far.x - 2, far.y - 2, 5, 5) & cv::Rect(0, 0, 320, 240)) > 40), 0)
+      << "nothing at the axis-aligned box's corner";
+  EXPECT_EQ(cv::countNonZero(changed(cv::Rect(0, 0, 320, 50)) > 40), 0) << "no label: draw=rbox only";
+  gst_buffer_unref(out);
+  gst_harness_teardown(h);
+}
+
+TEST(Elements, RefineOverlapAndDrawProperties) {
+  GstElement* m = makeElement("dttmatch");
+  gst_util_set_object_arg(G_OBJECT(m), "refine", "full");
+  gint refine = -1;
+  g_object_get(m, "refine", &refine, nullptr);
+  EXPECT_EQ(refine, static_cast<gint>(dtt::RefineMode::Full));
+  gfloat min_fit = 0;
+  g_object_get(m, "min-fit", &min_fit, nullptr);
+  EXPECT_FLOAT_EQ(min_fit, dtt::RefineOptions().min_fit);
+  gst_object_unref(m);
+  GstElement* n = makeElement("dttnms");
+  gst_util_set_object_arg(G_OBJECT(n), "overlap", "mask");
+  gint overlap = -1;
+  g_object_get(n, "overlap", &overlap, nullptr);
+  EXPECT_EQ(overlap, static_cast<gint>(dtt::NmsOverlap::Mask));
+  gst_object_unref(n);
+  GstElement* o = makeElement("dttoverlay");
+  gst_util_set_object_arg(G_OBJECT(o), "draw", "contour+rbox+label");
+  guint draw = 0;
+  g_object_get(o, "draw", &draw, nullptr);
+  EXPECT_EQ(draw, static_cast<guint>(dtt::kDrawContour | dtt::kDrawRotatedBox | dtt::kDrawLabel));
+  g_object_set(o, "draw-labels", FALSE, nullptr);  // the older boolean clears its flag
+  g_object_get(o, "draw", &draw, nullptr);
+  EXPECT_EQ(draw, static_cast<guint>(dtt::kDrawContour | dtt::kDrawRotatedBox));
+  gst_object_unref(o);
+  // dttdetect forwards them.
+  GstElement* b = makeElement("dttdetect");
+  gst_util_set_object_arg(G_OBJECT(b), "refine", "fast");
+  gst_util_set_object_arg(G_OBJECT(b), "nms-overlap", "rbox");
+  g_object_get(b, "refine", &refine, "nms-overlap", &overlap, nullptr);
+  EXPECT_EQ(refine, static_cast<gint>(dtt::RefineMode::Fast));
+  EXPECT_EQ(overlap, static_cast<gint>(dtt::NmsOverlap::RotatedBox));
+  gst_object_unref(b);
 }

@@ -320,7 +320,10 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
       {model, "--threshold 70 --nms 0.2 --nms-mode across-objects --max-detections 3 --color-check 0.5",
        "threshold=70 iou-threshold=0.2 nms-mode=across-objects max-detections=3 color-check=0.5"},
       {opt_model, "", ""},
-      {opt_model, "--method exhaustive --plain-scores", "method=exhaustive calibrated=false"}};
+      {opt_model, "--method exhaustive --plain-scores", "method=exhaustive calibrated=false"},
+      // Refinement (issue 11) and the overlap measures for rotated parts, contours carried.
+      {model, "--refine full --nms-overlap mask", "refine=full nms-overlap=mask"},
+      {model, "--refine fast --min-fit 0 --nms-overlap rbox --contour", "refine=fast min-fit=0 nms-overlap=rbox contour=true"}};
   std::vector<std::vector<nlohmann::json>> results;
   for (const Setting& s : settings) {
     SCOPED_TRACE((s.model == model ? "LINE-2D model, " : "DTT-OPT model, ") +
@@ -350,7 +353,19 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
     results.push_back(tool);
   }
   // Exhaustive matching with plain scores ignores the new chunks: the LINE-2D model's detections.
-  ASSERT_EQ(results.size(), 4u);
+  ASSERT_EQ(results.size(), 6u);
+  // Refined detections say so, carry a fit, a rotated box and sub-pixel placements; contours when asked.
+  for (int r : {4, 5})
+    for (int i = 0; i < kFrames; ++i)
+      for (const auto& d : results[r][i]["detections"]) {
+        if (r == 4) {  // verified: refined, and most of the outline found
+          EXPECT_EQ(d.value("refined", false), true) << "frame " << i;
+          EXPECT_GE(d.value("fit", 0.0), 0.5) << "frame " << i;
+        }
+        EXPECT_EQ(d["rbox"].size(), 5u);
+        EXPECT_EQ(d["placement"].size(), 2u);
+        EXPECT_EQ(d.contains("contour"), r == 5);
+      }
   for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[3][i]["detections"], results[0][i]["detections"]) << "frame " << i;
 }
 

@@ -2,10 +2,12 @@
 #include "cli.hpp"
 
 #include "dtt/detection_json.hpp"
+#include "dtt/draw.hpp"
 #include "dtt/matcher.hpp"
 #include "dtt/model.hpp"
 #include "dtt/nms.hpp"
 #include "dtt/pyramid.hpp"
+#include "dtt/refine.hpp"
 #ifdef DTT_HAVE_CAMERA_IO
 #include "dtt/camera_io.hpp"
 #endif
@@ -29,15 +31,22 @@ void help() {
       "Usage: dtt-detect --model MODEL [options] IMAGE...\n"
       "Detects the model's objects in each image and writes one JSON line per image to stdout:\n"
       "  {\"image\": \"a.png\", \"width\": 640, \"height\": 480, \"detections\": [{\"object\": \"part\",\n"
-      "   \"score\": 91.5, \"box\": [x, y, w, h], \"template_id\": 17, \"rotation\": 30.0, \"scale\": 1.0,\n"
-      "   \"view_id\": 0}]}\n"
-      "Detections of posed templates (learnt from meshes) also carry \"pose\": {\"R\": [...], \"t\": [...]}.\n"
+      "   \"score\": 91.5, \"box\": [x, y, w, h], \"rbox\": [cx, cy, w, h, angle], \"template_id\": 17,\n"
+      "   \"rotation\": 30.0, \"scale\": 1.0, \"view_id\": 0, \"placement\": [x, y]}]}\n"
+      "Detections of posed templates (learnt from meshes) also carry \"pose\": {\"R\": [...], \"t\": [...]};\n"
+      "refined ones \"refined\": true and \"fit\"; with --contour, \"contour\": [[x, y], ...].\n"
       "The defaults are the dttdetect element's: the same model on the same frames gives the same\n"
       "detections through either.\n\n"
       "  --model MODEL         model file from dtt-train\n"
       "  --threshold PCT       minimum score in percent, 0..100 (default %g)\n"
       "  --nms IOU             overlap above which the weaker detection is dropped (default %g; 1 = off)\n"
       "  --nms-mode MODE       per-object | across-objects | largest-wins (default %s)\n"
+      "  --nms-overlap M       box | rbox (rotated boxes) | mask (the parts' outlines) (default %s)\n"
+      "  --refine MODE         none | fast | full: sub-pixel, sub-degree position, angle and scale of\n"
+      "                        image-learnt parts, after dropping duplicates; refined matches that\n"
+      "                        find under --min-fit of their edges are dropped (default none)\n"
+      "  --min-fit F           verification after refinement, 0..1 (default %g; 0 = keep all)\n"
+      "  --contour             add each detection's contour to its JSON\n"
       "  --color-check MIN     drop matches whose colours agree with the template's colour samples at\n"
       "                        fewer than MIN (0..1) of them (default 0 = off; needs colour images and a\n"
       "                        model learnt from colour images or meshes)\n"
@@ -49,12 +58,15 @@ void help() {
       "  --plain-scores        ignore the model's calibrated scores (the threshold then applies to\n"
       "                        the templates' own scores)\n"
       "  --camera FILE         intrinsics JSON for the poses (default: the model's own camera)\n"
-      "  --annotate DIR        write each image with boxes and template features to DIR\n"
+      "  --annotate DIR        write each image with its detections drawn to DIR\n"
+      "  --draw FLAGS          what --annotate draws: box, rbox, contour, label, features, pose,\n"
+      "                        joined by + (default box+label+features+pose)\n"
       "  --repeat K            match each image K times and print the median milliseconds per stage\n"
       "                        (gradients, response, matching, nms, total) as a JSON line on stderr\n"
       "  -h, --help            this help\n\n"
       "Exit codes: 0 ok, 1 failure (unreadable model or image), 2 usage error.\n",
-      dtt::defaults::kThreshold, nms.iou, dtt::nmsModeName(nms.mode), dtt::defaults::kThreads);
+      dtt::defaults::kThreshold, nms.iou, dtt::nmsModeName(nms.mode), dtt::nmsOverlapName(nms.overlap),
+      dtt::RefineOptions().min_fit, dtt::defaults::kThreads);
 }
 
 double median(std::vector<double> v) {
@@ -62,26 +74,6 @@ double median(std::vector<double> v) {
   std::sort(v.begin(), v.end());
   const size_t n = v.size();
   return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-cv::Scalar orientationColour(int label) {
-  static const cv::Scalar c[8] = {{0, 0, 255}, {0, 128, 255}, {0, 255, 255}, {0, 255, 0},
-                                  {255, 255, 0}, {255, 0, 0}, {255, 0, 255}, {128, 0, 255}};
-  return c[label & 7];
-}
-
-void annotate(cv::Mat& img, const dtt::Model& model, const std::vector<dtt::Match>& dets) {
-  if (img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
-  for (const dtt::Match& m : dets) {
-    const dtt::Template& t = model.templates[m.template_id];
-    for (const dtt::Feature& f : t.levels[0].features)
-      cv::circle(img, cv::Point(m.x + f.x, m.y + f.y), 2, orientationColour(f.label), cv::FILLED);
-    cv::rectangle(img, m.box, cv::Scalar(0, 255, 0), 2);
-    char label[128];
-    std::snprintf(label, sizeof label, "%s %.1f%%", model.objects[m.object_id].name.c_str(), m.score);
-    cv::putText(img, label, cv::Point(m.box.x, std::max(12, m.box.y - 4)), cv::FONT_HERSHEY_SIMPLEX, 0.5,
-                cv::Scalar(0, 255, 0), 1, cv::LINE_AA);
-  }
 }
 
 std::string baseName(const std::string& p) {
@@ -105,8 +97,8 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
-                  "camera", "method"},
-                 {"help", "plain-scores"});
+                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw"},
+                 {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   if (!args.has("model")) return cli::usageError(kTool, "--model is required");
@@ -127,6 +119,16 @@ int main(int argc, char** argv) {
   }
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
+  if (args.has("nms-overlap") && !parseNmsOverlap(args.get("nms-overlap"), nms_opt.overlap))
+    return cli::usageError(kTool, "--nms-overlap must be box, rbox or mask");
+  RefineOptions refine;
+  if (args.has("refine") && !parseRefineMode(args.get("refine"), refine.mode))
+    return cli::usageError(kTool, "--refine must be none, fast or full");
+  refine.min_fit = static_cast<float>(args.number("min-fit", refine.min_fit, 0, 1));
+  unsigned draw = kDrawBox | kDrawLabel | kDrawFeatures | kDrawPose;
+  if (args.has("draw") && !parseDrawFlags(args.get("draw"), draw))
+    return cli::usageError(kTool, "--draw takes box, rbox, contour, label, features and pose joined by +");
+  const bool with_contour = args.has("contour");
   if (!args.ok()) return cli::usageError(kTool, args.error());
 
   std::shared_ptr<const Model> model;
@@ -167,7 +169,7 @@ int main(int argc, char** argv) {
         ++failures;
         continue;
       }
-      std::vector<double> tg, tr, tm, tn, tt;
+      std::vector<double> tg, tr, tm, tf, tn, tt;
       std::vector<Match> dets;
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
@@ -176,19 +178,22 @@ int main(int argc, char** argv) {
         MatchTimings mt;
         std::vector<Match> raw = matcher.match(*pyr, opt, &mt);
         const auto t1 = std::chrono::steady_clock::now();
-        dets = nms(raw, nms_opt);
+        raw = refineMatches(img, *model, raw, refine);
         const auto t2 = std::chrono::steady_clock::now();
+        dets = nms(raw, nms_opt, model.get());
+        const auto t3 = std::chrono::steady_clock::now();
         tg.push_back(pt.gradients_ms + pt.color_ms);
         tr.push_back(pt.response_ms);
         tm.push_back(mt.matching_ms);
-        tn.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-        tt.push_back(std::chrono::duration<double, std::milli>(t2 - t0).count());
+        tf.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
+        tn.push_back(std::chrono::duration<double, std::milli>(t3 - t2).count());
+        tt.push_back(std::chrono::duration<double, std::milli>(t3 - t0).count());
       }
       nlohmann::json line = {{"image", path}, {"width", img.cols}, {"height", img.rows}};
       nlohmann::json arr = nlohmann::json::array();
       for (const Match& m : dets) {
         const Pose pose = estimatePose(*model, m, &camera);
-        arr.push_back(detectionToJson(*model, m, &pose));
+        arr.push_back(toJson(makeRecord(*model, m, &pose, with_contour)));
       }
       line["detections"] = arr;
       std::cout << line.dump() << std::endl;
@@ -200,12 +205,13 @@ int main(int argc, char** argv) {
                             {"gradients", median(tg)},
                             {"response", median(tr)},
                             {"matching", median(tm)},
+                            {"refine", median(tf)},
                             {"nms", median(tn)},
                             {"total", median(tt)}};
         std::cerr << t.dump() << std::endl;
       }
       if (!annotate_dir.empty()) {
-        annotate(img, *model, dets);
+        drawDetections(img, *model, dets, draw, &camera);
         const std::string out = annotate_dir + "/" + baseName(path);
         if (!writeAtomically(out, img)) {
           std::fprintf(stderr, "%s: %s: cannot write the annotated image\n", kTool, out.c_str());

@@ -17,6 +17,7 @@ struct Model;
 struct EdgePoint {
   float x = 0, y = 0;
   float nx = 1, ny = 0;
+  bool silhouette = false;  // on the outline (within 2 px): seen on every instance, unlike texture
 };
 
 struct ObjectShape {

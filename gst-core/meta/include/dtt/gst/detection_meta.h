@@ -31,6 +31,14 @@ typedef struct {
   gdouble t[3];             /* translation, millimetres */
   gboolean from_dtt;        /* TRUE when the ROI carries the "dtt" structure */
   GstVideoRegionOfInterestMeta *meta;
+  gboolean has_rbox;
+  gdouble rbox[5];          /* rotated box: centre x, y, width, height, angle (degrees, clockwise
+                             * on screen as cv::RotatedRect; image-learnt parts) */
+  gboolean placed;          /* placement_x/y hold where the part's shape origin lies (sub-pixel);
+                             * with rotation and scale they are the part's 2D pose */
+  gdouble placement_x, placement_y;
+  gboolean refined;         /* the pose comes from refinement (dttmatch refine=fast|full) */
+  gdouble fit;              /* refinement: fraction of the part's edge points found, 0..1 */
 } DttDetection;
 
 /* Fills `out` from one ROI meta. ROIs without a "dtt" structure are read from their box and the
@@ -44,5 +52,14 @@ guint dtt_buffer_get_detections (GstBuffer *buffer, DttDetection *out, guint max
  * The ROI box is clipped to the frame; the "dtt" structure keeps the unclipped one. */
 GstVideoRegionOfInterestMeta *dtt_buffer_add_detection (GstBuffer *buffer, const DttDetection *d,
                                                         guint frame_width, guint frame_height);
+
+/* Sets the detection's contour on its ROI (`roi`, as dtt_buffer_add_detection returned it): n
+ * points as x0, y0, x1, y1, ... in pixels. */
+void dtt_detection_set_contour (GstVideoRegionOfInterestMeta *roi, const gfloat *xy, guint n);
+
+/* The contour of a detection read by dtt_detection_from_roi, when the ROI carries one (dttmatch
+ * contour=true): returns the number of points; the first `max` are written to `xy` as x0, y0,
+ * x1, y1, ... (xy may be NULL). 0 when there is none. */
+guint dtt_detection_get_contour (const DttDetection *d, gfloat *xy, guint max);
 
 G_END_DECLS

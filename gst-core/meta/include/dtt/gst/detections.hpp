@@ -21,11 +21,13 @@ std::vector<DttDetection> dttDetections(GstBuffer* buffer);
 DttDetection fromMatch(const Model& model, const Match& match, const Pose* pose);
 
 // Attaches the detections of `matches` (those at the indices `keep`, in that order, when given)
-// with their poses (estimatePose) to a writable buffer, for a frame of width x height.
+// with their poses (estimatePose) to a writable buffer, for a frame of width x height; with
+// `contour`, each carries its contour (matchContour).
 void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Match>& matches, guint width,
-                   guint height, const std::vector<size_t>* keep = nullptr);
+                   guint height, const std::vector<size_t>* keep = nullptr, bool contour = false);
 
-// The engine match a detection describes (box, score, template and object ids, origin).
+// The engine match a detection describes (box, rotated box, placement, score, template and
+// object ids, origin).
 Match toMatch(const DttDetection& d);
 
 // The detection's record; dtt::toJson(toRecord(d)) is its JSON, as dtt-detect writes it.
