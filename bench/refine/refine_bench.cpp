@@ -37,6 +37,7 @@ double ms(Clock::time_point a, Clock::time_point b) { return std::chrono::durati
 
 struct Args {
   std::string image = "examples/data/pin/train.png";
+  cv::Rect box;  // the part's box instead of the automatic mask
   std::string table_frames;  // folder of frames for the empty table (piles)
   int warps = 60, piles = 20;
   float threshold = 75;
@@ -45,7 +46,7 @@ struct Args {
 
 void usage() {
   std::puts(
-      "usage: dtt-bench-refine [--image PNG] [--warps N] [--piles N] [--table DIR] [--threshold P] [--json FILE]\n"
+      "usage: dtt-bench-refine [--image PNG [--box X,Y,W,H]] [--warps N] [--piles N] [--table DIR] [--threshold P] [--json FILE]\n"
       "  Learns the part in PNG (automatic mask, rotations 0:355:5, scales 0.8:1.2:0.1), then\n"
       "  warps: N random similarity warps, noise-free and at sigma 5; RMS errors of the best\n"
       "         detection unrefined, refine=fast, refine=full and cv::linemod (same templates)\n"
@@ -53,14 +54,24 @@ void usage() {
       "         $DTT_DATA/sbm/case5/test); precision/recall at rotated-box IoU >= 0.5\n");
 }
 
+// Errors at the part's box centre. A result more than 5 px or 5 degrees off is a gross error
+// (a wrong match, or a refinement that ran to another edge): counted, and left out of the RMS,
+// which then measures precision; "all" RMS includes them.
 struct Errors {
-  std::vector<double> pos, ang, scale;
-  int missed = 0;
+  std::vector<double> pos, ang, scale;          // within the gross bounds
+  std::vector<double> pos_all, ang_all, scale_all;
+  int missed = 0, gross = 0;
   void add(const dtt::Similarity2D& est, const dtt::Similarity2D& truth, cv::Point2f centre) {
     const cv::Point2d a = est.apply(cv::Point2d(centre)), b = truth.apply(cv::Point2d(centre));
-    pos.push_back(std::hypot(a.x - b.x, a.y - b.y));
-    ang.push_back(std::remainder(est.angle - truth.angle, 360.0));
-    scale.push_back(est.scale / truth.scale - 1);
+    const double p = std::hypot(a.x - b.x, a.y - b.y), g = std::remainder(est.angle - truth.angle, 360.0),
+                 s = est.scale / truth.scale - 1;
+    pos_all.push_back(p);
+    ang_all.push_back(g);
+    scale_all.push_back(s);
+    if (p > 5 || std::fabs(g) > 5) { ++gross; return; }
+    pos.push_back(p);
+    ang.push_back(g);
+    scale.push_back(s);
   }
   static double rms(const std::vector<double>& v) {
     double s = 0;
@@ -69,7 +80,8 @@ struct Errors {
   }
   nlohmann::json json() const {
     return {{"rms_px", rms(pos)}, {"rms_deg", rms(ang)}, {"rms_scale_pct", 100 * rms(scale)},
-            {"n", pos.size()}, {"missed", missed}};
+            {"rms_all_px", rms(pos_all)}, {"rms_all_deg", rms(ang_all)}, {"n", pos.size()}, {"gross", gross},
+            {"missed", missed}};
   }
 };
 
@@ -85,6 +97,13 @@ int main(int argc, char** argv) {
     };
     if (k == "--help" || k == "-h") { usage(); return 0; }
     else if (k == "--image") a.image = next();
+    else if (k == "--box") {
+      const std::string v = next();
+      if (std::sscanf(v.c_str(), "%d,%d,%d,%d", &a.box.x, &a.box.y, &a.box.width, &a.box.height) != 4 || a.box.area() <= 0) {
+        std::fprintf(stderr, "dtt-bench-refine: --box takes X,Y,W,H\n");
+        return 2;
+      }
+    }
     else if (k == "--warps") a.warps = std::stoi(next());
     else if (k == "--piles") a.piles = std::stoi(next());
     else if (k == "--table") a.table_frames = next();
@@ -94,7 +113,13 @@ int main(int argc, char** argv) {
   }
   const cv::Mat image = cv::imread(a.image, cv::IMREAD_COLOR);
   if (image.empty()) { std::fprintf(stderr, "dtt-bench-refine: cannot read %s\n", a.image.c_str()); return 1; }
-  const cv::Mat mask = dtt::autoMask(image);
+  cv::Mat mask;
+  if (a.box.area() > 0) {
+    mask = cv::Mat::zeros(image.size(), CV_8U);
+    mask(a.box & cv::Rect(0, 0, image.cols, image.rows)).setTo(255);
+  } else {
+    mask = dtt::autoMask(image);
+  }
   auto model = std::make_shared<dtt::Model>();
   const int obj = model->addObject("part", a.image);
   dtt::TrainOptions to;
@@ -147,12 +172,14 @@ int main(int argc, char** argv) {
         auto c = Clock::now();
         const bool okf = dtt::refineMatch(gray, *model, m, dtt::RefineMode::Fast);
         t_fast.push_back(ms(c, Clock::now()));
-        if (okf) fast.add(m.placement, truth, shape.rbox.center); else ++fast.missed;
+        // A refinement that fails, or fails verification, drops the match in refineMatches.
+        const float min_fit = dtt::RefineOptions().min_fit;
+        if (okf && m.fit >= min_fit) fast.add(m.placement, truth, shape.rbox.center); else ++fast.missed;
         m = best;
         c = Clock::now();
         const bool okF = dtt::refineMatch(gray, *model, m, dtt::RefineMode::Full);
         t_full.push_back(ms(c, Clock::now()));
-        if (okF) full.add(m.placement, truth, shape.rbox.center); else ++full.missed;
+        if (okF && m.fit >= min_fit) full.add(m.placement, truth, shape.rbox.center); else ++full.missed;
         if (std::getenv("DTT_BENCH_VERBOSE") && okF)
           std::fprintf(stderr, "case %d: truth %.2f %.2f %.2f deg %.4f; start %.2f %.2f %.2f %.3f; full %.2f %.2f %.2f %.4f fit %.2f\n", i,
                        truth.x, truth.y, truth.angle, truth.scale, best.placement.x, best.placement.y, best.placement.angle,
@@ -171,11 +198,12 @@ int main(int argc, char** argv) {
     out["warps"][key] = {{"unrefined", plain.json()}, {"fast", fast.json()}, {"full", full.json()},
                          {"linemod", theirs.json()}, {"fast_ms", dtt::bench::median(t_fast)},
                          {"full_ms", dtt::bench::median(t_full)}};
-    std::printf("warps %-7s (n=%d)  %-10s %8s %8s %9s %7s\n", key.c_str(), a.warps, "", "px", "deg", "scale %", "missed");
+    std::printf("warps %-7s (n=%d)       RMS: %8s %8s %9s   gross  missed   RMS all: %7s %7s\n", key.c_str(), a.warps,
+                "px", "deg", "scale %", "px", "deg");
     for (auto [name, e] : {std::pair<const char*, Errors*>{"unrefined", &plain}, {"fast", &fast}, {"full", &full},
                            {"cv::linemod", &theirs}})
-      std::printf("    %-20s %8.4f %8.4f %9.4f %7d\n", name, Errors::rms(e->pos), Errors::rms(e->ang),
-                  100 * Errors::rms(e->scale), e->missed);
+      std::printf("    %-22s %8.4f %8.4f %9.4f %7d %7d %16.3f %7.3f\n", name, Errors::rms(e->pos), Errors::rms(e->ang),
+                  100 * Errors::rms(e->scale), e->gross, e->missed, Errors::rms(e->pos_all), Errors::rms(e->ang_all));
     std::printf("    ms per refinement: fast %.3f, full %.3f (median)\n", dtt::bench::median(t_fast),
                 dtt::bench::median(t_full));
   }

@@ -189,7 +189,8 @@ std::vector<Match> refineMatches(const cv::Mat& frame, const Model& model, const
   std::vector<Match> kept;
   kept.reserve(out.size());
   for (Match& m : out) {
-    const bool has_shape = m.placed;
+    Similarity2D unused;
+    const bool has_shape = templatePlacement(model, m, unused);  // its template has a shape
     const bool ok = refineMatch(gray, model, m, options.mode);
     if (options.min_fit > 0 && has_shape && (!ok || m.fit < options.min_fit)) continue;
     kept.push_back(m);

@@ -12,6 +12,12 @@ core_tests = {
   'core-nms' : 'test_nms.cpp',
   'core-train' : 'test_train.cpp',
   'core-real-data' : 'test_real_data.cpp',
+  'core-nms-overlap' : 'test_nms_overlap.cpp',
+}
+# Tests that also use dtt-eval's library (composites: exact warps and piles of real parts).
+core_eval_tests = {
+  'core-refine' : 'test_refine.cpp',
+  'core-composites' : 'test_composites.cpp',
 }
 # Every test a second time on the scalar kernels (DTT_SIMD=scalar caps the whole process), so
 # the reference path the SIMD kernels are checked against passes the whole suite itself.
@@ -22,6 +28,14 @@ foreach name, src : core_tests
     cpp_args : test_data_args,
     link_with : core_test_support,
     dependencies : [dttcore_dep, gtest_dep])
+  test(name, exe, env : test_env, suite : 'core', timeout : 120)
+  test(name + '-scalar', exe, env : scalar_env, suite : 'core-scalar', timeout : 120)
+endforeach
+foreach name, src : core_eval_tests
+  exe = executable(name, src,
+    cpp_args : test_data_args,
+    link_with : core_test_support,
+    dependencies : [dttcore_dep, dtteval_dep, gtest_dep])
   test(name, exe, env : test_env, suite : 'core', timeout : 120)
   test(name + '-scalar', exe, env : scalar_env, suite : 'core-scalar', timeout : 120)
 endforeach

@@ -1,13 +1,18 @@
 // Model files: round trip, atomic writes, and clear errors for damaged files.
+#include "dtt/matcher.hpp"
 #include "dtt/model.hpp"
+#include "dtt/train.hpp"
 
 #include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
 
 #include <sys/resource.h>
 #include <unistd.h>
 #include <zlib.h>
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -412,6 +417,242 @@ TEST_F(ModelFile, ThirtyThousandTemplatesLoad) {
   ASSERT_EQ(back.templates.size(), 30000u);
   EXPECT_EQ(back.templates.back().view_id, m.templates.back().view_id);
   EXPECT_EQ(back.templates.back().levels[1].features.back().label, m.templates.back().levels[1].features.back().label);
+}
+
+// ---- Shapes (SHAP chunk): the image-learnt parts' shapes and every template's shape index ----
+
+const std::string kPin = std::string(DTT_SOURCE_ROOT) + "/examples/data/pin/train.png";
+
+// The bundled pin learnt on a coarse grid (one shape), once; a second object from the same
+// picture on another grid gives a second shape. Empty when the picture is missing.
+const dtt::Model& pinModel() {
+  static const dtt::Model m = [] {
+    dtt::Model model;
+    const cv::Mat image = cv::imread(kPin, cv::IMREAD_COLOR);
+    if (image.empty()) return model;
+    const cv::Mat mask = dtt::autoMask(image);
+    dtt::TrainOptions to;
+    to.rotations = {0, 345, 15};
+    to.scales = {0.9f, 1.1f, 0.1f};
+    dtt::trainFromImage(model, model.addObject("pin", kPin), image, mask, to);
+    to.rotations = {0, 330, 30};
+    to.scales = {1, 1, 1};
+    dtt::trainFromImage(model, model.addObject("pin2", kPin), image, mask, to);
+    return model;
+  }();
+  return m;
+}
+
+// Offset of a chunk's header in a model file (0 = none).
+size_t chunkAt(const std::vector<char>& d, const char* tag) {
+  for (size_t at = kHeader; at + 16 <= d.size();) {
+    uint64_t size = 0;
+    std::memcpy(&size, d.data() + at + 8, 8);
+    if (std::string(d.data() + at, 4) == tag) return at;
+    at += 16 + size;
+  }
+  return 0;
+}
+
+uint64_t chunkSize(const std::vector<char>& d, size_t at) {
+  uint64_t size = 0;
+  std::memcpy(&size, d.data() + at + 8, 8);
+  return size;
+}
+
+class ShapeFile : public ModelFile {
+ protected:
+  void SetUp() override {
+    ModelFile::SetUp();
+    ASSERT_FALSE(pinModel().templates.empty()) << "cannot read " << kPin << ": the bundled training picture is missing";
+  }
+};
+
+TEST_F(ShapeFile, ShapesRoundTrip) {
+  const dtt::Model& m = pinModel();
+  ASSERT_EQ(m.shapes.size(), 2u) << "one shape per trainFromImage call";
+  EXPECT_EQ(m.shapes[0].object_id, 0);
+  EXPECT_EQ(m.shapes[1].object_id, 1);
+  for (const dtt::Template& t : m.templates) EXPECT_EQ(t.shape_id, t.object_id) << "template " << t.id;
+  ASSERT_GT(m.shapes[0].edges.size(), 50u);
+  ASSERT_GT(m.shapes[0].outline.size(), 8u);
+  EXPECT_EQ(dtt::validateShapes(m), "");
+  const std::string p = path("pin.dtt");
+  dtt::saveModel(m, p);
+  const dtt::Model back = dtt::loadModel(p);
+  expectEqual(m, back);
+  ASSERT_EQ(back.shapes.size(), m.shapes.size());
+  for (size_t i = 0; i < m.shapes.size(); ++i) {
+    SCOPED_TRACE("shape " + std::to_string(i));
+    const dtt::ObjectShape &a = m.shapes[i], &b = back.shapes[i];
+    EXPECT_EQ(a.object_id, b.object_id);
+    EXPECT_EQ(a.origin, b.origin);
+    EXPECT_EQ(a.rbox.center, b.rbox.center);
+    EXPECT_EQ(a.rbox.size, b.rbox.size);
+    EXPECT_EQ(a.rbox.angle, b.rbox.angle);
+    ASSERT_EQ(a.outline.size(), b.outline.size());
+    EXPECT_EQ(a.outline.front(), b.outline.front());
+    EXPECT_EQ(a.outline.back(), b.outline.back());
+    EXPECT_EQ(a.outline, b.outline);
+    ASSERT_EQ(a.edges.size(), b.edges.size());
+    for (size_t k = 0; k < a.edges.size(); ++k) {
+      EXPECT_EQ(a.edges[k].x, b.edges[k].x) << k;
+      EXPECT_EQ(a.edges[k].y, b.edges[k].y) << k;
+      EXPECT_EQ(a.edges[k].nx, b.edges[k].nx) << k;
+      EXPECT_EQ(a.edges[k].ny, b.edges[k].ny) << k;
+    }
+  }
+  for (size_t i = 0; i < m.templates.size(); ++i) EXPECT_EQ(back.templates[i].shape_id, m.templates[i].shape_id) << i;
+  // A model without shapes writes no SHAP chunk, and a template may lack a shape in one with them.
+  EXPECT_EQ(chunkAt(readFile(p), "SHAP") > 0, true);
+  dtt::saveModel(sampleModel(), path("plain.dtt"));
+  EXPECT_EQ(chunkAt(readFile(path("plain.dtt")), "SHAP"), 0u);
+  EXPECT_TRUE(dtt::loadModel(path("plain.dtt")).shapes.empty());
+  dtt::Model some = m;
+  some.templates[1].shape_id = -1;
+  dtt::saveModel(some, p);
+  EXPECT_EQ(dtt::loadModel(p).templates[1].shape_id, -1);
+}
+
+// saveModel refuses shapes that do not fit the model, naming what is wrong, and writes nothing.
+TEST_F(ShapeFile, InconsistentShapesAreNotSaved) {
+  const dtt::Model& good = pinModel();
+  struct Case {
+    const char* what;       // in the message
+    void (*spoil)(dtt::Model&);
+  };
+  const Case cases[] = {
+      {"names shape 2", [](dtt::Model& m) { m.templates[3].shape_id = 2; }},  // past the two shapes
+      {"names shape -2", [](dtt::Model& m) { m.templates[0].shape_id = -2; }},
+      {"names object 5", [](dtt::Model& m) { m.shapes[1].object_id = 5; }},  // a missing object
+      {"names object -1", [](dtt::Model& m) { m.shapes[0].object_id = -1; }},
+      {"is of object 0 but its shape 1", [](dtt::Model& m) { m.templates[0].shape_id = 1; }},
+      {"not a unit vector", [](dtt::Model& m) { m.shapes[0].edges[7].nx = 2.0f; }},
+      {"not a unit vector", [](dtt::Model& m) { m.shapes[1].edges.back().ny = std::nanf(""); }},
+      {"outline of 2 points", [](dtt::Model& m) { m.shapes[0].outline.resize(2); }},
+      {"non-finite outline point", [](dtt::Model& m) { m.shapes[0].outline[1].x = INFINITY; }},
+      {"rotated box", [](dtt::Model& m) { m.shapes[1].rbox.size.width = -3; }},
+      {"rotated box", [](dtt::Model& m) { m.shapes[0].origin.y = std::nanf(""); }},
+  };
+  for (const Case& c : cases) {
+    SCOPED_TRACE(c.what);
+    dtt::Model m = good;
+    c.spoil(m);
+    EXPECT_NE(dtt::validateShapes(m), "");
+    const std::string p = path("bad.dtt");
+    try {
+      dtt::saveModel(m, p);
+      ADD_FAILURE() << "saved";
+    } catch (const dtt::ModelError& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(p), std::string::npos) << msg;
+      EXPECT_NE(msg.find(c.what), std::string::npos) << msg;
+    }
+    EXPECT_FALSE(fs::exists(p)) << "a refused model left a file";
+  }
+}
+
+// The SHAP chunk is checked on load like the others: a file whose chunk does not fit its model is
+// refused with a message naming the shapes section.
+TEST_F(ShapeFile, ACorruptShapesChunkIsRefused) {
+  const dtt::Model& m = pinModel();
+  const std::string good = path("good.dtt");
+  dtt::saveModel(m, good);
+  const auto data = readFile(good);
+  const size_t at = chunkAt(data, "SHAP");
+  ASSERT_GT(at, 0u);
+  const size_t end = at + 16 + chunkSize(data, at);
+  const size_t T = m.templates.size();
+  // The body ends with the template count and one int32 shape index per template.
+  const size_t count_at = end - 4 * T - 4;
+  uint32_t count = 0;
+  std::memcpy(&count, data.data() + count_at, 4);
+  ASSERT_EQ(count, T) << "layout: the template count before the shape indices";
+  auto patched = [&](size_t off, auto value) {
+    auto d = data;
+    std::memcpy(d.data() + off, &value, sizeof(value));
+    fixCrc(d);
+    return d;
+  };
+  const std::string p = path("bad.dtt");
+  writeFile(p, patched(count_at, static_cast<uint32_t>(T + 1)));
+  expectLoadError(p, "shapes section", "template count + 1");
+  writeFile(p, patched(count_at, static_cast<uint32_t>(T - 1)));
+  expectLoadError(p, "shapes section", "template count - 1");
+  // A template's index past the shapes, or onto the other object's shape.
+  writeFile(p, patched(end - 4, static_cast<int32_t>(2)));
+  expectLoadError(p, "shapes section", "shape index 2");
+  writeFile(p, patched(end - 4, static_cast<int32_t>(0)));  // the last template is of object 1
+  expectLoadError(p, "shapes section", "shape of another object");
+  // The first shape's object, and its first edge point's normal.
+  const size_t body = at + 16;
+  writeFile(p, patched(body + 4, static_cast<int32_t>(9)));
+  expectLoadError(p, "shapes section", "shape of object 9");
+  const size_t outline_n_at = body + 4 + 4 + 8 + 20;
+  uint32_t outline_n = 0;
+  std::memcpy(&outline_n, data.data() + outline_n_at, 4);
+  ASSERT_EQ(outline_n, m.shapes[0].outline.size()) << "layout: object, origin, rotated box, outline";
+  const size_t edge0 = outline_n_at + 4 + 8 * outline_n + 4;
+  float nx = 0;
+  std::memcpy(&nx, data.data() + edge0 + 8, 4);
+  ASSERT_EQ(nx, m.shapes[0].edges[0].nx) << "layout: the edge count, then x y nx ny";
+  writeFile(p, patched(edge0 + 8, 3.0f));
+  expectLoadError(p, "shapes section", "non-unit normal");
+  // Huge counts are refused, not allocated.
+  writeFile(p, patched(body, static_cast<uint32_t>(0x7fffffff)));
+  expectLoadError(p, "shapes section", "huge shape count");
+  writeFile(p, patched(outline_n_at, static_cast<uint32_t>(0x7fffffff)));
+  expectLoadError(p, "shapes section", "huge outline count");
+  // A newer SHAP chunk is refused by name.
+  writeFile(p, patched(at + 4, static_cast<uint32_t>(2)));
+  expectLoadError(p, "SHAP chunk version 2", "SHAP version 2");
+  // Every byte of the chunk flipped in turn (checksum fixed): a ModelError or a model that still
+  // validates, never a crash or another exception.
+  for (size_t off = at + 16; off < end; off += 7) {
+    auto d = data;
+    d[off] = static_cast<char>(d[off] ^ 0x5a);
+    fixCrc(d);
+    writeFile(p, d);
+    try {
+      const dtt::Model back = dtt::loadModel(p);
+      EXPECT_EQ(dtt::validateShapes(back), "") << "byte " << off;
+    } catch (const dtt::ModelError&) {
+    } catch (const std::exception& e) {
+      ADD_FAILURE() << "byte " << off << ": non-ModelError " << e.what();
+    }
+  }
+}
+
+// A reader that predates shapes sees an unknown chunk (the tag renamed here) and skips it: no
+// shapes, no template names one, and the model matches as before, only unplaced.
+TEST_F(ShapeFile, OlderReadersSkipTheShapes) {
+  const dtt::Model& m = pinModel();
+  const std::string p = path("pin.dtt");
+  dtt::saveModel(m, p);
+  auto d = readFile(p);
+  const size_t at = chunkAt(d, "SHAP");
+  ASSERT_GT(at, 0u);
+  std::memcpy(d.data() + at, "ZZZZ", 4);
+  fixCrc(d);
+  writeFile(p, d);
+  const dtt::Model old = dtt::loadModel(p);
+  EXPECT_TRUE(old.shapes.empty());
+  ASSERT_EQ(old.templates.size(), m.templates.size());
+  for (const dtt::Template& t : old.templates) EXPECT_EQ(t.shape_id, -1) << t.id;
+  const cv::Mat frame = cv::imread(kPin, cv::IMREAD_COLOR);
+  ASSERT_FALSE(frame.empty());
+  dtt::MatchOptions mo;
+  const auto with = dtt::Matcher(std::make_shared<dtt::Model>(m)).detect(frame, mo);
+  const auto without = dtt::Matcher(std::make_shared<dtt::Model>(old)).detect(frame, mo);
+  ASSERT_FALSE(with.empty());
+  ASSERT_EQ(with.size(), without.size());
+  EXPECT_GT(without.front().score, 90.0f);
+  EXPECT_EQ(without.front().template_id, with.front().template_id);
+  EXPECT_EQ(without.front().x, with.front().x);
+  EXPECT_EQ(without.front().y, with.front().y);
+  EXPECT_EQ(without.front().score, with.front().score);
+  EXPECT_TRUE(with.front().placed);
+  EXPECT_FALSE(without.front().placed);
 }
 
 }  // namespace
