@@ -13,12 +13,14 @@
 #include "dtt/matcher.hpp"
 #include "dtt/mesh_train.hpp"
 #include "dtt/nms.hpp"
+#include "dtt/pose_refine.hpp"
 #include "dtt/pyramid.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <array>
@@ -68,6 +70,8 @@ struct Settings {
   bool dtt_opt = false;
   int clusters = 12;
   bool calibrate = false;
+  bool refine_pose = false;    // also score our detections with 6D-refined poses (render/pose_refine.hpp)
+  int pose_starts = 5;         // starts per detection: its template's pose and its suppressed neighbours'
   double calibration_quantile = dtt::learn::CalibrationOptions().quantile;
   int calibration_windows = dtt::learn::CalibrationOptions().windows;
   int dtt_tune = 0;  // DTT-OPT's feature tuning: counts within features +- this (0 = off)  // calibrated scores (learn/calibration.hpp) for our engines
@@ -85,6 +89,7 @@ struct EngineRun {
   double ms_1 = 0, ms_all = 0;                       // mean per frame
   int templates = 0;
   double train_s = 0;
+  std::vector<std::vector<dtt::Pose>> poses;  // per detection when refined, else estimatePose's
 };
 
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
@@ -111,6 +116,10 @@ void help() {
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
       "  --dtt-tune r          with --dtt: tune each template's feature count within --features +-r\n"
       "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
+      "  --refine-pose         also score our detections with their 6D poses refined on the frame's edges\n"
+      "                        (engine line2d+pose)\n"
+      "  --pose-starts N       starts per detection: its template's pose and its NMS-suppressed\n"
+      "                        neighbours' at the same place (default 5)\n"
       "  --calibration-quantile Q  the clutter quantile calibration equalises (default the library's)\n"
       "  --calibration-windows N   pool windows per template for it (default the library's)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
@@ -169,8 +178,9 @@ void writeDetections(const fs::path& file, const std::vector<Frame>& frames, con
   for (size_t i = 0; i < frames.size(); ++i) {
     nlohmann::json line = {{"image", frames[i].path}, {"width", frames[i].image.cols}, {"height", frames[i].image.rows}};
     nlohmann::json arr = nlohmann::json::array();
-    for (const dtt::Match& m : run.detections[i]) {
-      const dtt::Pose pose = dtt::estimatePose(model, m);
+    for (size_t k = 0; k < run.detections[i].size(); ++k) {
+      const dtt::Match& m = run.detections[i][k];
+      const dtt::Pose pose = run.poses.empty() ? dtt::estimatePose(model, m) : run.poses[i][k];
       arr.push_back(dtt::detectionToJson(model, m, &pose));
     }
     line["detections"] = arr;
@@ -226,8 +236,8 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
                   "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune", "calibration-quantile",
-                  "calibration-windows"},
-                 {"no-linemod", "dtt", "dtt-opt", "calibrate", "help"});
+                  "calibration-windows", "pose-starts"},
+                 {"no-linemod", "dtt", "dtt-opt", "calibrate", "refine-pose", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
   Settings s;
@@ -255,6 +265,8 @@ int main(int argc, char** argv) {
   s.dtt = args.has("dtt");
   s.dtt_opt = args.has("dtt-opt");
   s.calibrate = args.has("calibrate");
+  s.refine_pose = args.has("refine-pose");
+  s.pose_starts = args.integer("pose-starts", s.pose_starts, 1, 100);
   s.dtt_tune = args.integer("dtt-tune", 0, 0, 4096);
   s.calibration_quantile = args.number("calibration-quantile", s.calibration_quantile, 0.5, 0.9999);
   s.calibration_windows = args.integer("calibration-windows", s.calibration_windows, 100, 1000000);
@@ -340,10 +352,12 @@ int main(int argc, char** argv) {
       pending.clear();
     };
     const auto t_train = Clock::now();
+    std::vector<Mesh> meshes;  // by object id
     for (const auto& [bop_id, name] : kObjects) {
       char file[64];
       std::snprintf(file, sizeof file, "obj_%06d.ply", bop_id);
       const Mesh mesh = loadMesh((lmo / "models" / file).string());
+      meshes.push_back(mesh);
       const int id = model->addObject(name, (lmo / "models" / file).string());
       lm.model().addObject(name, (lmo / "models" / file).string());
       int lm_kept = 0;
@@ -402,13 +416,13 @@ int main(int argc, char** argv) {
     // One-thread pass, frame by frame in turns (ours, then cv::linemod), so the machine's noise
     // hits both alike; these detections are scored. Then the all-threads passes.
     EngineRun ours{s.dtt ? "dtt" : "line2d", {}, 0, 0, static_cast<int>(model->templates.size()),
-                   train_s - lm_train_ms / 1000 - cascade_ms / 1000};
-    EngineRun cascade{"dtt-opt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000};
+                   train_s - lm_train_ms / 1000 - cascade_ms / 1000, {}};
+    EngineRun cascade{"dtt-opt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000, {}};
     std::vector<double> cascade_ratios;
     MatchTimings cascade_counts;
     std::vector<std::vector<Match>> cascade_only;  // cascades without the calibration, per frame
     double cascade_only_ms = 0;
-    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000};
+    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000, {}};
     const Matcher matcher(model);
     PyramidBuilder builder(model->params);
     builder.setColorMaps(s.color_check > 0);
@@ -486,6 +500,45 @@ int main(int argc, char** argv) {
     }
     fs::create_directories(out / ours.name);
     writeDetections(out / ours.name / "detections.jsonl", frames, ours, *model);
+    // The same detections with their poses refined against the frame's edges.
+    EngineRun refined{ours.name + "+pose", ours.detections, 0, 0, ours.templates, ours.train_s, {}};
+    double refine_ms = 0;
+    int refine_ok = 0, refine_n = 0;
+    if (s.refine_pose) {
+      Renderer renderer;
+      for (size_t i = 0; i < frames.size(); ++i) {
+        cv::Mat gray;
+        cv::cvtColor(frames[i].image, gray, cv::COLOR_BGR2GRAY);
+        refined.poses.emplace_back();
+        // Starts: the detection's template pose and those of the next best raw matches of the
+        // same object at the same place (box IoU >= 0.5), which NMS suppressed.
+        MatchOptions ro = opt;
+        ro.threads = s.threads;
+        const std::vector<Match> raw = matcher.match(*builder.build(frames[i].image), ro);
+        for (const Match& m : refined.detections[i]) {
+          std::vector<Pose> starts = {estimatePose(*model, m)};
+          for (const Match& r : raw) {
+            if (starts.size() >= static_cast<size_t>(s.pose_starts)) break;
+            if (r.object_id != m.object_id || r.template_id == m.template_id || iou(r.box, m.box) < 0.5) continue;
+            const Pose p = estimatePose(*model, r);
+            if (p.valid) starts.push_back(p);
+          }
+          const Pose start = starts.front();
+          const auto t0 = Clock::now();
+          const PoseRefineResult r = refinePoseFromStarts(gray, meshes.at(static_cast<size_t>(m.object_id)), camera,
+                                                          starts, renderer);
+          refine_ms += msSince(t0);
+          ++refine_n;
+          refine_ok += r.ok;
+          refined.poses.back().push_back(r.ok ? r.pose : start);
+        }
+      }
+      std::fprintf(stderr, "%s: pose refinement: %d of %d refined, %.1f ms each\n", kTool, refine_ok, refine_n,
+                   refine_n ? refine_ms / refine_n : 0.0);
+      refined.ms_1 = ours.ms_1 + refine_ms / std::max<size_t>(1, frames.size());
+      fs::create_directories(out / refined.name);
+      writeDetections(out / refined.name / "detections.jsonl", frames, refined, *model);
+    }
     if (s.dtt_opt) {
       fs::create_directories(out / cascade.name);
       writeDetections(out / cascade.name / "detections.jsonl", frames, cascade, *model);
@@ -535,6 +588,7 @@ int main(int argc, char** argv) {
                            {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},
                                        {"strong", model->params.strong_threshold}}}};
     std::vector<const EngineRun*> runs = {&ours};
+    if (s.refine_pose) runs.push_back(&refined);
     if (s.dtt_opt) runs.push_back(&cascade);
     if (s.linemod) runs.push_back(&theirs);
     for (const EngineRun* r : runs) {
@@ -582,6 +636,9 @@ int main(int argc, char** argv) {
                    exh ? static_cast<double>(same) / exh : 1.0, same, exh,
                    cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]);
     }
+    if (s.refine_pose)
+      summary["pose_refinement"] = {{"refined", refine_ok}, {"detections", refine_n},
+                                    {"ms_per_detection", refine_n ? refine_ms / refine_n : 0.0}};
     summary["wall_s"] = msSince(t_start) / 1000;
     summary["speedup_1_thread"] = {{"mean_ms_ratio", theirs.ms_1 / std::max(ours.ms_1, 1e-9)},
                                    {"median_per_frame_ratio", median_ratio}};

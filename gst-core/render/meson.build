@@ -12,7 +12,7 @@ assimp_dep = dependency('assimp', required : false)
 osmesa_dep = dependency('osmesa', required : false)
 if assimp_dep.found() and osmesa_dep.found()
   dttrender_lib = static_library('dttrender',
-    'src/mesh.cpp', 'src/render.cpp', 'src/view_sampling.cpp', 'src/mesh_train.cpp',
+    'src/mesh.cpp', 'src/render.cpp', 'src/view_sampling.cpp', 'src/mesh_train.cpp', 'src/pose_refine.cpp',
     include_directories : render_inc,
     dependencies : [dttcore_dep, assimp_dep, osmesa_dep, opencv_dep],
     pic : true)

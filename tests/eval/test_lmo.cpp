@@ -82,3 +82,55 @@ TEST(EvalLmo, GtAsDetectionsScoresApOne) {
     EXPECT_EQ(r.mean.gt + r.mean.difficult, r.mean.detections);
   }
 }
+
+// BOP's pose metrics (issue 11): GT poses as detections score MSPD and ADD(-S) recall 1; poses
+// pushed sideways by a fifth of the diameter fail ADD (0.1 diameter) and part of MSPD's
+// thresholds. The points come through GtOptions::read_points (dtt-eval passes Assimp's reader);
+// here a sphere of the object's size stands in for each mesh.
+TEST(EvalLmo, MspdAndAddRecall) {
+  const fs::path scene = fs::path(test::dataDir()) / kScene;
+  ASSERT_TRUE(fs::exists(scene / "scene_gt.json")) << "LM-O data missing: looked in " << scene;
+  GtOptions go;
+  std::vector<std::string> asked;
+  go.read_points = [&](const std::string& ply) {
+    asked.push_back(ply);
+    std::vector<cv::Vec3f> pts;
+    for (int i = 0; i < 500; ++i) {  // a Fibonacci sphere of radius 50 mm
+      const double z = 1 - 2 * (i + 0.5) / 500, r = std::sqrt(1 - z * z), a = i * 2.399963;
+      pts.emplace_back(static_cast<float>(50 * r * std::cos(a)), static_cast<float>(50 * r * std::sin(a)),
+                       static_cast<float>(50 * z));
+    }
+    return pts;
+  };
+  const auto gt = loadGroundTruth(scene.string(), go);
+  EXPECT_EQ(asked.size(), 8u) << "one mesh per LM-O object";
+  EXPECT_EQ(gt.points.size(), 8u);
+  EXPECT_EQ(gt.diameters.size(), 8u);
+  EXPECT_GE(gt.cameras.size(), 100u);
+  std::set<std::string> objects;
+  std::istringstream in(syntheticDetections(scene, false, &objects));
+  auto dets = parseDetections(in, "synthetic.jsonl");
+  EvalOptions o;
+  o.difficult_below = 0.5;
+  const auto exact = evaluate(gt, dets, o);
+  for (const auto& m : exact.objects) {
+    EXPECT_DOUBLE_EQ(m.mspd_recall, 1.0) << m.name;
+    EXPECT_DOUBLE_EQ(m.add_recall, 1.0) << m.name;
+    EXPECT_NEAR(m.mspd_median_px, 0.0, 1e-6) << m.name;
+  }
+  EXPECT_DOUBLE_EQ(exact.mean.mspd_recall, 1.0);
+  for (auto& f : dets.frames)
+    for (auto& d : f.detections) {
+      int id = 0;
+      for (const auto& [obj, names] : gt.aliases)
+        if (std::find(names.begin(), names.end(), d.object) != names.end()) id = obj;
+      d.pose.t[0] += 0.2 * gt.diameters.at(id);
+    }
+  const auto moved = evaluate(gt, dets, o);
+  for (const auto& m : moved.objects) {
+    EXPECT_DOUBLE_EQ(m.add_recall, 0.0) << m.name;
+    EXPECT_GT(m.mspd_recall, 0.0) << m.name;
+    EXPECT_LT(m.mspd_recall, 1.0) << m.name;
+    EXPECT_GT(m.mspd_median_px, 5.0) << m.name;
+  }
+}

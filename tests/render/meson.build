@@ -5,6 +5,7 @@ if is_variable('dttrender_dep')
     'render-render' : 'test_render.cpp',
     'render-view-sampling' : 'test_view_sampling.cpp',
     'render-mesh-train' : 'test_mesh_train.cpp',
+    'render-pose-refine' : 'test_pose_refine.cpp',
   }
   foreach name, src : render_tests
     exe = executable(name, src,

@@ -1,6 +1,9 @@
 // dtt-eval: scores detection JSON lines against BOP, VOT or JSON-box ground truth (docs/EVAL.md).
 #include "cli.hpp"
 #include "dtt/eval.hpp"
+#ifdef DTT_HAVE_MESHES
+#include "dtt/mesh.hpp"
+#endif
 
 #include <cstdio>
 #include <exception>
@@ -30,7 +33,9 @@ const char* kUsageText =
     "  --names FILE            BOP obj_id -> name JSON ({\"1\": \"ape\"}); default: LM-O names\n"
     "                          (1 ape, 5 can, 6 cat, 8 driller, 9 duck, 10 eggbox, 11 glue, 12 holepuncher);\n"
     "                          obj_000001 and 1 are always accepted too\n"
-    "  --models-info FILE      BOP models_info.json for symmetric rotation errors\n"
+    "  --models-info FILE      BOP models_info.json for symmetric rotation errors, and with the\n"
+    "                          obj_XXXXXX.ply beside it MSPD and ADD(-S) recall (default: the\n"
+    "                          scene's ../../models/models_info.json)\n"
     "                          (default: SCENE/../../models/models_info.json when present)\n"
     "  --object NAME           VOT: the target's name (default: any detection); others: score only NAME\n"
     "  --out DIR               also write summary.md, summary.json, metrics.csv, pr_*.csv, pr_*.png\n"
@@ -66,6 +71,10 @@ int main(int argc, char** argv) {
   else return cli::usageError("dtt-eval", "--bbox must be 'visib' or 'obj' (got '" + bbox + "')");
   go.names_file = args.get("names");
   go.models_info = args.get("models-info");
+#ifdef DTT_HAVE_MESHES
+  // BOP models beside models_info.json give MSPD and ADD(-S).
+  go.read_points = [](const std::string& ply) { return dtt::loadMesh(ply).vertices; };
+#endif
   if (!args.ok()) return cli::usageError("dtt-eval", args.error());
 
   try {

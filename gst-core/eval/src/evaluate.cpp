@@ -119,6 +119,53 @@ void poseErrors(const GtInstance& g, const DetectionRecord& d, const GroundTruth
   }
 }
 
+// BOP's pose errors of a detection against its GT instance, the model's symmetries taken into
+// account: MSPD (px, the largest distance between the model's projected vertices) and ADD (mm,
+// the mean distance of the vertices; ADD-S, to the nearest vertex, for symmetric objects).
+void bopErrors(const GtInstance& g, const DetectionRecord& d, const GroundTruth& gt, const cv::Matx33d& K,
+               double& mspd, double& add) {
+  const std::vector<cv::Vec3f>& pts = gt.points.at(g.obj_id);
+  auto project = [&](const cv::Vec3d& X) {
+    const cv::Vec3d p = K * X;
+    return cv::Vec2d(p[0] / p[2], p[1] / p[2]);
+  };
+  std::vector<cv::Matx33d> symR = {cv::Matx33d::eye()};
+  std::vector<cv::Vec3d> symt = {cv::Vec3d(0, 0, 0)};
+  const auto sym = gt.symmetries.find(g.obj_id);
+  if (sym != gt.symmetries.end()) {
+    symR = sym->second.R;
+    symt = sym->second.t;
+  }
+  std::vector<cv::Vec3d> est(pts.size());
+  std::vector<cv::Vec2d> est2(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) {
+    est[i] = d.pose.R * cv::Vec3d(pts[i]) + d.pose.t;
+    est2[i] = project(est[i]);
+  }
+  mspd = std::numeric_limits<double>::infinity();
+  for (size_t s = 0; s < symR.size(); ++s) {
+    double worst = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+      const cv::Vec3d X = g.pose.R * (symR[s] * cv::Vec3d(pts[i]) + symt[s]) + g.pose.t;
+      worst = std::max(worst, cv::norm(project(X) - est2[i]));
+    }
+    mspd = std::min(mspd, worst);
+  }
+  std::vector<cv::Vec3d> truth(pts.size());
+  for (size_t i = 0; i < pts.size(); ++i) truth[i] = g.pose.R * cv::Vec3d(pts[i]) + g.pose.t;
+  double sum = 0;
+  if (sym == gt.symmetries.end()) {
+    for (size_t i = 0; i < pts.size(); ++i) sum += cv::norm(truth[i] - est[i]);
+  } else {  // ADD-S
+    for (size_t i = 0; i < pts.size(); ++i) {
+      double best = std::numeric_limits<double>::infinity();
+      for (size_t k = 0; k < pts.size(); ++k) best = std::min(best, cv::norm(est[i] - truth[k]));
+      sum += best;
+    }
+  }
+  add = sum / static_cast<double>(std::max<size_t>(1, pts.size()));
+}
+
 }  // namespace
 
 EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const EvalOptions& opts) {
@@ -193,7 +240,9 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
     ObjectMetrics m;
     m.name = name;
     std::vector<Scored> s50, s70, s_thr;
-    std::vector<double> rot_errs, trans_errs;
+    std::vector<double> rot_errs, trans_errs, mspd_errs, add_errs;
+    int bop_instances = 0;  // TPs whose errors could be computed (points, camera, poses)
+    double diameter = 0;
     for (auto& [key, c] : images) {
       std::stable_sort(c.dets.begin(), c.dets.end(),
                        [](const DetRef& a, const DetRef& b) { return a.det->score > b.det->score; });
@@ -213,6 +262,15 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
           poseErrors(g, d, gt, r, t);
           rot_errs.push_back(r);
           trans_errs.push_back(t);
+          const auto cam = gt.cameras.find(key);
+          if (gt.points.count(g.obj_id) && gt.diameters.count(g.obj_id) && cam != gt.cameras.end()) {
+            double e_mspd = 0, e_add = 0;
+            bopErrors(g, d, gt, cam->second, e_mspd, e_add);
+            mspd_errs.push_back(e_mspd);
+            add_errs.push_back(e_add);
+            diameter = gt.diameters.at(g.obj_id);
+            ++bop_instances;
+          }
         }
       };
       collect(0.5, s50, false);
@@ -241,6 +299,21 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
       m.ap50 = m.ap70 = m.auc = m.p_at_r50 = m.p_at_r70 = m.best_f1 = m.best_f1_threshold = kNaN;
       m.fppi = res.images > 0 && !m.pr.empty() ? static_cast<double>(m.pr.back().fp) / res.images : 0.0;
     }
+    if (bop_instances > 0 && m.gt > 0) {
+      double ar = 0;
+      for (int k = 1; k <= 10; ++k) {
+        int hits = 0;
+        for (double e : mspd_errs) hits += e < 5.0 * k;
+        ar += static_cast<double>(hits) / m.gt;
+      }
+      m.mspd_recall = ar / 10;
+      int hits = 0;
+      for (double e : add_errs) hits += e < 0.1 * diameter;
+      m.add_recall = static_cast<double>(hits) / m.gt;
+      m.mspd_median_px = median(mspd_errs);
+    } else {
+      m.mspd_recall = m.add_recall = m.mspd_median_px = kNaN;
+    }
     m.pose_pairs = static_cast<int>(rot_errs.size());
     m.rot_err_median_deg = median(rot_errs);
     m.rot_err_mean_deg = mean(rot_errs);
@@ -252,7 +325,7 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
   // Mean over the objects with GT (an object without GT has no recall); counts are summed.
   ObjectMetrics& a = res.mean;
   a.name = "mean";
-  std::vector<double> ap50, ap70, auc, p50, p70, f1, fppi, rot_med, rot_mean, tr_med, tr_mean;
+  std::vector<double> ap50, ap70, auc, p50, p70, f1, fppi, rot_med, rot_mean, tr_med, tr_mean, mspd, add, mspd_med;
   for (const auto& m : res.objects) {
     a.gt += m.gt;
     a.difficult += m.difficult;
@@ -261,6 +334,11 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
     if (!m.has_gt()) continue;
     ap50.push_back(m.ap50); ap70.push_back(m.ap70); auc.push_back(m.auc);
     p50.push_back(m.p_at_r50); p70.push_back(m.p_at_r70); f1.push_back(m.best_f1); fppi.push_back(m.fppi);
+    if (std::isfinite(m.mspd_recall)) {
+      mspd.push_back(m.mspd_recall);
+      add.push_back(m.add_recall);
+      if (std::isfinite(m.mspd_median_px)) mspd_med.push_back(m.mspd_median_px);
+    }
     if (m.pose_pairs > 0) {
       rot_med.push_back(m.rot_err_median_deg); rot_mean.push_back(m.rot_err_mean_deg);
       tr_med.push_back(m.trans_err_median_mm); tr_mean.push_back(m.trans_err_mean_mm);
@@ -271,6 +349,9 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
   a.best_f1_threshold = kNaN;
   a.rot_err_median_deg = mean(rot_med); a.rot_err_mean_deg = mean(rot_mean);
   a.trans_err_median_mm = mean(tr_med); a.trans_err_mean_mm = mean(tr_mean);
+  a.mspd_recall = mspd.empty() ? kNaN : mean(mspd);
+  a.add_recall = add.empty() ? kNaN : mean(add);
+  a.mspd_median_px = mspd_med.empty() ? kNaN : mean(mspd_med);
   return res;
 }
 

@@ -103,6 +103,32 @@ void addBopSymmetries(GroundTruth& gt, const std::string& path) {
   }
 }
 
+// Diameters, and (with a reader) the vertices of obj_XXXXXX.ply beside models_info.json,
+// thinned evenly to 2,000 points.
+void addBopModels(GroundTruth& gt, const std::string& path,
+                  const std::function<std::vector<cv::Vec3f>(const std::string&)>& read) {
+  const nlohmann::json j = detail::parseJsonFile(path);
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const int id = parseObjIdKey(it.key(), path);
+    if (it.value().contains("diameter"))
+      gt.diameters[id] = detail::number(it.value()["diameter"], "diameter", path + ": object " + it.key());
+    if (!read) continue;
+    char name[32];
+    std::snprintf(name, sizeof name, "obj_%06d.ply", id);
+    const fs::path ply = fs::path(path).parent_path() / name;
+    std::error_code ec;
+    if (!fs::exists(ply, ec)) continue;
+    std::vector<cv::Vec3f> v = read(ply.string());
+    if (v.size() > 2000) {
+      std::vector<cv::Vec3f> thin;
+      const double step = static_cast<double>(v.size()) / 2000;
+      for (int i = 0; i < 2000; ++i) thin.push_back(v[static_cast<size_t>(i * step)]);
+      v.swap(thin);
+    }
+    if (!v.empty()) gt.points[id] = std::move(v);
+  }
+}
+
 std::string baseName(const std::string& p) { return fs::path(p).filename().string(); }
 
 }  // namespace
@@ -200,11 +226,25 @@ GroundTruth loadBop(const std::string& scene_dir, const GtOptions& opts) {
       if (e.is_regular_file()) gt.frame_files.push_back(e.path().filename().string());
     std::sort(gt.frame_files.begin(), gt.frame_files.end());
   }
-  if (!opts.models_info.empty()) {
-    addBopSymmetries(gt, opts.models_info);
-  } else {
+  std::string info_file = opts.models_info;
+  if (info_file.empty()) {
     const fs::path auto_info = dir / ".." / ".." / "models" / "models_info.json";
-    if (fs::exists(auto_info, ec)) addBopSymmetries(gt, auto_info.lexically_normal().string());
+    if (fs::exists(auto_info, ec)) info_file = auto_info.lexically_normal().string();
+  }
+  if (!info_file.empty()) {
+    addBopSymmetries(gt, info_file);
+    addBopModels(gt, info_file, opts.read_points);
+  }
+  // Intrinsics per image, for the projected-distance metric (MSPD).
+  const fs::path cam_path = dir / "scene_camera.json";
+  if (fs::exists(cam_path, ec)) {
+    const nlohmann::json cams = detail::parseJsonFile(cam_path.string());
+    if (!cams.is_object()) throw EvalError(cam_path.string() + ": must be a JSON object keyed by image id");
+    for (auto it = cams.begin(); it != cams.end(); ++it) {
+      if (!it.value().is_object() || !it.value().contains("cam_K")) continue;
+      const std::vector<double> k = numbers(it.value(), "cam_K", 9, cam_path.string() + ": image " + it.key());
+      gt.cameras[it.key()] = cv::Matx33d(k.data());
+    }
   }
   return gt;
 }

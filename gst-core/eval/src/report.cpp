@@ -37,6 +37,9 @@ nlohmann::json metricsJson(const ObjectMetrics& m, bool with_threshold) {
   j["rot_err_mean_deg"] = num(m.rot_err_mean_deg, 2);
   j["trans_err_median_mm"] = num(m.trans_err_median_mm, 2);
   j["trans_err_mean_mm"] = num(m.trans_err_mean_mm, 2);
+  j["mspd_recall"] = num(m.mspd_recall);
+  j["add_recall"] = num(m.add_recall);
+  j["mspd_median_px"] = num(m.mspd_median_px, 2);
   j["pose_pairs"] = m.pose_pairs;
   j["gt"] = m.gt;
   j["difficult"] = m.difficult;
@@ -81,14 +84,14 @@ std::string markdown(const EvalResult& r) {
      << " for AuC, P@R, F1, FPPI and pose errors";
   if (r.difficult_below > 0) md << "; instances with visible fraction < " << r.difficult_below << " are difficult";
   md << ".\n\n| object | GT | difficult | detections | AP@0.5 | AP@0.7 | AuC | P@R50 | P@R70 | best F1 | F1 threshold "
-        "| FPPI | rot. err. median (deg) | transl. err. median (mm) |\n"
-     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
+        "| FPPI | rot. err. median (deg) | transl. err. median (mm) | MSPD recall | ADD(-S) recall |\n"
+     << "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n";
   auto row = [&](const ObjectMetrics& m, bool mean) {
     md << "| " << (mean ? "**mean**" : m.name) << " | " << m.gt << " | " << m.difficult << " | " << m.detections
        << " | " << cell(m.ap50) << " | " << cell(m.ap70) << " | " << cell(m.auc) << " | " << cell(m.p_at_r50)
        << " | " << cell(m.p_at_r70) << " | " << cell(m.best_f1) << " | " << cell(m.best_f1_threshold, 1) << " | "
        << cell(m.fppi) << " | " << cell(m.rot_err_median_deg, 1) << " | " << cell(m.trans_err_median_mm, 1)
-       << " |\n";
+       << " | " << cell(m.mspd_recall) << " | " << cell(m.add_recall) << " |\n";
   };
   for (const auto& m : r.objects) row(m, false);
   row(r.mean, true);

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include <iosfwd>
+#include <functional>
 #include <map>
 #include <stdexcept>
 #include <string>
@@ -28,6 +29,9 @@ enum class BoxKind { Visible, Full };  // BOP bbox_visib or bbox_obj
 
 struct GtOptions {
   BoxKind bbox = BoxKind::Visible;
+  // Reads a model file's vertices (mesh units) for MSPD and ADD(-S); when set, loadBop reads
+  // obj_XXXXXX.ply beside models_info.json through it (dtt-eval passes Assimp's reader).
+  std::function<std::vector<cv::Vec3f>(const std::string& path)> read_points;
   std::string names_file;   // BOP obj_id -> name JSON ({"1": "ape", ...}); empty: built-in LM-O names
   std::string models_info;  // BOP models_info.json for symmetries; empty: <scene>/../../models/models_info.json
 };
@@ -55,6 +59,9 @@ struct GroundTruth {
   std::vector<std::string> frame_files;            // BOP: sorted rgb/ file names, for frame-numbered detections
   std::map<int, std::vector<std::string>> aliases;  // BOP: names an obj_id answers to, preferred first
   std::map<int, Symmetries> symmetries;             // BOP: obj_id -> symmetries when models_info has them
+  std::map<int, double> diameters;                  // BOP: obj_id -> models_info diameter (mm)
+  std::map<int, std::vector<cv::Vec3f>> points;     // BOP: obj_id -> model vertices (<= 2,000), when read
+  std::map<std::string, cv::Matx33d> cameras;       // BOP: image key -> cam_K of scene_camera.json
 };
 
 GtFormat detectGtFormat(const std::string& path);
@@ -123,6 +130,12 @@ struct ObjectMetrics {
   double best_f1 = 0, best_f1_threshold = 0, fppi = 0;
   int pose_pairs = 0;  // true positives with both poses
   double rot_err_median_deg = 0, rot_err_mean_deg = 0, trans_err_median_mm = 0, trans_err_mean_mm = 0;
+  // BOP pose metrics over the GT instances that count (a missed instance counts as wrong), with
+  // the best-scoring true positive's pose; NaN without model points or cameras. MSPD recall is
+  // averaged over thresholds 5, 10, ..., 50 px (BOP 2019's for 640-pixel-wide images); ADD(-S) recall at
+  // 0.1 diameter (ADD-S for objects with symmetries).
+  double mspd_recall = 0, add_recall = 0;
+  double mspd_median_px = 0;  // over the true positives with poses
   bool has_gt() const { return gt > 0; }
   std::vector<PrPoint> pr;  // at EvalOptions::iou
 };
