@@ -2,6 +2,7 @@
 // Templates are cut from LM-O frames at their ground-truth boxes (with in-plane rotations) and fed
 // feature for feature to both engines; timing uses one held-out frame, recall all held-out frames.
 #include "lmo_data.hpp"
+#include "linemod_templates.hpp"
 #include "stats.hpp"
 #include "lmo_templates.hpp"
 
@@ -167,14 +168,7 @@ int main(int argc, char** argv) {
     for (int i = 0; i < n; ++i) {
       const dtt::Template& t = model.templates[order[i]];
       sub->addTemplate(t);
-      std::vector<cv::linemod::Template> lt(t.levels.size());
-      for (size_t l = 0; l < t.levels.size(); ++l) {
-        lt[l].width = t.levels[l].width;
-        lt[l].height = t.levels[l].height;
-        lt[l].pyramid_level = static_cast<int>(l);
-        for (const dtt::Feature& f : t.levels[l].features) lt[l].features.emplace_back(f.x, f.y, f.label);
-      }
-      lm->addSyntheticTemplate(lt, model.objects[t.object_id].name);
+      lm->addSyntheticTemplate(dtt::bench::toLinemod(t), model.objects[t.object_id].name);
     }
     if (!save_prefix.empty()) dtt::saveModel(*sub, save_prefix + "-" + std::to_string(n) + ".dttm");
     const dtt::Matcher matcher(sub);

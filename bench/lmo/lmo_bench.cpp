@@ -25,6 +25,7 @@
 #include <algorithm>
 #include <array>
 #include <chrono>
+#include <functional>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -500,44 +501,50 @@ int main(int argc, char** argv) {
     }
     fs::create_directories(out / ours.name);
     writeDetections(out / ours.name / "detections.jsonl", frames, ours, *model);
-    // The same detections with their poses refined against the frame's edges.
-    EngineRun refined{ours.name + "+pose", ours.detections, 0, 0, ours.templates, ours.train_s, {}};
-    double refine_ms = 0;
-    int refine_ok = 0, refine_n = 0;
-    if (s.refine_pose) {
+    // The same detections with their poses refined against the frame's edges (--refine-pose).
+    // Starts: each detection's template pose and those of the next best raw matches of the same
+    // object at the same place (box IoU >= 0.5), which NMS suppressed.
+    struct PoseStats { double ms = 0; int ok = 0, n = 0; };
+    auto refinePoses = [&](const EngineRun& run, const Model& mdl,
+                           const std::function<std::vector<Match>(const Frame&)>& raw_of, PoseStats& st) {
+      EngineRun r{run.name + "+pose", run.detections, 0, 0, run.templates, run.train_s, {}};
       Renderer renderer;
       for (size_t i = 0; i < frames.size(); ++i) {
         cv::Mat gray;
         cv::cvtColor(frames[i].image, gray, cv::COLOR_BGR2GRAY);
-        refined.poses.emplace_back();
-        // Starts: the detection's template pose and those of the next best raw matches of the
-        // same object at the same place (box IoU >= 0.5), which NMS suppressed.
-        MatchOptions ro = opt;
-        ro.threads = s.threads;
-        const std::vector<Match> raw = matcher.match(*builder.build(frames[i].image), ro);
-        for (const Match& m : refined.detections[i]) {
-          std::vector<Pose> starts = {estimatePose(*model, m)};
-          for (const Match& r : raw) {
+        r.poses.emplace_back();
+        const std::vector<Match> raw = raw_of(frames[i]);
+        for (const Match& m : r.detections[i]) {
+          std::vector<Pose> starts = {estimatePose(mdl, m)};
+          for (const Match& c : raw) {
             if (starts.size() >= static_cast<size_t>(s.pose_starts)) break;
-            if (r.object_id != m.object_id || r.template_id == m.template_id || iou(r.box, m.box) < 0.5) continue;
-            const Pose p = estimatePose(*model, r);
+            if (c.object_id != m.object_id || c.template_id == m.template_id || iou(c.box, m.box) < 0.5) continue;
+            const Pose p = estimatePose(mdl, c);
             if (p.valid) starts.push_back(p);
           }
-          const Pose start = starts.front();
           const auto t0 = Clock::now();
-          const PoseRefineResult r = refinePoseFromStarts(gray, meshes.at(static_cast<size_t>(m.object_id)), camera,
-                                                          starts, renderer);
-          refine_ms += msSince(t0);
-          ++refine_n;
-          refine_ok += r.ok;
-          refined.poses.back().push_back(r.ok ? r.pose : start);
+          const PoseRefineResult res = refinePoseFromStarts(gray, meshes.at(static_cast<size_t>(m.object_id)), camera,
+                                                            starts, renderer);
+          st.ms += msSince(t0);
+          ++st.n;
+          st.ok += res.ok;
+          r.poses.back().push_back(res.ok ? res.pose : starts.front());
         }
       }
-      std::fprintf(stderr, "%s: pose refinement: %d of %d refined, %.1f ms each\n", kTool, refine_ok, refine_n,
-                   refine_n ? refine_ms / refine_n : 0.0);
-      refined.ms_1 = ours.ms_1 + refine_ms / std::max<size_t>(1, frames.size());
-      fs::create_directories(out / refined.name);
-      writeDetections(out / refined.name / "detections.jsonl", frames, refined, *model);
+      std::fprintf(stderr, "%s: %s: %d of %d refined, %.1f ms each\n", kTool, r.name.c_str(), st.ok, st.n,
+                   st.n ? st.ms / st.n : 0.0);
+      r.ms_1 = run.ms_1 + st.ms / std::max<size_t>(1, frames.size());
+      fs::create_directories(out / r.name);
+      writeDetections(out / r.name / "detections.jsonl", frames, r, mdl);
+      return r;
+    };
+    EngineRun refined, refined_lm;
+    PoseStats refine_stats, refine_lm_stats;
+    if (s.refine_pose) {
+      MatchOptions ro = opt;
+      ro.threads = s.threads;
+      refined = refinePoses(ours, *model, [&](const Frame& f) { return matcher.match(*builder.build(f.image), ro); },
+                            refine_stats);
     }
     if (s.dtt_opt) {
       fs::create_directories(out / cascade.name);
@@ -556,6 +563,9 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: cv::linemod, %d threads: %.1f ms per frame over %zu frames\n", kTool, s.threads,
                    theirs.ms_all, n);
       writeDetections(out / "linemod" / "detections.jsonl", frames, theirs, lm.model());
+      if (s.refine_pose)
+        refined_lm = refinePoses(theirs, lm.model(), [&](const Frame& f) { return lm.match(f.image, s.threshold); },
+                                 refine_lm_stats);
     }
     double median_ratio = NAN;
     if (!ratios.empty()) {
@@ -591,6 +601,7 @@ int main(int argc, char** argv) {
     if (s.refine_pose) runs.push_back(&refined);
     if (s.dtt_opt) runs.push_back(&cascade);
     if (s.linemod) runs.push_back(&theirs);
+    if (s.linemod && s.refine_pose) runs.push_back(&refined_lm);
     for (const EngineRun* r : runs) {
       const fs::path dir = out / r->name;
       nlohmann::json e;
@@ -637,15 +648,20 @@ int main(int argc, char** argv) {
                    cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]);
     }
     if (s.refine_pose)
-      summary["pose_refinement"] = {{"refined", refine_ok}, {"detections", refine_n},
-                                    {"ms_per_detection", refine_n ? refine_ms / refine_n : 0.0}};
+      summary["pose_refinement"] = {
+          {"starts", s.pose_starts},
+          {"ours", {{"refined", refine_stats.ok}, {"detections", refine_stats.n},
+                    {"ms_per_detection", refine_stats.n ? refine_stats.ms / refine_stats.n : 0.0}}},
+          {"linemod", {{"refined", refine_lm_stats.ok}, {"detections", refine_lm_stats.n},
+                       {"ms_per_detection", refine_lm_stats.n ? refine_lm_stats.ms / refine_lm_stats.n : 0.0}}}};
     summary["wall_s"] = msSince(t_start) / 1000;
     summary["speedup_1_thread"] = {{"mean_ms_ratio", theirs.ms_1 / std::max(ours.ms_1, 1e-9)},
                                    {"median_per_frame_ratio", median_ratio}};
 
     // Markdown table, both engines side by side.
     std::string md =
-        "| object | engine | AP@0.5 | AP@0.7 | AuC | P@R50 | P@R70 | rot. err. median (deg) |\n|---|---|---|---|---|---|---|---|\n";
+        "| object | engine | AP@0.5 | AP@0.7 | AuC | P@R50 | P@R70 | rot. err. median (deg) | MSPD recall | ADD(-S) recall |\n"
+        "|---|---|---|---|---|---|---|---|---|---|\n";
     std::vector<std::string> names;
     for (const auto& o : kObjects) names.push_back(o.second);
     names.push_back("mean");
@@ -655,8 +671,8 @@ int main(int argc, char** argv) {
         const nlohmann::json& j = n == "mean" ? m["mean"] : m["objects"].value(n, nlohmann::json::object());
         md += "| " + n + " | " + r->name + " | " + cell(num(j, "ap50")) + " | " + cell(num(j, "ap70")) + " | " +
               cell(num(j, "auc")) + " | " + cell(num(j, "p_at_r50")) + " | " + cell(num(j, "p_at_r70")) + " | " +
-              cell(num(j, "rot_err_median_deg"), 1) +
-              " |\n";
+              cell(num(j, "rot_err_median_deg"), 1) + " | " + cell(num(j, "mspd_recall")) + " | " +
+              cell(num(j, "add_recall")) + " |\n";
       }
     md += "\n| engine | templates | ms/frame, 1 thread | ms/frame, " + std::to_string(s.threads) + " threads |\n|---|---|---|---|\n";
     for (const EngineRun* r : runs)

@@ -6,6 +6,7 @@
 //  piles: the part pasted on the empty table at random poses (overlaps <= 30 %), lighting, blur,
 //         noise; precision and recall at rotated-box IoU >= 0.5 for each NMS overlap measure,
 //         with and without refinement.
+#include "linemod_templates.hpp"
 #include "stats.hpp"
 
 #include "dtt/composites.hpp"
@@ -135,16 +136,7 @@ int main(int argc, char** argv) {
 
   // cv::linemod on the same templates.
   cv::Ptr<cv::linemod::Detector> lm = cv::linemod::getDefaultLINE();
-  for (const dtt::Template& t : model->templates) {
-    std::vector<cv::linemod::Template> lt(t.levels.size());
-    for (size_t l = 0; l < t.levels.size(); ++l) {
-      lt[l].width = t.levels[l].width;
-      lt[l].height = t.levels[l].height;
-      lt[l].pyramid_level = static_cast<int>(l);
-      for (const dtt::Feature& f : t.levels[l].features) lt[l].features.emplace_back(f.x, f.y, f.label);
-    }
-    lm->addSyntheticTemplate(lt, "part");
-  }
+  for (const dtt::Template& t : model->templates) lm->addSyntheticTemplate(dtt::bench::toLinemod(t), "part");
 
   nlohmann::json out;
   const cv::Size frame_size(640, 480);
