@@ -1,6 +1,7 @@
 // Model files: round trip, atomic writes, and clear errors for damaged files.
 #include "dtt/matcher.hpp"
 #include "dtt/model.hpp"
+#include "model_bytes.hpp"
 #include "dtt/train.hpp"
 
 #include <gtest/gtest.h>
@@ -38,25 +39,13 @@ class ModelFile : public ::testing::Test {
   fs::path dir_;
 };
 
-std::vector<char> readFile(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-
-void writeFile(const std::string& p, const std::vector<char>& data) {
-  std::ofstream out(p, std::ios::binary | std::ios::trunc);
-  out.write(data.data(), static_cast<std::streamsize>(data.size()));
-}
-
-// Header layout the loader documents: magic[8], version u32, header size u32, payload size u64,
-// crc32 u32, reserved u32; then the payload.
-constexpr size_t kHeader = 32, kVersionAt = 8, kCrcAt = 24;
-
-void fixCrc(std::vector<char>& d) {
-  const uint32_t crc = static_cast<uint32_t>(
-      crc32(0L, reinterpret_cast<const Bytef*>(d.data() + kHeader), static_cast<uInt>(d.size() - kHeader)));
-  std::memcpy(d.data() + kCrcAt, &crc, 4);
-}
+using dtt::test::chunkAt;
+using dtt::test::fixCrc;
+using dtt::test::kCrcAt;
+using dtt::test::kHeader;
+using dtt::test::kVersionAt;
+using dtt::test::readFile;
+using dtt::test::writeFile;
 
 dtt::Model sampleModel(int templates = 3, int features = 40) {
   dtt::Model m;
@@ -441,17 +430,6 @@ const dtt::Model& pinModel() {
     return model;
   }();
   return m;
-}
-
-// Offset of a chunk's header in a model file (0 = none).
-size_t chunkAt(const std::vector<char>& d, const char* tag) {
-  for (size_t at = kHeader; at + 16 <= d.size();) {
-    uint64_t size = 0;
-    std::memcpy(&size, d.data() + at + 8, 8);
-    if (std::string(d.data() + at, 4) == tag) return at;
-    at += 16 + size;
-  }
-  return 0;
 }
 
 uint64_t chunkSize(const std::vector<char>& d, size_t at) {

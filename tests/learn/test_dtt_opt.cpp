@@ -1,5 +1,6 @@
 // DTT-OPT: clustering, boosting, Multiple Instance Pruning, the cascade chunk of the model file,
 // and the matcher's cascade stage against exhaustive matching.
+#include "../core/model_bytes.hpp"
 #include "../core/synthetic.hpp"
 #include "dtt/learn/calibration.hpp"
 #include "dtt/learn/dtt_opt.hpp"
@@ -236,29 +237,11 @@ TEST(Cascades, MatchLikeExhaustiveMatchingWhereWindowsPass) {
   }
 }
 
-std::vector<char> readFile(const std::string& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
-void writeFile(const std::string& p, const std::vector<char>& d) {
-  std::ofstream(p, std::ios::binary | std::ios::trunc).write(d.data(), static_cast<std::streamsize>(d.size()));
-}
-constexpr size_t kHeader = 32, kCrcAt = 24;
-void fixCrc(std::vector<char>& d) {
-  const uint32_t crc = static_cast<uint32_t>(
-      crc32(0L, reinterpret_cast<const Bytef*>(d.data() + kHeader), static_cast<uInt>(d.size() - kHeader)));
-  std::memcpy(d.data() + kCrcAt, &crc, 4);
-}
-// Offset of a chunk's header in a model file (0 = none).
-size_t chunkAt(const std::vector<char>& d, const char* tag) {
-  for (size_t at = kHeader; at + 16 <= d.size();) {
-    uint64_t size = 0;
-    std::memcpy(&size, d.data() + at + 8, 8);
-    if (std::string(d.data() + at, 4) == tag) return at;
-    at += 16 + size;
-  }
-  return 0;
-}
+using dtt::test::chunkAt;
+using dtt::test::fixCrc;
+using dtt::test::kHeader;
+using dtt::test::readFile;
+using dtt::test::writeFile;
 size_t cascadeChunk(const std::vector<char>& d) { return chunkAt(d, "CASC"); }
 
 TEST(CascadeChunk, RoundTripsAndOlderReadersSkipIt) {
