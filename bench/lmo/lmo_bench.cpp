@@ -515,12 +515,10 @@ int main(int argc, char** argv) {
         r.poses.emplace_back();
         const std::vector<Match> raw = raw_of(frames[i]);
         for (const Match& m : r.detections[i]) {
-          std::vector<Pose> starts = {estimatePose(mdl, m)};
-          for (const Match& c : raw) {
-            if (starts.size() >= static_cast<size_t>(s.pose_starts)) break;
-            if (c.object_id != m.object_id || c.template_id == m.template_id || iou(c.box, m.box) < 0.5) continue;
-            const Pose p = estimatePose(mdl, c);
-            if (p.valid) starts.push_back(p);
+          const std::vector<Pose> starts = poseStarts(mdl, m, raw, s.pose_starts);
+          if (starts.empty()) {
+            r.poses.back().push_back(Pose());
+            continue;
           }
           const auto t0 = Clock::now();
           const PoseRefineResult res = refinePoseFromStarts(gray, meshes.at(static_cast<size_t>(m.object_id)), camera,

@@ -111,3 +111,42 @@ TEST(PoseRefine, RefusesBadInput) {
   const dtt::PoseRefineResult r = dtt::refinePose(blank, s.mesh, s.camera, start, renderer);
   EXPECT_FALSE(r.ok) << "no edges to fit";
 }
+
+TEST(PoseRefine, StartsAreTheDetectionAndItsSuppressedNeighbours) {
+  dtt::Model model;
+  model.camera = dtt::loadCamera(dataDir() + "/lmo/camera.json");
+  const int a = model.addObject("a"), b = model.addObject("b");
+  for (int i = 0; i < 4; ++i) {
+    dtt::Template t;
+    t.object_id = i < 3 ? a : b;
+    t.pose.valid = true;
+    t.pose.R = dtt::lookAtRotation(30, 20.0 * i, 0);
+    t.pose.t = cv::Vec3d(0, 0, 600 + 10 * i);
+    t.box = cv::Rect(0, 0, 60, 60);
+    t.anchor = cv::Point2f(30, 30);
+    model.addTemplate(t);
+  }
+  auto match = [&](int tid, int x, float score) {
+    dtt::Match m;
+    m.template_id = tid;
+    m.object_id = model.templates[tid].object_id;
+    m.x = x;
+    m.y = 100;
+    m.score = score;
+    m.box = cv::Rect(x, 100, 60, 60);
+    return m;
+  };
+  // Raw matches best first: the detection, a neighbour at the same place, one far away, one of
+  // another object at the same place, and a second neighbour.
+  const std::vector<dtt::Match> raw = {match(0, 200, 95), match(1, 203, 93), match(1, 400, 92), match(3, 200, 91),
+                                       match(2, 198, 90)};
+  const std::vector<dtt::Pose> starts = dtt::poseStarts(model, raw[0], raw, 5);
+  ASSERT_EQ(starts.size(), 3u);
+  EXPECT_LT(angleDeg(starts[0].R, dtt::estimatePose(model, raw[0]).R), 1e-9);
+  EXPECT_LT(angleDeg(starts[1].R, dtt::estimatePose(model, raw[1]).R), 1e-9);
+  EXPECT_LT(angleDeg(starts[2].R, dtt::estimatePose(model, raw[4]).R), 1e-9);
+  EXPECT_EQ(dtt::poseStarts(model, raw[0], raw, 2).size(), 2u);
+  dtt::Match unposed = raw[0];
+  unposed.template_id = -1;
+  EXPECT_TRUE(dtt::poseStarts(model, unposed, raw, 5).empty());
+}

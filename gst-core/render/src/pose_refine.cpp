@@ -1,5 +1,6 @@
 #include "dtt/pose_refine.hpp"
 
+#include "dtt/nms.hpp"
 #include "dtt/shape.hpp"
 
 #include <opencv2/calib3d.hpp>
@@ -214,6 +215,21 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
   res.pose = pose;
   res.ok = true;
   return res;
+}
+
+std::vector<Pose> poseStarts(const Model& model, const Match& m, const std::vector<Match>& raw, int count,
+                             const Camera* camera) {
+  std::vector<Pose> starts;
+  const Pose own = estimatePose(model, m, camera);
+  if (!own.valid) return starts;
+  starts.push_back(own);
+  for (const Match& c : raw) {  // raw matches come best first
+    if (static_cast<int>(starts.size()) >= count) break;
+    if (c.object_id != m.object_id || c.template_id == m.template_id || iou(c.box, m.box) < 0.5) continue;
+    const Pose p = estimatePose(model, c, camera);
+    if (p.valid) starts.push_back(p);
+  }
+  return starts;
 }
 
 PoseRefineResult refinePoseFromStarts(const cv::Mat& gray, const Mesh& mesh, const Camera& camera,

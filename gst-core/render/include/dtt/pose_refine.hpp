@@ -6,6 +6,7 @@
 #pragma once
 
 #include "dtt/mesh.hpp"
+#include "dtt/model.hpp"
 #include "dtt/render.hpp"
 
 namespace dtt {
@@ -35,6 +36,12 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
 // which NMS suppressed): each is refined briefly (two renderings), the best fit is refined in
 // full. A template grid's pose is often further off than one refinement's reach; one of its
 // neighbours' may not be. The result of the first start when none succeeds.
+// Starts for detection `m`: its template's pose (estimatePose) and those of the best other raw
+// matches of the same object at the same place (box IoU >= 0.5; the ones NMS suppressed), at
+// most `count` in all, best first. Empty when `m` has no pose.
+std::vector<Pose> poseStarts(const Model& model, const Match& m, const std::vector<Match>& raw, int count,
+                             const Camera* camera = nullptr);
+
 PoseRefineResult refinePoseFromStarts(const cv::Mat& gray, const Mesh& mesh, const Camera& camera,
                                       const std::vector<Pose>& starts, Renderer& renderer,
                                       const PoseRefineOptions& options = {});
