@@ -52,7 +52,9 @@ void usage() {
       "  warps: N random similarity warps, noise-free and at sigma 5; RMS errors of the best\n"
       "         detection unrefined, refine=fast, refine=full and cv::linemod (same templates)\n"
       "  piles: N composites of the part on the empty table of DIR's frames (default\n"
-      "         $DTT_DATA/sbm/case5/test); precision/recall at rotated-box IoU >= 0.5\n");
+      "         $DTT_DATA/sbm/case5/test); precision/recall at rotated-box IoU >= 0.5\n"
+      "  DTT_BENCH_VERBOSE=1 prints every warp's truth, start and result, and every pile detection;\n"
+      "  DTT_BENCH_DUMP=DIR draws the first pile's truth and detections per variant (docs/figures).\n");
 }
 
 // Errors at the part's box centre. A result more than 5 px or 5 degrees off is a gross error
