@@ -43,16 +43,8 @@ std::vector<Stage> stagesFor(RefineMode mode) {
   return {{3.0, 12.0f, 4}, {1.5, 4.0f, 4}, {1.0, 1.5f, 6}};
 }
 
-constexpr float kMinMagnitude = 12.0f;  // Sobel magnitude a frame edge needs (0..255 grey)
 constexpr float kFitRadius = 1.0f;      // px: an edge point is found when an edge lies this close (2 px let
                                         // partial matches on neighbouring parts pass: pile precision 0.97 -> 0.68)
-
-// Tukey's biweight: 0 beyond c.
-double tukey(double r, double c) {
-  if (std::fabs(r) >= c) return 0;
-  const double u = r / c;
-  return (1 - u * u) * (1 - u * u);
-}
 
 }  // namespace
 
@@ -106,7 +98,7 @@ bool refineMatch(const cv::Mat& gray, const Model& model, Match& m, RefineMode m
         const cv::Point2d q = s.apply(cv::Point2d(e->x, e->y));
         const cv::Vec2d n = s.turn(cv::Vec2d(e->nx, e->ny));
         const float t = findEdgeAlong(gx, gy, cv::Point2f(static_cast<float>(q.x) - off.x, static_cast<float>(q.y) - off.y),
-                                      cv::Vec2f(static_cast<float>(n[0]), static_cast<float>(n[1])), st.radius, kMinMagnitude,
+                                      cv::Vec2f(static_cast<float>(n[0]), static_cast<float>(n[1])), st.radius, kEdgeMinMagnitude,
                                       true);
         if (!std::isfinite(t)) continue;
         // Row of n . (t0 + M p) = n . (q + t n), in (x, y, a, b) with M = [a b; -b a].
@@ -116,13 +108,9 @@ bool refineMatch(const cv::Mat& gray, const Model& model, Match& m, RefineMode m
       }
       found = static_cast<int>(rows.size());
       if (found < std::max<int>(8, static_cast<int>(pts.size() / 5))) return false;
-      // Robust scale from the residuals' median absolute deviation, never below a tenth of a pixel.
-      std::vector<double> absr(res.size());
-      for (size_t i = 0; i < res.size(); ++i) absr[i] = std::fabs(res[i]);
-      std::nth_element(absr.begin(), absr.begin() + absr.size() / 2, absr.end());
-      const double c = std::clamp(4.685 * 1.4826 * absr[absr.size() / 2], 0.5, static_cast<double>(st.radius));
+      const double c = tukeyCutoff(res, 0.5, st.radius);  // never under half a pixel
       for (size_t i = 0; i < rows.size(); ++i) {
-        const double w = tukey(res[i], c);
+        const double w = tukeyWeight(res[i], c);
         if (w <= 0) continue;
         A += w * rows[i] * rows[i].transpose();
         rhs += w * targets[i] * rows[i];
@@ -159,7 +147,7 @@ bool refineMatch(const cv::Mat& gray, const Model& model, Match& m, RefineMode m
     const cv::Point2d q = s.apply(cv::Point2d(e->x, e->y));
     const cv::Vec2d n = s.turn(cv::Vec2d(e->nx, e->ny));
     const float t = findEdgeAlong(gx, gy, cv::Point2f(static_cast<float>(q.x) - off.x, static_cast<float>(q.y) - off.y),
-                                  cv::Vec2f(static_cast<float>(n[0]), static_cast<float>(n[1])), kFitRadius, kMinMagnitude, true);
+                                  cv::Vec2f(static_cast<float>(n[0]), static_cast<float>(n[1])), kFitRadius, kEdgeMinMagnitude, true);
     near += std::isfinite(t);
   }
   s.angle = std::remainder(s.angle, 360.0);

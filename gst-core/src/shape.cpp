@@ -44,6 +44,20 @@ float bilinear(const cv::Mat& m, float x, float y) {
 
 }  // namespace
 
+double tukeyWeight(double r, double c) {
+  if (std::fabs(r) >= c) return 0;
+  const double u = r / c;
+  return (1 - u * u) * (1 - u * u);
+}
+
+double tukeyCutoff(const std::vector<double>& residuals, double lo, double hi) {
+  if (residuals.empty()) return lo;
+  std::vector<double> a(residuals.size());
+  for (size_t i = 0; i < a.size(); ++i) a[i] = std::fabs(residuals[i]);
+  std::nth_element(a.begin(), a.begin() + a.size() / 2, a.end());
+  return std::clamp(4.685 * 1.4826 * a[a.size() / 2], lo, hi);
+}
+
 float findEdgeAlong(const cv::Mat& gx, const cv::Mat& gy, cv::Point2f p, cv::Vec2f n, float radius,
                     float min_magnitude, bool prefer_near) {
   constexpr float kStep = 0.5f;  // half-pixel samples: the parabola then sees the peak's shape

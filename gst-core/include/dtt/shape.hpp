@@ -37,6 +37,14 @@ struct ShapeParams {
 
 // Gradients for edge work: CV_32F Sobel x and y of the grey image after a Gaussian of `sigma`.
 void edgeGradients(const cv::Mat& gray, double sigma, cv::Mat& gx, cv::Mat& gy);
+// Sobel magnitude (0..255 grey) a frame edge needs to be matched by the 2D and 6D fits.
+constexpr float kEdgeMinMagnitude = 12.0f;
+
+// Tukey's biweight of residual r at cutoff c (0 beyond it), and the cutoff both fits use:
+// 4.685 robust sigmas (1.4826 x the median absolute residual), clamped to [lo, hi].
+double tukeyWeight(double r, double c);
+double tukeyCutoff(const std::vector<double>& residuals, double lo, double hi);
+
 // Sub-pixel position of an edge at p along unit normal n: the maximum of |gradient . n| on the
 // line within +-radius pixels, parabola-refined. Returns the signed offset along n, or NaN when no
 // maximum above `min_magnitude` whose gradient is within ~37 degrees of n exists. `prefer_near`

@@ -25,13 +25,6 @@ struct Stage {
   float radius;
 };
 
-constexpr float kMinMagnitude = 12.0f;
-
-double tukey(double r, double c) {
-  if (std::fabs(r) >= c) return 0;
-  const double u = r / c;
-  return (1 - u * u) * (1 - u * u);
-}
 
 double angleDeg(const cv::Matx33d& A, const cv::Matx33d& B) {
   const cv::Matx33d D = A.t() * B;
@@ -164,7 +157,7 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
         const double u = cam.fx * Xc[0] / Xc[2] + cam.cx, v = cam.fy * Xc[1] / Xc[2] + cam.cy;
         const float t = findEdgeAlong(gx, gy, cv::Point2f(static_cast<float>(u - area.x), static_cast<float>(v - area.y)),
                                       cv::Vec2f(static_cast<float>(p.n[0]), static_cast<float>(p.n[1])), st.radius,
-                                      kMinMagnitude, true);
+                                      kEdgeMinMagnitude, true);
         if (!std::isfinite(t)) continue;
         // d(u, v)/d(Xc), then d(Xc)/d(omega, v) = [-[Xc]x | I].
         const double iz = 1.0 / Xc[2];
@@ -179,12 +172,9 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
         res_t.push_back(t);
       }
       if (rows.size() < std::max<size_t>(12, pts.size() / 5)) return res;
-      std::vector<double> absr(res_t.size());
-      for (size_t i = 0; i < res_t.size(); ++i) absr[i] = std::fabs(res_t[i]);
-      std::nth_element(absr.begin(), absr.begin() + absr.size() / 2, absr.end());
-      const double c = std::clamp(4.685 * 1.4826 * absr[absr.size() / 2], 0.75, static_cast<double>(st.radius));
+      const double c = tukeyCutoff(res_t, 0.75, st.radius);
       for (size_t i = 0; i < rows.size(); ++i) {
-        const double w = tukey(res_t[i], c);
+        const double w = tukeyWeight(res_t[i], c);
         if (w <= 0) continue;
         A += w * rows[i] * rows[i].transpose();
         b += w * res_t[i] * rows[i];
@@ -203,13 +193,13 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
   }
   // Fit at the final pose, on the last rendering's points.
   int near = 0;
+  const cv::Rect area = (roi - cv::Point(16, 16) + cv::Size(32, 32)) & cv::Rect(0, 0, gray.cols, gray.rows);
   for (const ContourPoint& p : pts) {
     const cv::Vec3d Xc = pose.R * p.X + pose.t;
     const double u = cam.fx * Xc[0] / Xc[2] + cam.cx, v = cam.fy * Xc[1] / Xc[2] + cam.cy;
-    const cv::Rect area = (roi - cv::Point(16, 16) + cv::Size(32, 32)) & cv::Rect(0, 0, gray.cols, gray.rows);
     near += std::isfinite(findEdgeAlong(gx, gy, cv::Point2f(static_cast<float>(u - area.x), static_cast<float>(v - area.y)),
                                         cv::Vec2f(static_cast<float>(p.n[0]), static_cast<float>(p.n[1])), 1.0f,
-                                        kMinMagnitude, true));
+                                        kEdgeMinMagnitude, true));
   }
   res.fit = pts.empty() ? 0.0f : static_cast<float>(near) / static_cast<float>(pts.size());
   res.pose = pose;
