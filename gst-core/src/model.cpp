@@ -1,5 +1,8 @@
 #include "dtt/model.hpp"
 
+#include "dtt/cascade.hpp"
+#include "dtt/shape.hpp"
+
 #include <cmath>
 #include <sstream>
 
@@ -130,6 +133,42 @@ std::string validateCalibration(const Model& m) {
     if (!(c.a > 0 && std::isfinite(c.a) && std::isfinite(c.b)))
       return "calibration of template " + std::to_string(i) + ": the scale must be positive and both numbers finite";
   }
+  return {};
+}
+
+std::string validateModel(const Model& m) {
+  if (const std::string e = m.params.validate(); !e.empty()) return "parameters: " + e;
+  for (size_t i = 0; i < m.objects.size(); ++i)
+    if (m.objects[i].name.empty()) return "object " + std::to_string(i) + " has no name";
+  const size_t levels = m.params.T.size();
+  for (size_t i = 0; i < m.templates.size(); ++i) {
+    const Template& t = m.templates[i];
+    const std::string where = "template " + std::to_string(i) + ": ";
+    if (t.id != static_cast<int>(i)) return where + "its id is " + std::to_string(t.id);
+    if (t.object_id < 0 || t.object_id >= static_cast<int>(m.objects.size()))
+      return where + "it names object " + std::to_string(t.object_id) + " of " + std::to_string(m.objects.size());
+    if (t.levels.size() != levels)
+      return where + "it has " + std::to_string(t.levels.size()) + " pyramid levels, the parameters " +
+             std::to_string(levels);
+    for (size_t l = 0; l < t.levels.size(); ++l) {
+      const TemplateLevel& tl = t.levels[l];
+      if (tl.width < 1 || tl.height < 1 || tl.width > 32767 || tl.height > 32767)
+        return where + "level " + std::to_string(l) + " has a bad size";
+      for (const Feature& f : tl.features)
+        if (f.label >= kNumOrientations || f.x < 0 || f.y < 0 || f.x >= tl.width || f.y >= tl.height)
+          return where + "level " + std::to_string(l) + " has a feature outside the template";
+    }
+    if (t.colors.size() > kMaxColorSamplesPerTemplate)
+      return where + std::to_string(t.colors.size()) + " colour samples, at most " +
+             std::to_string(kMaxColorSamplesPerTemplate);
+    for (const ColorSample& c : t.colors) {
+      if (c.color == 0 || (c.color & (c.color - 1))) return where + "a colour sample has a bad colour class";
+      if (!t.box.contains(cv::Point(c.x, c.y))) return where + "a colour sample lies outside the object's box";
+    }
+  }
+  if (std::string e = validateCascades(m); !e.empty()) return e;
+  if (std::string e = validateCalibration(m); !e.empty()) return e;
+  if (std::string e = validateShapes(m); !e.empty()) return e;
   return {};
 }
 

@@ -11,6 +11,7 @@
 #include <cstdio>
 #include <cstring>
 #include <fstream>
+#include <set>
 #include <sstream>
 #include <sys/stat.h>
 
@@ -32,7 +33,6 @@ constexpr uint32_t kColors = fourcc("COLR");  // colour-check samples (optional)
 constexpr uint32_t kCascades = fourcc("CASC");  // DTT-OPT clusters and cascades (optional)
 constexpr uint32_t kCalibration = fourcc("TCAL");  // calibrated scores per template (optional)
 constexpr uint32_t kShapes = fourcc("SHAP");  // image-learnt parts' shapes, and which templates use them (optional)
-constexpr uint32_t kMaxColorSamples = 4096;
 
 // The version of each chunk this build writes and reads. A reader refuses a known chunk at a newer
 // version (its layout may have changed), and skips chunks it does not know.
@@ -404,7 +404,7 @@ void parseColors(Reader& r, Model& m) {
   for (uint32_t k = 0; k < with; ++k) {
     const uint32_t i = r.get<uint32_t>(), n = r.get<uint32_t>();
     if (i >= m.templates.size()) r.fail("colour samples for template " + std::to_string(i) + ", which does not exist");
-    if (n == 0 || n > kMaxColorSamples) r.fail("template " + std::to_string(i) + " has " + std::to_string(n) + " colour samples");
+    if (n == 0 || n > kMaxColorSamplesPerTemplate) r.fail("template " + std::to_string(i) + " has " + std::to_string(n) + " colour samples");
     r.need(static_cast<size_t>(n) * 5);
     auto& cs = m.templates[i].colors;
     cs.resize(n);
@@ -421,9 +421,8 @@ std::string errnoText() { return std::strerror(errno); }
 
 }  // namespace
 
-void saveModel(const Model& model, const std::string& path) {
-  for (const std::string& e : {validateCascades(model), validateCalibration(model), validateShapes(model)})
-    if (!e.empty()) throw ModelError(path + ": not saved: " + e);
+std::vector<char> modelBytes(const Model& model, const std::string& name) {
+  if (const std::string e = validateModel(model); !e.empty()) throw ModelError(name + ": not saved: " + e);
   std::vector<char> payload = serialize(model);
   const uint32_t crc = static_cast<uint32_t>(
       crc32(0L, reinterpret_cast<const Bytef*>(payload.data()), static_cast<uInt>(payload.size())));
@@ -434,9 +433,15 @@ void saveModel(const Model& model, const std::string& path) {
   header.put<uint64_t>(payload.size());
   header.put<uint32_t>(crc);
   header.put<uint32_t>(0);
+  std::vector<char> out = std::move(header.bytes());
+  out.insert(out.end(), payload.begin(), payload.end());
+  return out;
+}
 
+void saveModel(const Model& model, const std::string& path) {
+  const std::vector<char> bytes = modelBytes(model, path);
   try {
-    writeFileAtomically(path, {&header.bytes(), &payload});
+    writeFileAtomically(path, {&bytes});
   } catch (const std::runtime_error& e) {
     throw ModelError(e.what());
   }
@@ -450,14 +455,18 @@ Model loadModel(const std::string& path) {
   if (!in) throw ModelError(path + ": cannot open: " + errnoText());
   std::vector<char> data((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
   if (in.bad()) throw ModelError(path + ": read failed");
-  if (data.size() < kHeaderSize) {
-    if (data.size() >= 8 && std::memcmp(data.data(), kMagic, 8) != 0)
+  return parseModel(data.data(), data.size(), path);
+}
+
+Model parseModel(const char* bytes, size_t size, const std::string& path) {
+  if (size < kHeaderSize) {
+    if (size >= 8 && std::memcmp(bytes, kMagic, 8) != 0)
       throw ModelError(path + ": not a gst-dtt model (bad magic)");
-    throw ModelError(path + ": truncated: " + std::to_string(data.size()) + " bytes, the header alone is " +
+    throw ModelError(path + ": truncated: " + std::to_string(size) + " bytes, the header alone is " +
                      std::to_string(kHeaderSize));
   }
-  if (std::memcmp(data.data(), kMagic, 8) != 0) throw ModelError(path + ": not a gst-dtt model (bad magic)");
-  Reader h(data.data() + 8, kHeaderSize - 8, path, "header");
+  if (std::memcmp(bytes, kMagic, 8) != 0) throw ModelError(path + ": not a gst-dtt model (bad magic)");
+  Reader h(bytes + 8, kHeaderSize - 8, path, "header");
   const uint32_t version = h.get<uint32_t>();
   const uint32_t header_size = h.get<uint32_t>();
   const uint64_t payload_size = h.get<uint64_t>();
@@ -466,20 +475,21 @@ Model loadModel(const std::string& path) {
     throw ModelError(path + ": model format version " + std::to_string(version) +
                      " is not supported (this build reads up to " + std::to_string(kModelVersion) + ")");
   if (header_size != kHeaderSize) throw ModelError(path + ": corrupt header (bad header size)");
-  if (payload_size != data.size() - kHeaderSize) {
-    if (payload_size > data.size() - kHeaderSize)
+  if (payload_size != size - kHeaderSize) {
+    if (payload_size > size - kHeaderSize)
       throw ModelError(path + ": truncated: expected " + std::to_string(payload_size + kHeaderSize) +
-                       " bytes, found " + std::to_string(data.size()));
-    throw ModelError(path + ": corrupt: " + std::to_string(data.size() - kHeaderSize - payload_size) +
+                       " bytes, found " + std::to_string(size));
+    throw ModelError(path + ": corrupt: " + std::to_string(size - kHeaderSize - payload_size) +
                      " unexpected bytes after the payload");
   }
-  const char* payload = data.data() + kHeaderSize;
+  const char* payload = bytes + kHeaderSize;
   const uint32_t actual = static_cast<uint32_t>(
       crc32(0L, reinterpret_cast<const Bytef*>(payload), static_cast<uInt>(payload_size)));
   if (actual != crc) throw ModelError(path + ": corrupt: checksum mismatch (the file was damaged)");
 
   Model m;
   bool have_params = false, have_objects = false, have_templates = false;
+  std::set<uint32_t> seen;  // known chunks: a second one would silently replace the first
   Reader chunks(payload, payload_size, path, "chunk table");
   while (chunks.left() > 0) {
     const uint32_t tag = chunks.get<uint32_t>();
@@ -493,6 +503,8 @@ Model loadModel(const std::string& path) {
       throw ModelError(path + ": " + tagName(tag) + " chunk version " + std::to_string(chunk_version) +
                        " is not supported (this build reads up to " + std::to_string(kChunkVersion) +
                        "); the model was written by a newer gst-dtt");
+    if (known && !seen.insert(tag).second)
+      throw ModelError(path + ": corrupt: a second " + tagName(tag) + " chunk (each section may appear once)");
     const char* body = payload + (payload_size - chunks.left());
     if (tag == kParams) {
       Reader r(body, size, path, "parameters");
@@ -547,6 +559,8 @@ Model loadModel(const std::string& path) {
   }
   if (!have_params || !have_objects || !have_templates)
     throw ModelError(path + ": corrupt: a required section is missing");
+  // Each chunk was checked on its own; now what they say of each other.
+  if (const std::string e = validateModel(m); !e.empty()) throw ModelError(path + ": inconsistent model: " + e);
   return m;
 }
 

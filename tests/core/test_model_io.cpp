@@ -18,6 +18,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 
 namespace fs = std::filesystem;
@@ -39,6 +40,8 @@ class ModelFile : public ::testing::Test {
   fs::path dir_;
 };
 
+using dtt::test::appendChunk;
+using dtt::test::bytesOf;
 using dtt::test::chunkAt;
 using dtt::test::fixCrc;
 using dtt::test::kCrcAt;
@@ -81,7 +84,7 @@ dtt::Model sampleModel(int templates = 3, int features = 40) {
     }
     if (i % 2 == 1)  // some templates carry colour samples, some none
       for (int k = 0; k < 5 + i % 7; ++k)
-        t.colors.push_back({static_cast<int16_t>(k - 2), static_cast<int16_t>(3 * k), static_cast<uint8_t>(1u << (k % 8))});
+        t.colors.push_back({static_cast<int16_t>(t.box.x + k), static_cast<int16_t>(t.box.y + 3 * k), static_cast<uint8_t>(1u << (k % 8))});
     m.addTemplate(t);
   }
   return m;
@@ -387,6 +390,93 @@ TEST_F(ModelFile, BadColourSamplesAreRejected) {
   fixCrc(d);
   writeFile(path("class.dtt"), d);
   expectLoadError(path("class.dtt"), "colour class", "two-bit colour class");
+}
+
+// A section may appear once: a second OBJS or PARM after the templates used to replace the first
+// silently (an emptied object list, labels "?"; 4 levels against templates of 2, no detections).
+TEST_F(ModelFile, RepeatedChunksAreRefusedByName) {
+  dtt::saveModel(sampleModel(3), path("r.dtt"));
+  const auto good = readFile(path("r.dtt"));
+  auto objs = good;
+  appendChunk(objs, "OBJS", bytesOf(uint32_t{0}));
+  writeFile(path("objs.dtt"), objs);
+  expectLoadError(path("objs.dtt"), "second OBJS chunk", "emptied objects after TMPL");
+  auto parm = good;
+  appendChunk(parm, "PARM", bytesOf(50.f, 60.f, int32_t{4}, int32_t{5}, uint32_t{4}, int32_t{4}, int32_t{8}, int32_t{8},
+                                    int32_t{8}));
+  writeFile(path("parm.dtt"), parm);
+  expectLoadError(path("parm.dtt"), "second PARM chunk", "4 levels after TMPL");
+  auto tmpl = good;
+  const size_t at = chunkAt(tmpl, "TMPL");
+  ASSERT_GT(at, 0u);
+  uint64_t size = 0;
+  std::memcpy(&size, tmpl.data() + at + 8, 8);
+  appendChunk(tmpl, "TMPL", std::vector<char>(tmpl.begin() + at + 16, tmpl.begin() + at + 16 + size));
+  writeFile(path("tmpl.dtt"), tmpl);
+  expectLoadError(path("tmpl.dtt"), "second TMPL chunk", "templates twice");
+  // Unknown chunks belong to newer writers and may repeat.
+  auto unknown = good;
+  appendChunk(unknown, "XTRA", bytesOf(uint32_t{1}));
+  appendChunk(unknown, "XTRA", bytesOf(uint32_t{2}));
+  writeFile(path("unknown.dtt"), unknown);
+  EXPECT_EQ(dtt::loadModel(path("unknown.dtt")).templates.size(), 3u);
+}
+
+// Each cross-reference between parts, checked once all chunks are read; saveModel refuses the same
+// models, so that no writer makes a file the reader refuses.
+TEST_F(ModelFile, ContradictoryModelsAreRefused) {
+  struct Case {
+    const char* what;
+    std::function<void(dtt::Model&)> damage;
+  };
+  const std::vector<Case> cases = {
+      {"the parameters 4", [](dtt::Model& m) { m.params.T = {4, 8, 8, 8}; }},
+      {"names object 1 of 1", [](dtt::Model& m) { m.objects.pop_back(); }},
+      {"has no name", [](dtt::Model& m) { m.objects[0].name.clear(); }},
+      {"feature outside the template", [](dtt::Model& m) { m.templates[2].levels[1].features[0].x = 30; }},
+      {"colour sample lies outside", [](dtt::Model& m) { m.templates[1].colors[0].y = -1; }},
+      {"colour class", [](dtt::Model& m) { m.templates[1].colors[0].color = 0; }},
+      {"its id is", [](dtt::Model& m) { m.templates[2].id = 0; }},
+  };
+  for (const Case& c : cases) {
+    dtt::Model m = sampleModel(3);
+    c.damage(m);
+    EXPECT_NE(dtt::validateModel(m).find(c.what), std::string::npos) << c.what << ": " << dtt::validateModel(m);
+    try {
+      dtt::saveModel(m, path("bad.dtt"));
+      ADD_FAILURE() << c.what << ": saved";
+    } catch (const dtt::ModelError& e) {
+      EXPECT_NE(std::string(e.what()).find("not saved"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(fs::exists(path("bad.dtt"))) << c.what;
+  }
+  EXPECT_EQ(dtt::validateModel(sampleModel(3)), "");
+  // A colour sample moved outside its box inside an otherwise valid file (the last bytes of COLR
+  // are the last sample's x, y, class when there is no camera).
+  dtt::Model m = sampleModel(2);
+  m.camera = dtt::Camera();
+  dtt::saveModel(m, path("c.dtt"));
+  auto d = readFile(path("c.dtt"));
+  const int16_t far = 30000;
+  std::memcpy(d.data() + d.size() - 5, &far, 2);
+  fixCrc(d);
+  writeFile(path("far.dtt"), d);
+  expectLoadError(path("far.dtt"), "inconsistent model: template 1: a colour sample lies outside", "sample at x=30000");
+}
+
+// The in-memory reader and writer are the file's.
+TEST_F(ModelFile, BytesInMemoryAreTheFile) {
+  const dtt::Model m = sampleModel(4);
+  dtt::saveModel(m, path("mem.dtt"));
+  const std::vector<char> bytes = dtt::modelBytes(m);
+  EXPECT_EQ(bytes, readFile(path("mem.dtt")));
+  expectEqual(m, dtt::parseModel(bytes.data(), bytes.size(), "in memory"));
+  try {
+    dtt::parseModel(bytes.data(), bytes.size() - 1, "in memory");
+    ADD_FAILURE() << "truncated bytes parsed";
+  } catch (const dtt::ModelError& e) {
+    EXPECT_EQ(std::string(e.what()).rfind("in memory: truncated", 0), 0u) << e.what();
+  }
 }
 
 TEST_F(ModelFile, ThirtyThousandTemplatesLoad) {

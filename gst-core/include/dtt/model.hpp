@@ -72,5 +72,15 @@ constexpr uint32_t kModelVersion = 1;
 // reader would accept.
 void saveModel(const Model& model, const std::string& path);
 Model loadModel(const std::string& path);
+// The same file in memory: the bytes saveModel writes, and the reader loadModel uses (`name`
+// stands for the file in messages). For embedding models and for fuzzing the reader.
+std::vector<char> modelBytes(const Model& model, const std::string& name = "model");
+Model parseModel(const char* bytes, size_t size, const std::string& name = "model");
+
+// Why `model` is inconsistent (empty when it is not): every cross-reference between its parts
+// (objects, pyramid levels, features inside their templates, colour samples, cascades, calibration,
+// shapes). loadModel refuses such a file and saveModel such a model, naming the problem.
+std::string validateModel(const Model& model);
+constexpr size_t kMaxColorSamplesPerTemplate = 4096;
 
 }  // namespace dtt
