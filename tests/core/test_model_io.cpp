@@ -9,9 +9,11 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <sys/resource.h>
+#include <sys/wait.h>
 #include <unistd.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <csignal>
@@ -20,6 +22,7 @@
 #include <fstream>
 #include <functional>
 #include <random>
+#include <thread>
 
 namespace fs = std::filesystem;
 
@@ -183,6 +186,71 @@ TEST_F(ModelFile, SaveLeavesNoTemporaryFile) {
   ASSERT_EQ(names.size(), 1u) << "left over: " << (names.size() > 1 ? names[1] : "");
   EXPECT_EQ(names[0], "a.dtt");
   EXPECT_EQ(dtt::loadModel(path("a.dtt")).templates.size(), 5u);
+}
+
+// The temporary files in the model's folder.
+std::vector<std::string> temporaries(const fs::path& dir) {
+  std::vector<std::string> out;
+  for (const auto& e : fs::directory_iterator(dir))
+    if (e.path().filename().string().find(".tmp.") != std::string::npos) out.push_back(e.path().filename().string());
+  return out;
+}
+
+// A writer killed inside the save window leaves "<model>.tmp.<pid>.<n>"; the next save removes
+// the files of writers that are gone, and keeps those of live ones.
+TEST_F(ModelFile, TheNextSaveRemovesTemporariesOfDeadWriters) {
+  const std::string p = path("m.dtt");
+  const pid_t child = fork();
+  ASSERT_GE(child, 0);
+  if (child == 0) _exit(0);
+  ASSERT_EQ(waitpid(child, nullptr, 0), child);
+  writeFile(p + ".tmp." + std::to_string(child) + ".123", {'x'});   // dead writer
+  writeFile(p + ".tmp." + std::to_string(getppid()) + ".7", {'y'});  // a live process
+  writeFile(path("other.dtt.tmp." + std::to_string(child) + ".5"), {'z'});  // another file's
+  writeFile(p + ".tmp.abc.1", {'w'});  // not a writer's name
+  dtt::saveModel(sampleModel(2), p);
+  auto left = temporaries(dir_);
+  std::sort(left.begin(), left.end());
+  EXPECT_EQ(left, (std::vector<std::string>{"m.dtt.tmp." + std::to_string(getppid()) + ".7", "m.dtt.tmp.abc.1",
+                                             "other.dtt.tmp." + std::to_string(child) + ".5"}));
+  EXPECT_EQ(dtt::loadModel(p).templates.size(), 2u);
+}
+
+// kill -9 at random moments of a save loop in a child: the model always loads, with the old or the
+// new content, and the next save leaves no temporary file.
+TEST_F(ModelFile, KillsDuringSavesNeverTearTheModel) {
+  const std::string p = path("m.dtt");
+  const dtt::Model a = sampleModel(2000, 63), b = sampleModel(2001, 63);
+  dtt::saveModel(a, p);
+  std::mt19937 rng(7);
+  int left_behind = 0;
+  for (int kill_no = 0; kill_no < 50; ++kill_no) {
+    const pid_t child = fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      for (int i = 0;; ++i) {
+        try {
+          dtt::saveModel(i % 2 ? a : b, p);
+        } catch (...) {
+          _exit(3);
+        }
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::microseconds(5000 + rng() % 60000));
+    ASSERT_EQ(kill(child, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(waitpid(child, &status, 0), child);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "the saving child stopped by itself, status " << status;
+    size_t n = 0;
+    ASSERT_NO_THROW(n = dtt::loadModel(p).templates.size()) << "kill " << kill_no;
+    EXPECT_TRUE(n == 2000 || n == 2001) << n;
+    left_behind += !temporaries(dir_).empty();
+    dtt::saveModel(kill_no % 2 ? a : b, p);
+    EXPECT_EQ(temporaries(dir_), std::vector<std::string>{}) << "after kill " << kill_no;
+  }
+  // The kills must land inside the window at least sometimes, or this test shows nothing.
+  EXPECT_GT(left_behind, 0);
+  std::printf("50 kills during saves: %d left a temporary file, removed by the next save\n", left_behind);
 }
 
 TEST_F(ModelFile, SaveToAMissingFolderNamesThePath) {
