@@ -216,7 +216,7 @@ static void gst_dtt_gradient_class_init(GstDttGradientClass* klass) {
   g_object_class_install_property(gobject, PROP_COLOR_MAP,
       g_param_spec_boolean("color-map", "Colour map",
                            "Also compute the colour classes of each frame, for dttmatch color-check (frames with "
-                           "colour only: not GRAY8, nor I420/NV12 of odd width or height)",
+                           "colour only: every format but GRAY8)",
                            FALSE, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_COMPUTED,
       g_param_spec_uint64("pyramids-computed", "Pyramids computed", "Frames whose pyramid this element computed", 0,

@@ -55,25 +55,29 @@ cv::Mat dttColorImage(const GstVideoFrame& f) {
     case GST_VIDEO_FORMAT_RGBx: cv::cvtColor(planeMat(f, 0, CV_8UC4), out, cv::COLOR_RGBA2BGR); return out;
     case GST_VIDEO_FORMAT_I420:
     case GST_VIDEO_FORMAT_NV12: {
-      if (w % 2 || h % 2) return cv::Mat();
-      // OpenCV wants the planes in one block: luma rows, then the chroma rows.
+      // OpenCV wants the planes in one block of even size: luma rows, then the chroma rows. An odd
+      // width or height is padded by repeating the last luma column or row; the chroma planes
+      // already cover it (GStreamer rounds their sizes up), so every real pixel keeps its colour.
       const bool i420 = GST_VIDEO_FRAME_FORMAT(&f) == GST_VIDEO_FORMAT_I420;
-      cv::Mat packed(h + h / 2, w, CV_8UC1);
-      planeMat(f, 0, CV_8UC1).copyTo(packed.rowRange(0, h));
+      const int w2 = w + (w & 1), h2 = h + (h & 1);
+      cv::Mat packed(h2 + h2 / 2, w2, CV_8UC1);
+      cv::Mat luma = packed.rowRange(0, h2);
+      planeMat(f, 0, CV_8UC1).copyTo(luma(cv::Rect(0, 0, w, h)));
+      if (w2 > w) luma(cv::Rect(w - 1, 0, 1, h)).copyTo(luma(cv::Rect(w, 0, 1, h)));
+      if (h2 > h) luma.row(h - 1).copyTo(luma.row(h));
+      uint8_t* dst = packed.ptr<uint8_t>(h2);
       if (i420) {
-        // U then V, each (w/2) x (h/2), laid row after row into the w-wide block.
-        cv::Mat u = planeMat(f, 1, CV_8UC1), v = planeMat(f, 2, CV_8UC1);
-        cv::Mat chroma = packed.rowRange(h, h + h / 2);
-        uint8_t* dst = chroma.ptr<uint8_t>();
-        for (int y = 0; y < h / 2; ++y, dst += w / 2) std::memcpy(dst, u.ptr<uint8_t>(y), w / 2);
-        for (int y = 0; y < h / 2; ++y, dst += w / 2) std::memcpy(dst, v.ptr<uint8_t>(y), w / 2);
+        // U then V, each (w2/2) x (h2/2), laid row after row into the w2-wide block.
+        const cv::Mat u = planeMat(f, 1, CV_8UC1), v = planeMat(f, 2, CV_8UC1);
+        for (int y = 0; y < h2 / 2; ++y, dst += w2 / 2) std::memcpy(dst, u.ptr<uint8_t>(y), w2 / 2);
+        for (int y = 0; y < h2 / 2; ++y, dst += w2 / 2) std::memcpy(dst, v.ptr<uint8_t>(y), w2 / 2);
       } else {
-        cv::Mat uv(h / 2, w, CV_8UC1, GST_VIDEO_FRAME_PLANE_DATA(&f, 1),
-                   static_cast<size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&f, 1)));
-        uv.copyTo(packed.rowRange(h, h + h / 2));
+        const cv::Mat uv(h2 / 2, w2, CV_8UC1, GST_VIDEO_FRAME_PLANE_DATA(&f, 1),
+                         static_cast<size_t>(GST_VIDEO_FRAME_PLANE_STRIDE(&f, 1)));
+        for (int y = 0; y < h2 / 2; ++y, dst += w2) std::memcpy(dst, uv.ptr<uint8_t>(y), w2);
       }
       cv::cvtColor(packed, out, i420 ? cv::COLOR_YUV2BGR_I420 : cv::COLOR_YUV2BGR_NV12);
-      return out;
+      return w2 == w && h2 == h ? out : out(cv::Rect(0, 0, w, h)).clone();
     }
     default:
       return cv::Mat();

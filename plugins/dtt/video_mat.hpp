@@ -35,8 +35,8 @@ class DttMappedFrame {
 // memory (no copy) for GRAY8, BGR, RGB and the luma plane of I420/NV12; a converted copy for
 // the 4-byte formats. Channel order does not matter to the gradients (largest channel wins).
 cv::Mat dttAnalysisImage(const GstVideoFrame& frame);
-// The frame as 8-bit BGR for the colour check (a converted copy, except for BGR itself); empty
-// for GRAY8 and for odd-sized I420/NV12, which carry no usable colour.
+// The frame as 8-bit BGR for the colour check (a converted copy, except for BGR itself), any size;
+// empty for GRAY8, which carries no colour.
 cv::Mat dttColorImage(const GstVideoFrame& frame);
 
 // Plane views of a frame with the colour each plane needs, so one drawing call paints all of

@@ -126,18 +126,22 @@ GstBuffer* frameBuffer(const cv::Mat& bgr, GstVideoFormat format, GstVideoInfo* 
     case GST_VIDEO_FORMAT_GRAY8: { cv::Mat d = plane(0, CV_8UC1, w, h); cv::cvtColor(bgr, d, cv::COLOR_BGR2GRAY); break; }
     case GST_VIDEO_FORMAT_I420:
     case GST_VIDEO_FORMAT_NV12: {
-      cv::Mat yuv;
-      cv::cvtColor(bgr, yuv, cv::COLOR_BGR2YUV_I420);  // needs even sizes
+      // OpenCV converts even sizes only: convert the frame padded by its last row and column, whose
+      // chroma planes are then exactly GStreamer's (ceil(w/2) x ceil(h/2)).
+      const int w2 = w + (w & 1), h2 = h + (h & 1);
+      cv::Mat even, yuv;
+      cv::copyMakeBorder(bgr, even, 0, h2 - h, 0, w2 - w, cv::BORDER_REPLICATE);
+      cv::cvtColor(even, yuv, cv::COLOR_BGR2YUV_I420);
       cv::Mat y = plane(0, CV_8UC1, w, h);
-      yuv.rowRange(0, h).copyTo(y);
-      const cv::Mat u = yuv.rowRange(h, h + h / 4).reshape(1, h / 2);
-      const cv::Mat v = yuv.rowRange(h + h / 4, h + h / 2).reshape(1, h / 2);
+      yuv(cv::Rect(0, 0, w, h)).copyTo(y);
+      const cv::Mat u(h2 / 2, w2 / 2, CV_8UC1, yuv.ptr<uint8_t>(h2));
+      const cv::Mat v(h2 / 2, w2 / 2, CV_8UC1, yuv.ptr<uint8_t>(h2) + (w2 / 2) * (h2 / 2));
       if (format == GST_VIDEO_FORMAT_I420) {
-        cv::Mat du = plane(1, CV_8UC1, w / 2, h / 2), dv = plane(2, CV_8UC1, w / 2, h / 2);
+        cv::Mat du = plane(1, CV_8UC1, w2 / 2, h2 / 2), dv = plane(2, CV_8UC1, w2 / 2, h2 / 2);
         u.copyTo(du);
         v.copyTo(dv);
       } else {
-        cv::Mat uv = plane(1, CV_8UC2, w / 2, h / 2);
+        cv::Mat uv = plane(1, CV_8UC2, w2 / 2, h2 / 2);
         cv::merge(std::vector<cv::Mat>{u, v}, uv);
       }
       break;

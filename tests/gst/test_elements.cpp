@@ -241,46 +241,50 @@ TEST(Match, SameDetectionsAsTheEngine) {
 }
 
 // Two arrows, one in the learnt red and one recoloured blue: with color-check only the red one is
-// found, in every format with colour; GRAY8 has none, so it warns and matches without the check.
+// found, in every format with colour and at odd sizes too (I420/NV12 of odd width or height used
+// to lose their colour silently); GRAY8 has none, so it warns and matches without the check.
 TEST(Match, ColorCheckKeepsTheLearntColoursInEveryColourFormat) {
   const cv::Point other(20, 20);
-  cv::Mat frame = makeFrame(kSize, {kAt, other}, 5);
-  cv::Mat part = frame(objectBox(0, other));
-  for (int y = 0; y < part.rows; ++y)
-    for (int x = 0; x < part.cols; ++x) {
-      cv::Vec3b& p = part.at<cv::Vec3b>(y, x);
-      if (p[2] > 150 && p[0] < 100) p = cv::Vec3b(200, 60, 20);  // the arrow's red turned blue
-    }
   auto near = [](const DttDetection& d, cv::Point at) {
     return iou(cv::Rect2d(d.x, d.y, d.width, d.height), objectBox(0, at)) > 0.3f;
   };
-  for (GstVideoFormat fmt : kAnalysisFormats) {
-    SCOPED_TRACE(gst_video_format_to_string(fmt));
-    for (float check : {0.0f, 0.7f}) {
-      GstElement* e = makeElement("dttmatch");
-      g_object_set(e, "model", modelPath().c_str(), "color-check", check, nullptr);
-      GstHarness* h = harnessFor(e, fmt);
-      GstBus* bus = gst_bus_new();
-      gst_element_set_bus(h->element, bus);
-      ASSERT_EQ(gst_harness_push(h, frameBuffer(frame, fmt)), GST_FLOW_OK);
-      GstBuffer* out = gst_harness_pull(h);
-      ASSERT_NE(out, nullptr);
-      const auto dets = dtt::gst::dttDetections(out);
-      int at_red = 0, at_blue = 0;
-      for (const auto& d : dets) {
-        at_red += near(d, kAt);
-        at_blue += near(d, other);
+  for (const cv::Size size : {kSize, cv::Size(kSize.width + 1, kSize.height + 1), cv::Size(kSize.width + 1, kSize.height)}) {
+    cv::Mat frame = makeFrame(size, {kAt, other}, 5);
+    cv::Mat part = frame(objectBox(0, other));
+    for (int y = 0; y < part.rows; ++y)
+      for (int x = 0; x < part.cols; ++x) {
+        cv::Vec3b& p = part.at<cv::Vec3b>(y, x);
+        if (p[2] > 150 && p[0] < 100) p = cv::Vec3b(200, 60, 20);  // the arrow's red turned blue
       }
-      EXPECT_GT(at_red, 0) << "check " << check;
-      const bool colour = fmt != GST_VIDEO_FORMAT_GRAY8;
-      if (check > 0 && colour) EXPECT_EQ(at_blue, 0) << "the blue arrow passed the colour check";
-      else EXPECT_GT(at_blue, 0) << "the shape alone should match the blue arrow, check " << check;
-      GstMessage* w = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING);
-      EXPECT_EQ(w != nullptr, check > 0 && !colour) << "a warning exactly when the frames have no colour";
-      if (w) gst_message_unref(w);
-      gst_object_unref(bus);
-      gst_buffer_unref(out);
-      gst_harness_teardown(h);
+    for (GstVideoFormat fmt : kAnalysisFormats) {
+      SCOPED_TRACE(std::string(gst_video_format_to_string(fmt)) + " " + std::to_string(size.width) + "x" +
+                   std::to_string(size.height));
+      for (float check : {0.0f, 0.7f}) {
+        GstElement* e = makeElement("dttmatch");
+        g_object_set(e, "model", modelPath().c_str(), "color-check", check, nullptr);
+        GstHarness* h = harnessFor(e, fmt, size);
+        GstBus* bus = gst_bus_new();
+        gst_element_set_bus(h->element, bus);
+        ASSERT_EQ(gst_harness_push(h, frameBuffer(frame, fmt)), GST_FLOW_OK);
+        GstBuffer* out = gst_harness_pull(h);
+        ASSERT_NE(out, nullptr);
+        const auto dets = dtt::gst::dttDetections(out);
+        int at_red = 0, at_blue = 0;
+        for (const auto& d : dets) {
+          at_red += near(d, kAt);
+          at_blue += near(d, other);
+        }
+        EXPECT_GT(at_red, 0) << "check " << check;
+        const bool colour = fmt != GST_VIDEO_FORMAT_GRAY8;
+        if (check > 0 && colour) EXPECT_EQ(at_blue, 0) << "the blue arrow passed the colour check";
+        else EXPECT_GT(at_blue, 0) << "the shape alone should match the blue arrow, check " << check;
+        GstMessage* w = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING);
+        EXPECT_EQ(w != nullptr, check > 0 && !colour) << "a warning exactly when the frames have no colour";
+        if (w) gst_message_unref(w);
+        gst_object_unref(bus);
+        gst_buffer_unref(out);
+        gst_harness_teardown(h);
+      }
     }
   }
 }
