@@ -196,6 +196,85 @@ TEST(Pipeline, HotSwapWhilePlayingDropsNoFrames) {
   for (GstElement* e : {src, sink, m, pipe}) gst_object_unref(e);
 }
 
+// Every mutable setting of dttmatch, dttnms and dttoverlay changed from two threads, and the model
+// swapped (now and then to a missing file) from a third, while frames flow through a threaded
+// matcher. The ThreadSanitizer build runs this test (scripts/hardening.sh).
+TEST(Pipeline, SettingsAndSwapsFromOtherThreads) {
+  constexpr int kFrames = 60;
+  GstElement* pipe = launch("appsrc name=src format=time block=true max-bytes=1000000 caps=\"" +
+                            rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width, kSize.height, kFps) +
+                            "\" ! dttgradient ! dttmatch name=m threads=2 model=" + arrowModel() +
+                            " ! dttnms name=n ! dttoverlay name=o model=" + arrowModel() +
+                            " ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  GstElement* m = byName(pipe, "m");
+  GstElement* n = byName(pipe, "n");
+  GstElement* o = byName(pipe, "o");
+  ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  std::atomic<bool> stop{false};
+  std::thread pusher([&]() {
+    for (int i = 0; i < kFrames; ++i) pushBgr(src, makeFrame(kSize, {{40, 60}, {180, 120}}, 500 + i, {0, 1}), i);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+  });
+  std::thread matcher_settings([&]() {
+    const char* refine[] = {"none", "fast", "full"};
+    for (int k = 0; !stop; ++k) {
+      g_object_set(m, "threads", 1 + k % 3, "threshold", 70.0f + k % 20, "max-detections", k % 4,
+                   "interval", static_cast<guint>(k % 3), "color-check", k % 5 ? 0.0f : 0.5f, "contour",
+                   static_cast<gboolean>(k % 2), "min-fit", 0.3f + 0.1f * (k % 4), "calibrated",
+                   static_cast<gboolean>(k % 3 != 0), nullptr);
+      gst_util_set_object_arg(G_OBJECT(m), "refine", refine[k % 3]);
+      gst_util_set_object_arg(G_OBJECT(m), "method", k % 2 ? "auto" : "exhaustive");
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+  std::thread other_settings([&]() {
+    const char* modes[] = {"per-object", "across-objects", "largest-wins"};
+    const char* overlaps[] = {"box", "rbox", "mask"};
+    const char* draws[] = {"box", "rbox+contour+label", "features+pose", "box+label"};
+    for (int k = 0; !stop; ++k) {
+      g_object_set(n, "iou-threshold", 0.1f * (k % 9), "max-detections", k % 3, nullptr);
+      gst_util_set_object_arg(G_OBJECT(n), "mode", modes[k % 3]);
+      gst_util_set_object_arg(G_OBJECT(n), "overlap", overlaps[(k / 3) % 3]);
+      g_object_set(o, "thickness", 1 + k % 4, nullptr);
+      gst_util_set_object_arg(G_OBJECT(o), "draw", draws[k % 4]);
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  });
+  std::thread swapper([&]() {
+    const std::string models[] = {crossModel(), arrowModel(), scratchDir() + "/no-such-model.dtt"};
+    for (int k = 0; !stop; ++k) {
+      g_object_set(m, "model", models[k % 3].c_str(), nullptr);  // a missing file keeps the old model
+      std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    }
+  });
+  int received = 0, labelled = 0;
+  while (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    for (const auto& d : dtt::gst::dttDetections(gst_sample_get_buffer(s))) {
+      const std::string name = d.object;
+      EXPECT_TRUE(name == "arrow" || name == "cross") << name;
+      ++labelled;
+    }
+    ++received;
+    gst_sample_unref(s);
+  }
+  stop = true;
+  for (std::thread* t : {&pusher, &matcher_settings, &other_settings, &swapper}) t->join();
+  EXPECT_EQ(received, kFrames);
+  EXPECT_GT(labelled, 0);
+  guint64 swaps = 0;
+  g_object_get(m, "model-swaps", &swaps, nullptr);
+  EXPECT_GT(swaps, 1u);
+  GstBus* bus = gst_element_get_bus(pipe);
+  GstMessage* err = gst_bus_pop_filtered(bus, GST_MESSAGE_ERROR);
+  EXPECT_EQ(err, nullptr) << "the pipeline posted an error";
+  if (err) gst_message_unref(err);
+  gst_object_unref(bus);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  for (GstElement* e : {src, sink, m, n, o, pipe}) gst_object_unref(e);
+}
+
 TEST(Pipeline, TeeWithTwoMatchersSharesOnePyramid) {
   constexpr int kFrames = 10;
   GstElement* pipe = launch(
