@@ -13,6 +13,7 @@ PACKAGES=(
   gstreamer1.0-plugins-base gstreamer1.0-plugins-good gstreamer1.0-plugins-bad gstreamer1.0-libav
   liblinear-dev libassimp-dev libosmesa6-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev llvm-14
 )
 
 if [ "${DTT_SKIP_APT:-0}" != 1 ]; then

@@ -1,7 +1,17 @@
 #!/usr/bin/env bash
 # README command 2: set up, then run the whole test suite (engine, tools, evaluation,
-# rendering, GStreamer elements and pipelines, real-data tests on ../shared/data).
+# rendering, GStreamer elements and pipelines, real-data tests on ../shared/data, the one-minute
+# soak and the kill-during-save test), then the hardening checks (scripts/hardening.sh: ASan,
+# UBSan and leak checks, fuzzing, ThreadSanitizer). DTT_HARDENING=0 stops after the main suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+t0=$SECONDS
 bash scripts/setup.sh
+echo "test: setup and build took $((SECONDS - t0)) s"
+t1=$SECONDS
 meson test -C "${BUILD_DIR:-build}" --num-processes "$(nproc)" --print-errorlogs
+echo "test: main suite took $((SECONDS - t1)) s"
+if [ "${DTT_HARDENING:-1}" != 0 ]; then
+  bash scripts/hardening.sh
+fi
+echo "test: everything passed in $((SECONDS - t0)) s"

@@ -13,10 +13,17 @@ gst_test_env = test_env
 gst_test_env.set('GST_PLUGIN_PATH', dtt_plugin_dir)
 gst_test_env.set('GST_REGISTRY_FORK', 'no')
 
+# ThreadSanitizer builds: GLib's locks made visible to TSan (tests/sanitizers/tsan_glib_sync.cpp).
+gst_tsan_src = []
+if get_option('b_sanitize') == 'thread'
+  gst_tsan_src = files('../sanitizers/tsan_glib_sync.cpp')
+endif
+
 foreach t : [['gst-elements', 'test_elements.cpp', 120],
              ['gst-pipelines', 'test_pipelines.cpp', 240],
              ['gst-vot-replay', 'test_vot_replay.cpp', 240]]
-  exe = executable('test-' + t[0], t[1], 'test_main.cpp',
+  exe = executable('test-' + t[0], t[1], 'test_main.cpp', gst_tsan_src,
+    export_dynamic : gst_tsan_src.length() > 0,
     cpp_args : test_data_args + ['-DDTT_TEST_BINARY="' + t[0] + '"'],
     link_with : gst_test_util,
     dependencies : gst_test_deps)
@@ -32,5 +39,5 @@ if 'dtt-train' in tool_targets
   test('gst-demo-and-app', find_program('demo_and_app.sh'),
     args : [meson.project_source_root(), meson.project_build_root(), dtt_example_app],
     depends : [dtt_plugin, dtt_example_app, tool_targets['dtt-train']],
-    timeout : 180, suite : 'gst')
+    timeout : 180, suite : ['gst', 'demo'])
 endif

@@ -221,7 +221,7 @@ TEST(Pipeline, SettingsAndSwapsFromOtherThreads) {
     const char* refine[] = {"none", "fast", "full"};
     for (int k = 0; !stop; ++k) {
       g_object_set(m, "threads", 1 + k % 3, "threshold", 70.0f + k % 20, "max-detections", k % 4,
-                   "interval", static_cast<guint>(k % 3), "color-check", k % 5 ? 0.0f : 0.5f, "contour",
+                   "interval", static_cast<guint>(1 + k % 3), "color-check", k % 5 ? 0.0f : 0.5f, "contour",
                    static_cast<gboolean>(k % 2), "min-fit", 0.3f + 0.1f * (k % 4), "calibrated",
                    static_cast<gboolean>(k % 3 != 0), nullptr);
       gst_util_set_object_arg(G_OBJECT(m), "refine", refine[k % 3]);

@@ -1,0 +1,101 @@
+#!/usr/bin/env bash
+# The hardening checks, run by scripts/test.sh after the main suite (DTT_HARDENING=0 skips them):
+#   1. an ASan + UBSan build with clang (build-san), also the libFuzzer targets' build;
+#   2. the core, model, evaluation and element tests in it, with LeakSanitizer on (our leaks fail,
+#      tests/sanitizers/lsan.supp names GLib's and GStreamer's one-time allocations), and a probe
+#      that leaks on purpose must be caught;
+#   3. every fuzz target for DTT_FUZZ_SECONDS (default 60) on the committed seeds, two at a time;
+#   4. a ThreadSanitizer build (build-tsan) of the element tests, running the tests that change
+#      settings and swap models from other threads with a threaded matcher.
+# Each stage prints how long it took. Needs clang and libclang-rt-14-dev (scripts/setup.sh).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+SAN=${SAN_BUILD_DIR:-build-san}
+TSAN=${TSAN_BUILD_DIR:-build-tsan}
+FUZZ_SECONDS=${DTT_FUZZ_SECONDS:-60}
+jobs=$(nproc)
+
+timings=()
+stage() {
+  local name=$1
+  shift
+  local t0=$SECONDS
+  echo "hardening: --- $name"
+  "$@"
+  local dt=$((SECONDS - t0))
+  timings+=("$(printf '%-28s %4d s' "$name" "$dt")")
+  echo "hardening: $name took ${dt} s"
+}
+
+# Sanitizer builds: -O1 with line tables (readable stacks at a fraction of -O3's build time);
+# asserts on. -Db_lundef=false: the plugin and libraries leave the sanitizer runtime to the
+# executable.
+san_opts=(-Dbuildtype=plain -Doptimization=1 -Dcpp_args=-gline-tables-only -Dc_args=-gline-tables-only
+          -Db_lundef=false -Dgstreamer=enabled -Dtests=enabled)
+configure() {
+  local dir=$1
+  shift
+  if [ -f "$dir/build.ninja" ]; then
+    meson setup --reconfigure "$dir" >/dev/null
+  else
+    CC=clang CXX=clang++ meson setup "$dir" "${san_opts[@]}" "$@" >/dev/null
+  fi
+}
+
+build_san() {
+  configure "$SAN" -Db_sanitize=address,undefined -Dfuzzing=enabled
+  ninja -C "$SAN" -j "$jobs"
+}
+
+# ASan aborts on the first error; UBSan reports stop the test too; leaks fail at exit.
+export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=0:strict_string_checks=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+# Stacks with file and line: every sanitizer looks for llvm-symbolizer on PATH, which Debian's
+# llvm-14 keeps in its own folder.
+[ -x /usr/lib/llvm-14/bin/llvm-symbolizer ] && export PATH="$PATH:/usr/lib/llvm-14/bin"
+export LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0"
+san_tests() {
+  # The demo runs gst-launch-1.0, which is not built with ASan and cannot load the ASan plugin.
+  meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
+    --suite core --suite eval --suite gst --suite fuzz --suite sanitizers --no-suite demo
+}
+
+fuzz() {
+  # Two halves side by side, one per core; each run.sh reports its targets.
+  local names=() a=() b=() i=0
+  mapfile -t names < <(sed -n 's/^ *"\(fuzz-[a-z0-9-]*\) .*/\1/p' tests/fuzz/run.sh)
+  for n in "${names[@]}"; do
+    if [ $((i++ % 2)) -eq 0 ]; then a+=(--only "$n"); else b+=(--only "$n"); fi
+  done
+  local rc=0
+  bash tests/fuzz/run.sh --seconds "$FUZZ_SECONDS" "${a[@]}" "$SAN" > "$SAN/fuzz-a.log" 2>&1 &
+  local pa=$!
+  bash tests/fuzz/run.sh --seconds "$FUZZ_SECONDS" "${b[@]}" "$SAN" > "$SAN/fuzz-b.log" 2>&1 || rc=1
+  wait "$pa" || rc=1
+  cat "$SAN/fuzz-a.log" "$SAN/fuzz-b.log"
+  return $rc
+}
+
+build_tsan() {
+  configure "$TSAN" -Db_sanitize=thread -Dfuzzing=disabled
+  ninja -C "$TSAN" -j "$jobs" tests/gst/test-gst-pipelines plugins/dtt/libgstdtt.so tests/sanitizers/tsan-probe
+}
+
+# The pipeline tests with threads: settings changed and models swapped from other threads while a
+# threaded matcher runs, the hot swap, a tee with two matchers. Then the probe: a real race through
+# GStreamer's threads must be reported (GLib's locks are made visible by tsan_glib_sync.cpp).
+tsan_tests() {
+  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/sanitizers/tsan.supp" \
+    "$TSAN/tests/gst/test-gst-pipelines" \
+    --gtest_filter='Pipeline.HotSwapWhilePlayingDropsNoFrames:Pipeline.SettingsAndSwapsFromOtherThreads:Pipeline.TeeWithTwoMatchersSharesOnePyramid'
+  meson test -C "$TSAN" --no-rebuild --print-errorlogs --suite sanitizers
+}
+
+stage "asan+ubsan build" build_san
+stage "asan+ubsan+leak tests" san_tests
+stage "fuzz (${FUZZ_SECONDS} s a target)" fuzz
+stage "tsan build" build_tsan
+stage "tsan tests" tsan_tests
+echo "hardening: all stages passed"
+printf 'hardening:   %s\n' "${timings[@]}"
