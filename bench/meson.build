@@ -1,5 +1,5 @@
 subdir('common')
-foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine']
+foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine', 'soak']
   if import('fs').exists(d / 'meson.build')
     subdir(d)
   endif
