@@ -354,7 +354,10 @@ int main(int argc, char** argv) {
     };
     const auto t_train = Clock::now();
     std::vector<Mesh> meshes;  // by object id
-    for (const auto& [bop_id, name] : kObjects) {
+    for (const auto& object : kObjects) {
+      // Plain variables: C++17 lambdas cannot capture structured bindings (clang refuses).
+      const int bop_id = object.first;
+      const char* const name = object.second;
       char file[64];
       std::snprintf(file, sizeof file, "obj_%06d.ply", bop_id);
       const Mesh mesh = loadMesh((lmo / "models" / file).string());

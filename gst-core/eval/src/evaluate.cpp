@@ -243,7 +243,10 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
     std::vector<double> rot_errs, trans_errs, mspd_errs, add_errs;
     int bop_instances = 0;  // TPs whose errors could be computed (points, camera, poses)
     double diameter = 0;
-    for (auto& [key, c] : images) {
+    for (auto& cell : images) {
+      // Plain references: C++17 lambdas cannot capture structured bindings (clang refuses).
+      const auto& key = cell.first;
+      auto& c = cell.second;
       std::stable_sort(c.dets.begin(), c.dets.end(),
                        [](const DetRef& a, const DetRef& b) { return a.det->score > b.det->score; });
       for (const auto& g : c.gts) (g.difficult ? m.difficult : m.gt)++;

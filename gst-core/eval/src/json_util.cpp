@@ -31,6 +31,8 @@ nlohmann::json parseJsonFile(const std::string& path) {
     // e.byte is 1-based and points just past the offending character.
     const size_t at = e.byte > 0 ? e.byte - 1 : 0;
     throw EvalError(path + ":" + std::to_string(lineOfOffset(text, at)) + ": invalid JSON (" + e.what() + ")");
+  } catch (const nlohmann::json::exception& e) {  // out_of_range.406: a number beyond double's range
+    throw EvalError(path + ": invalid JSON (" + e.what() + ")");
   }
 }
 

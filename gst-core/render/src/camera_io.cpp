@@ -51,7 +51,7 @@ Camera parseCamera(const std::string& text, const std::string& name) {
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, or out_of_range for a number like 1e999
     throw CameraError(name + ": not valid JSON (" + e.what() + ")");
   }
   if (!j.is_object()) throw CameraError(name + ": expected a JSON object");

@@ -1,0 +1,17 @@
+// dtt-eval's VOT reader (groundtruth.txt: x,y,w,h or polygon lines) through loadGroundTruth on the
+// file. EvalError is its only refusal.
+#include "dtt/eval.hpp"
+#include "fuzz_util.hpp"
+
+#include <cstdint>
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static const std::string path = (dtt_fuzz::scratchDir("gt-vot") / "groundtruth.txt").string();
+  dtt_fuzz::writeFile(path, data, size);
+  try {
+    (void)dtt::eval::loadGroundTruth(path);
+  } catch (const dtt::eval::EvalError& e) {
+    dtt_fuzz::refused(e);
+  }
+  return 0;
+}
