@@ -31,7 +31,8 @@ stage() {
 # Sanitizer builds: -O1 with line tables (readable stacks at a fraction of -O3's build time);
 # asserts on. -Db_lundef=false: the plugin and libraries leave the sanitizer runtime to the
 # executable.
-san_opts=(-Dbuildtype=plain -Doptimization=1 -Dcpp_args=-gline-tables-only -Dc_args=-gline-tables-only
+san_opts=(-Dbuildtype=plain -Doptimization=1 -Dcpp_args="-gline-tables-only -fno-omit-frame-pointer"
+          -Dc_args="-gline-tables-only -fno-omit-frame-pointer"
           -Db_lundef=false -Dgstreamer=enabled -Dtests=enabled)
 configure() {
   local dir=$1
@@ -43,22 +44,57 @@ configure() {
   fi
 }
 
+san_suites=(core eval gst fuzz sanitizers)
+# Only what the sanitizer suites run (their executables and the tools they depend on), not the
+# benchmarks nor the rendering tests: a third of the build time.
+targets_of_suites() {
+  meson introspect "$1" --tests | python3 -c '
+import json, os, sys
+build, suites = os.path.abspath(sys.argv[1]), set(sys.argv[2:])
+targets = set()
+for t in json.load(sys.stdin):
+    mine = set(s.split(":")[-1] for s in t["suite"])
+    if suites & mine and "demo" not in mine:
+        exe = t["cmd"][0]
+        if exe.startswith(build + "/"):
+            targets.add(os.path.relpath(exe, build))
+        targets.update(t["depends"])
+print("\n".join(sorted(targets)))' "$1" "${@:2}"
+}
 build_san() {
   configure "$SAN" -Db_sanitize=address,undefined -Dfuzzing=enabled
-  ninja -C "$SAN" -j "$jobs"
+  mapfile -t wanted < <(targets_of_suites "$SAN" "${san_suites[@]}")
+  # Depends are target ids; ninja wants file names: map them through introspection.
+  mapfile -t files < <(meson introspect "$SAN" --targets | python3 -c '
+import json, os, sys
+wanted = set(sys.argv[2:])
+for t in json.load(sys.stdin):
+    for f in t["filename"]:
+        rel = os.path.relpath(f, os.path.abspath(sys.argv[1]))
+        if t["id"] in wanted or rel in wanted:
+            print(rel)' "$SAN" "${wanted[@]}")
+  ninja -C "$SAN" -j "$jobs" "${files[@]}"
 }
 
 # ASan aborts on the first error; UBSan reports stop the test too; leaks fail at exit.
-export ASAN_OPTIONS="halt_on_error=1:abort_on_error=1:detect_leaks=1:detect_stack_use_after_return=0:strict_string_checks=1"
+asan_opts="halt_on_error=1:abort_on_error=1:detect_leaks=1:strict_string_checks=1"
+# GSlice off, or leaked buffers stay reachable from its magazines and no leak shows.
+export G_SLICE=always-malloc G_DEBUG=gc-friendly
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # Stacks with file and line: every sanitizer looks for llvm-symbolizer on PATH, which Debian's
 # llvm-14 keeps in its own folder.
 [ -x /usr/lib/llvm-14/bin/llvm-symbolizer ] && export PATH="$PATH:/usr/lib/llvm-14/bin"
 export LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0"
 san_tests() {
-  # The demo runs gst-launch-1.0, which is not built with ASan and cannot load the ASan plugin.
-  meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
-    --suite core --suite eval --suite gst --suite fuzz --suite sanitizers --no-suite demo
+  # The engine's own code keeps frame pointers: the fast unwinder gives whole stacks.
+  ASAN_OPTIONS=$asan_opts meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
+    --suite core --suite eval --suite fuzz
+  # GLib and GStreamer have none: without the slow unwinder a leak through g_malloc shows no
+  # caller and no suppression can tell GLib's own from ours. The demo runs gst-launch-1.0, which
+  # is not built with ASan and cannot load the ASan plugin.
+  ASAN_OPTIONS=$asan_opts:fast_unwind_on_malloc=0:malloc_context_size=40 \
+    meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
+    --suite gst --suite sanitizers --no-suite demo
 }
 
 fuzz() {

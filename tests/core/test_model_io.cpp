@@ -221,10 +221,16 @@ TEST_F(ModelFile, TheNextSaveRemovesTemporariesOfDeadWriters) {
 TEST_F(ModelFile, KillsDuringSavesNeverTearTheModel) {
   const std::string p = path("m.dtt");
   const dtt::Model a = sampleModel(2000, 63), b = sampleModel(2001, 63);
+  // Kill moments spread over a few saves, however fast this build saves (ASan's is ten times slower).
+  const auto t0 = std::chrono::steady_clock::now();
   dtt::saveModel(a, p);
+  const long save_us = std::max<long>(
+      1000, std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::steady_clock::now() - t0).count());
   std::mt19937 rng(7);
   int left_behind = 0;
-  for (int kill_no = 0; kill_no < 50; ++kill_no) {
+  // 50 kills, and more until one has landed inside the window (slow builds such as ASan's spend
+  // most of a save serializing, before the temporary file exists).
+  for (int kill_no = 0; kill_no < 50 || (left_behind == 0 && kill_no < 400); ++kill_no) {
     const pid_t child = fork();
     ASSERT_GE(child, 0);
     if (child == 0) {
@@ -236,7 +242,7 @@ TEST_F(ModelFile, KillsDuringSavesNeverTearTheModel) {
         }
       }
     }
-    std::this_thread::sleep_for(std::chrono::microseconds(5000 + rng() % 60000));
+    std::this_thread::sleep_for(std::chrono::microseconds(save_us / 2 + rng() % (4 * save_us)));
     ASSERT_EQ(kill(child, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(waitpid(child, &status, 0), child);
@@ -250,7 +256,7 @@ TEST_F(ModelFile, KillsDuringSavesNeverTearTheModel) {
   }
   // The kills must land inside the window at least sometimes, or this test shows nothing.
   EXPECT_GT(left_behind, 0);
-  std::printf("50 kills during saves: %d left a temporary file, removed by the next save\n", left_behind);
+  std::printf("kills during saves: %d left a temporary file, removed by the next save\n", left_behind);
 }
 
 TEST_F(ModelFile, SaveToAMissingFolderNamesThePath) {

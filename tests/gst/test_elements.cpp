@@ -38,6 +38,7 @@ GstElement* makeElement(const char* factory) {
 
 GstHarness* harnessFor(GstElement* element, GstVideoFormat fmt, cv::Size size = kSize) {
   GstHarness* h = gst_harness_new_with_element(element, "sink", "src");
+  gst_object_unref(element);  // the harness holds its own reference (transfer none)
   gst_harness_set_src_caps_str(h, rawCaps(fmt, size.width, size.height).c_str());
   return h;
 }
@@ -281,6 +282,7 @@ TEST(Match, ColorCheckKeepsTheLearntColoursInEveryColourFormat) {
         GstMessage* w = gst_bus_pop_filtered(bus, GST_MESSAGE_WARNING);
         EXPECT_EQ(w != nullptr, check > 0 && !colour) << "a warning exactly when the frames have no colour";
         if (w) gst_message_unref(w);
+        gst_bus_set_flushing(bus, TRUE);  // messages left on it hold the element, which holds the bus
         gst_object_unref(bus);
         gst_buffer_unref(out);
         gst_harness_teardown(h);

@@ -9,6 +9,28 @@
 #include <cstdio>
 #include <cstring>
 
+namespace {
+
+// A buffer with one detection; freed unless `forget`. Its own frame, so that no pointer to a
+// forgotten buffer is left on the stack LeakSanitizer scans at exit.
+__attribute__((noinline)) void bufferWithDetection(bool forget) {
+  GstBuffer* buf = gst_buffer_new_allocate(nullptr, 64, nullptr);
+  DttDetection d{};
+  d.object = "part";
+  d.width = 10;
+  d.height = 10;
+  dtt_buffer_add_detection(buf, &d, 640, 480);
+  if (!forget) gst_buffer_unref(buf);
+}
+
+__attribute__((noinline)) void model(bool forget) {
+  auto* m = new dtt::Model();
+  m->addObject("part", "");
+  if (!forget) delete m;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   const char* mode = argc > 1 ? argv[1] : "";
   if (std::strcmp(mode, "none") && std::strcmp(mode, "engine") && std::strcmp(mode, "gst")) {
@@ -22,16 +44,8 @@ int main(int argc, char** argv) {
     return 2;
   }
   gst_object_unref(match);
-  GstBuffer* buf = gst_buffer_new_allocate(nullptr, 64, nullptr);
-  DttDetection d{};
-  d.object = "part";
-  d.width = 10;
-  d.height = 10;
-  dtt_buffer_add_detection(buf, &d, 640, 480);
-  auto* model = new dtt::Model();
-  model->addObject("part", "");
-  if (std::strcmp(mode, "gst")) gst_buffer_unref(buf);  // "gst" forgets the buffer and its meta
-  if (std::strcmp(mode, "engine")) delete model;       // "engine" forgets the model
+  bufferWithDetection(std::strcmp(mode, "gst") == 0);  // "gst" forgets the buffer and its meta
+  model(std::strcmp(mode, "engine") == 0);              // "engine" forgets the model
   std::printf("leak-probe %s: done\n", mode);
   return 0;
 }

@@ -29,7 +29,8 @@ leak_env = environment()
 leak_env.set('GST_PLUGIN_PATH', dtt_plugin_dir)
 leak_env.set('GST_REGISTRY_FORK', 'no')
 leak_env.set('GST_REGISTRY', meson.current_build_dir() / 'registry.bin')
-leak_env.set('ASAN_OPTIONS', 'detect_leaks=1:halt_on_error=1')
+leak_env.set('ASAN_OPTIONS', 'detect_leaks=1:halt_on_error=1:fast_unwind_on_malloc=0:malloc_context_size=40')
+leak_env.set('G_SLICE', 'always-malloc')
 leak_env.set('LSAN_OPTIONS', 'suppressions=' + meson.current_source_dir() / 'lsan.supp' + ':print_suppressions=0')
 foreach mode : ['none', 'engine', 'gst']
   test('leak-probe-' + mode, leak_probe, args : [mode], env : leak_env, suite : 'sanitizers',
