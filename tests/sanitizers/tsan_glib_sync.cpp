@@ -24,47 +24,37 @@ F real(const char* name) {
 }
 }  // namespace
 
-#define DTT_LOCK_WRAP(type, lock, unlock, trylock)                                          \
-  extern "C" void lock(type* m) {                                                           \
-    static auto f = real<void (*)(type*)>(#lock);                                           \
-    f(m);                                                                                   \
-    __tsan_acquire(m);                                                                      \
-  }                                                                                         \
-  extern "C" void unlock(type* m) {                                                         \
-    static auto f = real<void (*)(type*)>(#unlock);                                         \
-    __tsan_release(m);                                                                      \
-    f(m);                                                                                   \
-  }                                                                                         \
-  extern "C" gboolean trylock(type* m) {                                                    \
-    static auto f = real<gboolean (*)(type*)>(#trylock);                                    \
-    const gboolean ok = f(m);                                                               \
-    if (ok) __tsan_acquire(m);                                                              \
-    return ok;                                                                              \
+// A lock call is an acquire once GLib's function returns; an unlock is a release before it runs.
+#define DTT_ACQUIRE(type, name)                                    \
+  extern "C" void name(type* m) {                                  \
+    static auto f = real<void (*)(type*)>(#name);                  \
+    f(m);                                                          \
+    __tsan_acquire(m);                                             \
+  }
+#define DTT_RELEASE(type, name)                                    \
+  extern "C" void name(type* m) {                                  \
+    static auto f = real<void (*)(type*)>(#name);                  \
+    __tsan_release(m);                                             \
+    f(m);                                                          \
+  }
+#define DTT_TRY_ACQUIRE(type, name)                                \
+  extern "C" gboolean name(type* m) {                              \
+    static auto f = real<gboolean (*)(type*)>(#name);              \
+    const gboolean ok = f(m);                                      \
+    if (ok) __tsan_acquire(m);                                     \
+    return ok;                                                     \
   }
 
-DTT_LOCK_WRAP(GMutex, g_mutex_lock, g_mutex_unlock, g_mutex_trylock)
-DTT_LOCK_WRAP(GRecMutex, g_rec_mutex_lock, g_rec_mutex_unlock, g_rec_mutex_trylock)
-
-extern "C" void g_rw_lock_writer_lock(GRWLock* l) {
-  static auto f = real<void (*)(GRWLock*)>("g_rw_lock_writer_lock");
-  f(l);
-  __tsan_acquire(l);
-}
-extern "C" void g_rw_lock_writer_unlock(GRWLock* l) {
-  static auto f = real<void (*)(GRWLock*)>("g_rw_lock_writer_unlock");
-  __tsan_release(l);
-  f(l);
-}
-extern "C" void g_rw_lock_reader_lock(GRWLock* l) {
-  static auto f = real<void (*)(GRWLock*)>("g_rw_lock_reader_lock");
-  f(l);
-  __tsan_acquire(l);
-}
-extern "C" void g_rw_lock_reader_unlock(GRWLock* l) {
-  static auto f = real<void (*)(GRWLock*)>("g_rw_lock_reader_unlock");
-  __tsan_release(l);
-  f(l);
-}
+DTT_ACQUIRE(GMutex, g_mutex_lock)
+DTT_RELEASE(GMutex, g_mutex_unlock)
+DTT_TRY_ACQUIRE(GMutex, g_mutex_trylock)
+DTT_ACQUIRE(GRecMutex, g_rec_mutex_lock)
+DTT_RELEASE(GRecMutex, g_rec_mutex_unlock)
+DTT_TRY_ACQUIRE(GRecMutex, g_rec_mutex_trylock)
+DTT_ACQUIRE(GRWLock, g_rw_lock_writer_lock)
+DTT_RELEASE(GRWLock, g_rw_lock_writer_unlock)
+DTT_ACQUIRE(GRWLock, g_rw_lock_reader_lock)
+DTT_RELEASE(GRWLock, g_rw_lock_reader_unlock)
 
 // A wait gives the mutex up and takes it back.
 extern "C" void g_cond_wait(GCond* c, GMutex* m) {
