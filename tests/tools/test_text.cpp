@@ -26,7 +26,7 @@ TEST(ParseRange, GoodText) {
 TEST(ParseRange, BadTextLeavesTheOutputAlone) {
   dtt::Range r{5, 6, 1};
   for (const char* bad : {"a:b", "a:b:c", "1:0:1", "0:10:0", "0:10:-1", "", ":", "1:2", "1:2:3:4", "0:10:x",
-                          "1x", "0:inf:1", "0:10:nan", "1:2:"}) {
+                          "1x", "0:inf:1", "0:10:nan", "1:2:", "0:360:1e-7"}) {
     EXPECT_FALSE(dtt::cli::parseRange(bad, r)) << "'" << bad << "' accepted";
     EXPECT_EQ(r.min, 5) << "a failed parse changed the output";
   }

@@ -141,6 +141,9 @@ bool parseRange(const std::string& s, Range& out) {
   }
   if (v.size() == 1) v = {v[0], v[0], 1};
   if (v.size() != 3 || !(v[2] > 0) || v[1] < v[0] || !std::isfinite(v[0]) || !std::isfinite(v[1])) return false;
+  // A step so fine that the range holds more values than anyone trains on is a typo (0:360:1e-7
+  // would ask for billions of templates): refuse it rather than run out of memory.
+  if ((static_cast<double>(v[1]) - v[0]) / v[2] > kMaxRangeValues) return false;
   out = {v[0], v[1], v[2]};
   return true;
 }

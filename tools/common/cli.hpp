@@ -49,8 +49,9 @@ class Progress {
 
 int usageError(const char* tool, const std::string& msg);
 
-// Parses "MIN:MAX:STEP" (or a single value) into `out`; false on bad text, MAX < MIN or STEP <= 0,
-// leaving `out` untouched.
+// Parses "MIN:MAX:STEP" (or a single value) into `out`; false on bad text, MAX < MIN, STEP <= 0 or
+// more than kMaxRangeValues steps, leaving `out` untouched.
+constexpr double kMaxRangeValues = 100000;
 bool parseRange(const std::string& s, Range& out);
 
 }  // namespace dtt::cli
