@@ -195,6 +195,19 @@ TEST(EvalReaders, BopNamesFile) {
             std::string::npos);
 }
 
+// A continuous axis times 300 discrete symmetries is 108,000 transforms, which no real object has
+// and which would make the pose metrics crawl: refused, naming the file and the object.
+TEST(EvalReaders, TooManySymmetriesAreRefused) {
+  TempDir dir;
+  writeBopScene(dir);
+  std::string discrete;
+  for (int k = 0; k < 300; ++k) discrete += std::string(k ? "," : "") + "[1,0,0,0, 0,1,0,0, 0,0,1,0, 0,0,0,1]";
+  dir.write("models/models_info.json", R"({"5": {"diameter": 200, "symmetries_discrete": [)" + discrete +
+                                           R"(], "symmetries_continuous": [{"axis": [0, 0, 1], "offset": [0, 0, 0]}]}})");
+  const std::string e = errorOf([&] { loadGroundTruth(dir.path() + "/test/000001"); });
+  EXPECT_NE(e.find("models_info.json: object 5: 300 discrete and 1 continuous"), std::string::npos) << e;
+}
+
 TEST(EvalReaders, BopSymmetriesFromModelsInfo) {
   TempDir dir;
   writeBopScene(dir);

@@ -46,6 +46,10 @@ std::map<int, std::string> loadNames(const std::string& path) {
   return names;
 }
 
+// More transforms than any real object has (BOP's: a continuous axis times a few discrete ones)
+// would only make the pose metrics crawl; such a file is refused.
+constexpr size_t kMaxSymmetries = 100000;
+
 // The 4x4 model-to-model symmetry transforms; continuous ones sampled every degree.
 Symmetries loadSymmetries(const nlohmann::json& info, const std::string& where) {
   Symmetries discrete;
@@ -54,6 +58,9 @@ Symmetries loadSymmetries(const nlohmann::json& info, const std::string& where) 
   if (info.contains("symmetries_discrete")) {
     const auto& list = info["symmetries_discrete"];
     if (!list.is_array()) throw EvalError(where + ": \"symmetries_discrete\" must be an array");
+    if (list.size() >= kMaxSymmetries)
+      throw EvalError(where + ": " + std::to_string(list.size()) + " discrete symmetries, more than " +
+                      std::to_string(kMaxSymmetries) + " transforms");
     for (size_t k = 0; k < list.size(); ++k) {
       const std::string w = where + ", symmetries_discrete[" + std::to_string(k) + "]";
       if (!list[k].is_array() || list[k].size() != 16) throw EvalError(w + ": must be 16 numbers (4x4 row-major)");
@@ -70,6 +77,11 @@ Symmetries loadSymmetries(const nlohmann::json& info, const std::string& where) 
   if (!info.contains("symmetries_continuous")) return discrete;
   const auto& list = info["symmetries_continuous"];
   if (!list.is_array()) throw EvalError(where + ": \"symmetries_continuous\" must be an array");
+  const size_t total = discrete.R.size() * (1 + 359 * list.size());
+  if (total > kMaxSymmetries)
+    throw EvalError(where + ": " + std::to_string(discrete.R.size() - 1) + " discrete and " +
+                    std::to_string(list.size()) + " continuous symmetries make more than " +
+                    std::to_string(kMaxSymmetries) + " transforms");
   Symmetries out = discrete;
   for (size_t k = 0; k < list.size(); ++k) {
     const std::string w = where + ", symmetries_continuous[" + std::to_string(k) + "]";
