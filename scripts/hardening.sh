@@ -8,6 +8,7 @@
 #   4. a ThreadSanitizer build (build-tsan) of the element tests, running the tests that change
 #      settings and swap models from other threads with a threaded matcher.
 # Each stage prints how long it took. Needs clang and libclang-rt-14-dev (scripts/setup.sh).
+#   usage: scripts/hardening.sh [asan] [fuzz] [tsan]     (no argument: every stage)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 root=$(pwd)
@@ -78,8 +79,10 @@ for t in json.load(sys.stdin):
 
 # ASan aborts on the first error; UBSan reports stop the test too; leaks fail at exit.
 asan_opts="halt_on_error=1:abort_on_error=1:detect_leaks=1:strict_string_checks=1"
-# GSlice off, or leaked buffers stay reachable from its magazines and no leak shows.
-export G_SLICE=always-malloc G_DEBUG=gc-friendly
+# GSlice off in the leak check, or leaked buffers stay reachable from its magazines and no leak
+# shows (not in the TSan run: its gc-friendly clearing writes freed blocks from inside libglib,
+# whose hand-over through GAsyncQueue TSan cannot see).
+gslice=(G_SLICE=always-malloc G_DEBUG=gc-friendly)
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 # Stacks with file and line: every sanitizer looks for llvm-symbolizer on PATH, which Debian's
 # llvm-14 keeps in its own folder.
@@ -87,12 +90,12 @@ export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 export LSAN_OPTIONS="suppressions=$root/tests/sanitizers/lsan.supp:print_suppressions=0"
 san_tests() {
   # The engine's own code keeps frame pointers: the fast unwinder gives whole stacks.
-  ASAN_OPTIONS=$asan_opts meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
+  env "${gslice[@]}" ASAN_OPTIONS=$asan_opts meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
     --suite core --suite eval --suite fuzz
   # GLib and GStreamer have none: without the slow unwinder a leak through g_malloc shows no
   # caller and no suppression can tell GLib's own from ours. The demo runs gst-launch-1.0, which
   # is not built with ASan and cannot load the ASan plugin.
-  ASAN_OPTIONS=$asan_opts:fast_unwind_on_malloc=0:malloc_context_size=40 \
+  env "${gslice[@]}" ASAN_OPTIONS=$asan_opts:fast_unwind_on_malloc=0:malloc_context_size=40 \
     meson test -C "$SAN" --no-rebuild --num-processes "$jobs" --print-errorlogs \
     --suite gst --suite sanitizers --no-suite demo
 }
@@ -128,10 +131,18 @@ tsan_tests() {
   meson test -C "$TSAN" --no-rebuild --print-errorlogs --suite sanitizers
 }
 
-stage "asan+ubsan build" build_san
-stage "asan+ubsan+leak tests" san_tests
-stage "fuzz (${FUZZ_SECONDS} s a target)" fuzz
-stage "tsan build" build_tsan
-stage "tsan tests" tsan_tests
+# Arguments pick stages (asan, fuzz, tsan), e.g. `scripts/hardening.sh tsan`; none: all of them.
+want() { [ $# -eq 0 ] && return 0; local s; for s in "${selected[@]}"; do [ "$s" = "$1" ] && return 0; done; return 1; }
+selected=("$@")
+for s in "${selected[@]}"; do
+  case "$s" in asan|fuzz|tsan) ;; *) echo "hardening: unknown stage '$s' (asan, fuzz, tsan)" >&2; exit 2 ;; esac
+done
+if [ ${#selected[@]} -eq 0 ] || want asan || want fuzz; then stage "asan+ubsan build" build_san; fi
+if [ ${#selected[@]} -eq 0 ] || want asan; then stage "asan+ubsan+leak tests" san_tests; fi
+if [ ${#selected[@]} -eq 0 ] || want fuzz; then stage "fuzz (${FUZZ_SECONDS} s a target)" fuzz; fi
+if [ ${#selected[@]} -eq 0 ] || want tsan; then
+  stage "tsan build" build_tsan
+  stage "tsan tests" tsan_tests
+fi
 echo "hardening: all stages passed"
 printf 'hardening:   %s\n' "${timings[@]}"
