@@ -4,6 +4,7 @@
 #include "dtt/shape.hpp"
 
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 
 namespace dtt {
@@ -147,6 +148,12 @@ std::string validateModel(const Model& m) {
     if (t.id != static_cast<int>(i)) return where + "its id is " + std::to_string(t.id);
     if (t.object_id < 0 || t.object_id >= static_cast<int>(m.objects.size()))
       return where + "it names object " + std::to_string(t.object_id) + " of " + std::to_string(m.objects.size());
+    // Boxes and samples are offsets from the template's origin in a frame; anything beyond a
+    // million pixels is damage (and would overflow the int arithmetic of box tests).
+    constexpr int kMaxOffset = 1 << 20;
+    if (std::abs(t.box.x) > kMaxOffset || std::abs(t.box.y) > kMaxOffset || t.box.width < 0 || t.box.height < 0 ||
+        t.box.width > kMaxOffset || t.box.height > kMaxOffset)
+      return where + "its object box is out of range";
     if (t.levels.size() != levels)
       return where + "it has " + std::to_string(t.levels.size()) + " pyramid levels, the parameters " +
              std::to_string(levels);

@@ -511,6 +511,9 @@ TEST_F(ModelFile, ContradictoryModelsAreRefused) {
       {"colour sample lies outside", [](dtt::Model& m) { m.templates[1].colors[0].y = -1; }},
       {"colour class", [](dtt::Model& m) { m.templates[1].colors[0].color = 0; }},
       {"its id is", [](dtt::Model& m) { m.templates[2].id = 0; }},
+      // Found by fuzz-model-payload: a box this far out overflowed the colour-sample test.
+      {"object box is out of range", [](dtt::Model& m) { m.templates[1].box = cv::Rect(-1327497216, 0, 10, 10); }},
+      {"object box is out of range", [](dtt::Model& m) { m.templates[0].box.width = -1; }},
   };
   for (const Case& c : cases) {
     dtt::Model m = sampleModel(3);
