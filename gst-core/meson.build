@@ -24,6 +24,8 @@ core_sources = files(
   'src/simd.cpp',
   'src/simd/kernels_scalar.cpp',
   'src/train.cpp',
+  'src/online.cpp',
+  'src/regions.cpp',
   'src/learn/negatives.cpp',
   'src/learn/feature_svm.cpp',
   'src/learn/dtt_train.cpp',

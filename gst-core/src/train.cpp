@@ -24,13 +24,7 @@ struct Candidate {
   float mag;
 };
 
-// Features of one view plus what training needs to compare it with other views.
-struct View {
-  Template tpl;
-  LevelMaps maps0;         // level-0 response maps of the view crop
-  cv::Point origin0;       // template origin in the crop
-  cv::Point2f anchor;      // rotation centre relative to the template origin
-};
+using View = ViewTemplate;
 
 int labelOf(uint8_t mask) { return mask ? __builtin_ctz(mask) : -1; }
 
@@ -159,6 +153,7 @@ std::optional<View> makeView(const cv::Mat& image, const cv::Mat& mask, const Pa
   t.box = cv::Rect(bbox.x - cx0 - ox, bbox.y - cy0 - oy, bbox.width, bbox.height);
   t.colors = sampleColors(img, msk, cv::Point(ox, oy));
   v.origin0 = cv::Point(ox, oy);
+  v.crop = crop;
   v.anchor = cv::Point2f(anchor.x - cx0 - ox, anchor.y - cy0 - oy);
   return v;
 }
@@ -188,6 +183,15 @@ float angleDiff(float a, float b) {
 }
 
 }  // namespace
+
+std::optional<ViewTemplate> makeViewTemplate(const cv::Mat& image, const cv::Mat& mask, const Params& params,
+                                             const FeatureParams& fp) {
+  if (image.empty() || mask.empty() || image.size() != mask.size())
+    throw std::invalid_argument("image and mask must be non-empty and the same size");
+  const cv::Mat m = toMask(mask);
+  const cv::Rect b = cv::boundingRect(m);
+  return makeView(toImage(image), m, params, fp, cv::Point2f(b.x + b.width * 0.5f, b.y + b.height * 0.5f));
+}
 
 std::optional<Template> makeTemplate(const cv::Mat& image, const cv::Mat& mask, const Params& params,
                                      const FeatureParams& fp) {

@@ -94,28 +94,19 @@ bool fileExists(const std::string& p) {
 // --method dtt: the negative pool, backgrounds to paste positives on, and the refinement of each
 // new template (docs/DTT.md).
 struct DttMethod {
-  dtt::learn::NegativePool pool;
-  std::vector<cv::Mat> backgrounds;
-  dtt::learn::DttOptions options;
-  dtt::Params params;
-  double ms = 0;
-  int refined = 0, seen = 0;
-
+  dtt::learn::TemplateRefiner refiner;
   // dtt-opt: the coarsest level of each view, for the cascades; views arrive in template order.
   bool cascades = false;
   std::vector<dtt::learn::PositiveView> views;
 
   void refine(dtt::Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0) {
-    const auto t0 = std::chrono::steady_clock::now();
-    if (cascades) views.push_back(dtt::learn::positiveFromImage(t, view, origin0, params));
-    const auto positives = dtt::learn::viewPositives(t, view, mask, origin0, params, backgrounds);
-    refined += !dtt::learn::dttRefineTemplate(t, positives, pool, params, options).kept.empty();
-    ++seen;
-    ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    if (cascades) views.push_back(dtt::learn::positiveFromImage(t, view, origin0, refiner.params));
+    refiner.refine(t, view, mask, origin0);
   }
   std::string summary() const {
     char b[128];
-    std::snprintf(b, sizeof b, "; DTT refined %d of %d templates, %.1f ms each", refined, seen, seen ? ms / seen : 0.0);
+    std::snprintf(b, sizeof b, "; DTT refined %d of %d templates, %.1f ms each", refiner.refined, refiner.seen,
+                  refiner.seen ? refiner.ms / refiner.seen : 0.0);
     return b;
   }
 };
@@ -125,22 +116,20 @@ struct DttMethod {
 std::unique_ptr<DttMethod> makeDtt(dtt::cli::Args& args, const dtt::Params& params, int features) {
   using namespace dtt;
   auto d = std::make_unique<DttMethod>();
-  d->params = params;
-  d->options.keep = features;
-  d->options.tune = args.integer("dtt-tune", 0, 0, 4096) > 0;
-  d->options.tuning.r = args.integer("dtt-tune", 0, 0, 4096);
+  learn::TemplateRefiner& r = d->refiner;
+  r.params = params;
+  r.options.keep = features;
+  r.options.tune = args.integer("dtt-tune", 0, 0, 4096) > 0;
+  r.options.tuning.r = args.integer("dtt-tune", 0, 0, 4096);
   std::vector<std::string> sources = args.all("negatives");
   if (sources.empty()) sources.push_back(learn::defaultNegativeFolder());
   cli::Progress progress("negative pool");
   std::string note;
-  d->pool = learn::cachedNegativePool(sources, params, learn::NegativeOptions(),
-                                      args.get("cache", learn::defaultCacheFolder()), std::ref(progress), &note);
-  progress.finish(std::to_string(d->pool.images()) + " images, " + std::to_string(d->pool.windows.size()) +
+  r.pool = learn::cachedNegativePool(sources, params, learn::NegativeOptions(),
+                                     args.get("cache", learn::defaultCacheFolder()), std::ref(progress), &note);
+  progress.finish(std::to_string(r.pool.images()) + " images, " + std::to_string(r.pool.windows.size()) +
                   " windows (" + note + ")");
-  for (const std::string& f : learn::listNegativeSources(sources)) {
-    const cv::Mat b = cv::imread(f, cv::IMREAD_COLOR);
-    if (!b.empty()) d->backgrounds.push_back(b);
-  }
+  r.backgrounds = learn::loadBackgrounds(sources);
   return d;
 }
 
@@ -342,8 +331,8 @@ int trainMesh(dtt::cli::Args& args) {
       return cli::kFailure;
     }
     if (cascades) {
-      addCascades(args, model, object_id, dtt->pool, dtt->views);
-      calibrate(model, dtt->pool);
+      addCascades(args, model, object_id, dtt->refiner.pool, dtt->views);
+      calibrate(model, dtt->refiner.pool);
     }
     return writeModel(model, output);
   } catch (const std::exception& e) {
@@ -493,8 +482,8 @@ int main(int argc, char** argv) {
       // The refinement sees each kept view just before its template is added, in order.
       for (size_t i = 0; i < dtt->views.size() && first_new + i < model.templates.size(); ++i)
         dtt->views[i].template_id = static_cast<int>(first_new + i);
-      addCascades(args, model, object_id, dtt->pool, dtt->views);
-      calibrate(model, dtt->pool);
+      addCascades(args, model, object_id, dtt->refiner.pool, dtt->views);
+      calibrate(model, dtt->refiner.pool);
     }
     return writeModel(model, output);
   } catch (const std::exception& e) {

@@ -1,6 +1,7 @@
 // Ground-truth readers: BOP scenes, VOT groundtruth.txt and the plain JSON box list.
 #include "dtt/eval.hpp"
 #include "json_util.hpp"
+#include "dtt/regions.hpp"
 
 #include <opencv2/calib3d.hpp>
 
@@ -275,39 +276,16 @@ GroundTruth loadVot(const std::string& path) {
   }
   while (!lines.empty() && lines.back().find_first_not_of(" \t") == std::string::npos) lines.pop_back();
   for (size_t i = 0; i < lines.size(); ++i) {
-    const std::string where = path + ":" + std::to_string(i + 1);
-    std::string s = lines[i];
-    std::replace(s.begin(), s.end(), ',', ' ');
-    std::istringstream ls(s);
-    std::vector<double> v;
-    std::string tok;
-    while (ls >> tok) {
-      char* end = nullptr;
-      const double d = std::strtod(tok.c_str(), &end);
-      if (*end != '\0') throw EvalError(where + ": \"" + tok + "\" is not a number");
-      v.push_back(d);
-    }
-    const bool rect = v.size() == 4, polygon = v.size() >= 6 && v.size() % 2 == 0;
-    if (!rect && !polygon)
-      throw EvalError(where + ": expected 4 numbers (x,y,w,h) or a polygon (x1,y1,...,x4,y4), got " +
-                      std::to_string(v.size()));
     auto& list = gt.images[std::to_string(i)];
-    // VOT marks frames without the target with NaN or zeros: those frames just hold no instance.
-    if (std::any_of(v.begin(), v.end(), [](double d) { return !std::isfinite(d); })) continue;
-    cv::Rect2d box;
-    if (rect) {
-      box = {v[0], v[1], v[2], v[3]};
-    } else {
-      double x0 = v[0], x1 = v[0], y0 = v[1], y1 = v[1];
-      for (size_t k = 0; k < v.size(); k += 2) {
-        x0 = std::min(x0, v[k]); x1 = std::max(x1, v[k]);
-        y0 = std::min(y0, v[k + 1]); y1 = std::max(y1, v[k + 1]);
-      }
-      box = {x0, y0, x1 - x0, y1 - y0};
+    Region r;
+    try {
+      r = parseRegion(lines[i], path + ":" + std::to_string(i + 1));
+    } catch (const RegionError& e) {
+      throw EvalError(e.what());
     }
-    if (box.width <= 0 || box.height <= 0) continue;
+    if (!r.present()) continue;  // a frame without the target holds no instance
     GtInstance inst;
-    inst.box = box;
+    inst.box = r.box();
     list.push_back(inst);
   }
   if (lines.empty()) throw EvalError(path + ": empty ground-truth file");

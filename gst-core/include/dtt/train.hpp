@@ -2,6 +2,7 @@
 #pragma once
 
 #include "dtt/model.hpp"
+#include "dtt/pyramid.hpp"
 
 #include <functional>
 #include <optional>
@@ -25,6 +26,20 @@ std::vector<Feature> selectFeatures(const cv::Mat& quantized, const cv::Mat& mag
 // when the view has too few features (fewer than 8 at some level).
 std::optional<Template> makeTemplate(const cv::Mat& image, const cv::Mat& mask,
                                      const Params& params, const FeatureParams& fp);
+
+// One view's template with what comparing it to other views needs: the level-0 maps of the crop
+// it was learnt from, the crop (in the image), and the template's origin and anchor (the box
+// centre, or the rotation centre in training) relative to the crop.
+struct ViewTemplate {
+  Template tpl;
+  LevelMaps maps0;
+  cv::Rect crop;
+  cv::Point origin0;
+  cv::Point2f anchor;
+};
+// The same as makeTemplate, keeping the view's maps; the anchor is the mask's box centre.
+std::optional<ViewTemplate> makeViewTemplate(const cv::Mat& image, const cv::Mat& mask, const Params& params,
+                                             const FeatureParams& fp);
 
 // Values from `min` to `max` (included) in steps of `step` (the tools read "MIN:MAX:STEP").
 struct Range {

@@ -1,5 +1,6 @@
 #include "dtt/learn/dtt_train.hpp"
 
+#include <opencv2/imgcodecs.hpp>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -160,6 +161,25 @@ DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const 
     st.mean_positives /= n;
   }
   return st;
+}
+
+bool TemplateRefiner::refine(Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto positives = viewPositives(t, view, mask, origin0, params, backgrounds, jitter);
+  const bool ok = !dttRefineTemplate(t, positives, pool, params, options).kept.empty();
+  refined += ok;
+  ++seen;
+  ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  return ok;
+}
+
+std::vector<cv::Mat> loadBackgrounds(const std::vector<std::string>& sources) {
+  std::vector<cv::Mat> out;
+  for (const std::string& f : listNegativeSources(sources)) {
+    const cv::Mat b = cv::imread(f, cv::IMREAD_COLOR);
+    if (!b.empty()) out.push_back(b);
+  }
+  return out;
 }
 
 }  // namespace dtt::learn

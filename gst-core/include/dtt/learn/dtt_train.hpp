@@ -4,6 +4,7 @@
 
 #include "dtt/learn/feature_svm.hpp"
 #include "dtt/learn/feature_tuning.hpp"
+#include "dtt/learn/view_positives.hpp"
 #include "dtt/model.hpp"
 
 #include <functional>
@@ -48,5 +49,27 @@ FeatureSvmResult dttRefineTemplate(Template& t, const std::vector<std::vector<st
 // and spreading. Throws std::invalid_argument otherwise.
 DttStats dttRefine(Model& model, int object_id, const NegativePool& pool, const DttOptions& options = DttOptions(),
                    const DttProgress& progress = nullptr);
+
+// DTT for templates learnt one view at a time (dtt-train --method dtt from images and meshes,
+// dttlearn method=dtt): positives from the template's own view (viewPositives, pasted on the
+// backgrounds) against the pool's clutter.
+struct TemplateRefiner {
+  NegativePool pool;
+  std::vector<cv::Mat> backgrounds;  // BGR; may be empty
+  DttOptions options;
+  Params params;
+  JitterOptions jitter;
+  // Totals over the calls.
+  double ms = 0;
+  int refined = 0, seen = 0;
+
+  // Refines `t`, learnt from `view` (its object's `mask`, the template's level-0 `origin0` in it).
+  // False when the SVM kept no selection (the template stays as it was).
+  bool refine(Template& t, const cv::Mat& view, const cv::Mat& mask, cv::Point origin0);
+};
+
+// The colour images among `sources` (files and folders, as listNegativeSources), to paste
+// positives on; unreadable files are skipped.
+std::vector<cv::Mat> loadBackgrounds(const std::vector<std::string>& sources);
 
 }  // namespace dtt::learn
