@@ -91,18 +91,20 @@ OnlineStep OnlineLearner::learn(const cv::Mat& image, const cv::Mat& mask_in, in
 
   Template t = std::move(v->tpl);
   t.anchor = v->anchor;
-  if (dtt_) {
+  if (dtt_ || options_.keep_views) {
     const cv::Mat view = image(v->crop), view_mask = mask(v->crop);
     cv::Mat bgr = view;
     if (view.channels() == 1) cv::cvtColor(view, bgr, cv::COLOR_GRAY2BGR);
     else if (view.channels() == 4) cv::cvtColor(view, bgr, cv::COLOR_BGRA2BGR);
-    dtt_->refine(t, bgr, view_mask, v->origin0);
+    if (dtt_) dtt_->refine(t, bgr, view_mask, v->origin0);
+    if (options_.keep_views) views_.push_back(learn::positiveFromImage(t, bgr, v->origin0, model_.params));
   }
   t.object_id = object_id_;
   t.view_id = frame;
   t.rotation = 0;
   t.scale = 1;
   step.template_id = model_.addTemplate(std::move(t));
+  if (options_.keep_views) views_.back().template_id = step.template_id;
   kept_.push_back(step.template_id);
   return finish(OnlineStep::Kept);
 }

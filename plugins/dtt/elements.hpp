@@ -14,6 +14,7 @@ GST_ELEMENT_REGISTER_DECLARE(dttnms);
 GST_ELEMENT_REGISTER_DECLARE(dttoverlay);
 GST_ELEMENT_REGISTER_DECLARE(dttjson);
 GST_ELEMENT_REGISTER_DECLARE(dttdetect);
+GST_ELEMENT_REGISTER_DECLARE(dttlearn);
 G_END_DECLS
 
 // Element types, for dttdetect's property proxies.

@@ -30,7 +30,13 @@
 
 #include <gst/video/gstvideofilter.h>
 
+#include <sys/stat.h>
+
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <thread>
 
 GST_DEBUG_CATEGORY_STATIC(dtt_match_debug);
 #define GST_CAT_DEFAULT dtt_match_debug
@@ -40,6 +46,41 @@ namespace {
 struct Loaded {
   std::shared_ptr<const dtt::Model> model;
   std::shared_ptr<const dtt::Matcher> matcher;
+};
+
+// What identifies one version of a file: a rename over it (atomic saves) changes the inode, an
+// in-place write the size or the modification time.
+struct FileVersion {
+  bool exists = false;
+  dev_t device = 0;
+  ino_t inode = 0;
+  off_t size = 0;
+  struct timespec mtime {};
+  bool operator==(const FileVersion& o) const {
+    return exists == o.exists && device == o.device && inode == o.inode && size == o.size &&
+           mtime.tv_sec == o.mtime.tv_sec && mtime.tv_nsec == o.mtime.tv_nsec;
+  }
+  bool operator!=(const FileVersion& o) const { return !(*this == o); }
+};
+
+FileVersion versionOf(const std::string& path) {
+  FileVersion v;
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return v;
+  v.exists = true;
+  v.device = st.st_dev;
+  v.inode = st.st_ino;
+  v.size = st.st_size;
+  v.mtime = st.st_mtim;
+  return v;
+}
+
+// The watch-model thread: polls the model file and swaps in each new version that loads.
+struct ModelWatcher {
+  std::mutex mutex;
+  std::condition_variable wake;
+  bool quit = false;
+  std::thread thread;
 };
 
 }  // namespace
@@ -69,6 +110,11 @@ struct DttMatchImpl {
   std::atomic<guint64> shared_pyramids{0};
   std::atomic<guint64> swaps{0};
   std::unique_ptr<dtt::PyramidBuilder> builder;  // streaming thread only; reuses frame buffers
+  // watch-model.
+  bool watch = false;
+  guint watch_interval_ms = 500;
+  std::unique_ptr<ModelWatcher> watcher;
+  std::atomic<guint64> reload_failures{0};
 };
 
 struct GstDttMatch {
@@ -87,7 +133,7 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
   PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED, PROP_REFINE, PROP_MIN_FIT,
-  PROP_CONTOUR
+  PROP_CONTOUR, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
 };
 
 namespace {
@@ -125,31 +171,96 @@ Loaded load(const std::string& path) {
   return l;
 }
 
+// Puts a loaded model in place for the next frame, under the lock. False (with a warning) when
+// it lacks an object of the objects property: the previous model stays.
+bool install(GstDttMatch* self, Loaded l, const std::string& path) {
+  DttMatchImpl* impl = self->impl;
+  GST_OBJECT_LOCK(self);
+  std::vector<int> ids;
+  std::string err;
+  if (!l.model->objectIds(impl->objects, ids, err)) {
+    const std::string objects = impl->objects;
+    GST_OBJECT_UNLOCK(self);
+    GST_ELEMENT_WARNING(self, RESOURCE, SETTINGS, ("Kept the previous model: \"%s\" does not fit.", path.c_str()),
+                        ("%s (objects=%s)", err.c_str(), objects.c_str()));
+    return false;
+  }
+  impl->loaded = std::move(l);
+  impl->object_ids = ids;
+  impl->model_path = path;
+  GST_OBJECT_UNLOCK(self);
+  ++impl->swaps;
+  return true;
+}
+
 // Hot swap while running: load in the caller's thread (streaming goes on with the old model),
 // then swap under the lock. A bad file keeps the old model and warns.
 void swapModel(GstDttMatch* self, const std::string& path) {
-  DttMatchImpl* impl = self->impl;
   try {
-    Loaded l = load(path);
-    GST_OBJECT_LOCK(self);
-    std::vector<int> ids;
-    std::string err;
-    if (!l.model->objectIds(impl->objects, ids, err)) {
-      GST_OBJECT_UNLOCK(self);
-      GST_ELEMENT_WARNING(self, RESOURCE, SETTINGS, ("Kept the previous model: \"%s\" does not fit.", path.c_str()),
-                          ("%s (objects=%s)", err.c_str(), impl->objects.c_str()));
-      return;
-    }
-    impl->loaded = std::move(l);
-    impl->object_ids = ids;
-    impl->model_path = path;
-    GST_OBJECT_UNLOCK(self);
-    ++impl->swaps;
-    GST_INFO_OBJECT(self, "swapped in model %s", path.c_str());
+    if (install(self, load(path), path)) GST_INFO_OBJECT(self, "swapped in model %s", path.c_str());
   } catch (const std::exception& e) {
+    ++self->impl->reload_failures;
     GST_ELEMENT_WARNING(self, RESOURCE, OPEN_READ, ("Kept the previous model: could not load \"%s\".", path.c_str()),
                         ("%s", e.what()));
   }
+}
+
+// watch-model: every interval, a new version of the file is loaded in this thread and swapped in
+// between two frames. Only complete files load (the reader checks the size and the CRC of the
+// whole payload), and a version that changes while it is read is dropped and read again on the
+// next tick, so a torn file is never used. A version that fails keeps the old model and warns
+// once.
+void watchLoop(GstDttMatch* self, FileVersion seen) {
+  DttMatchImpl* impl = self->impl;
+  ModelWatcher& w = *impl->watcher;
+  FileVersion failed;
+  std::unique_lock<std::mutex> lock(w.mutex);
+  for (;;) {
+    GST_OBJECT_LOCK(self);
+    const std::string path = impl->model_path;
+    const auto interval = std::chrono::milliseconds(impl->watch_interval_ms);
+    GST_OBJECT_UNLOCK(self);
+    if (w.wake.wait_for(lock, interval, [&] { return w.quit; })) return;
+    lock.unlock();
+    const FileVersion now = versionOf(path);
+    if (now.exists && now != seen && now != failed) {
+      try {
+        Loaded l = load(path);
+        if (versionOf(path) != now) {
+          GST_DEBUG_OBJECT(self, "%s changed while it was read; reading it again", path.c_str());
+        } else {
+          seen = now;
+          if (install(self, std::move(l), path)) {
+            GST_INFO_OBJECT(self, "reloaded %s", path.c_str());
+            gst_element_post_message(GST_ELEMENT(self),
+                gst_message_new_element(GST_OBJECT(self),
+                                        gst_structure_new("dttmatch-model-reloaded", "location", G_TYPE_STRING,
+                                                          path.c_str(), "swaps", G_TYPE_UINT64, impl->swaps.load(),
+                                                          nullptr)));
+          }
+        }
+      } catch (const std::exception& e) {
+        if (versionOf(path) == now) {  // not a file caught mid-write: say so, once for this version
+          failed = now;
+          ++impl->reload_failures;
+          GST_ELEMENT_WARNING(self, RESOURCE, OPEN_READ,
+                              ("Kept the previous model: could not reload \"%s\".", path.c_str()), ("%s", e.what()));
+        }
+      }
+    }
+    lock.lock();
+  }
+}
+
+void stopWatcher(DttMatchImpl* impl) {
+  if (!impl->watcher) return;
+  {
+    std::lock_guard<std::mutex> lock(impl->watcher->mutex);
+    impl->watcher->quit = true;
+  }
+  impl->watcher->wake.notify_all();
+  impl->watcher->thread.join();
+  impl->watcher.reset();
 }
 
 void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
@@ -178,6 +289,8 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_REFINE: impl->refine.mode = static_cast<dtt::RefineMode>(g_value_get_enum(value)); break;
       case PROP_MIN_FIT: impl->refine.min_fit = g_value_get_float(value); break;
       case PROP_CONTOUR: impl->contour = g_value_get_boolean(value); break;
+      case PROP_WATCH_MODEL: impl->watch = g_value_get_boolean(value); break;
+      case PROP_WATCH_INTERVAL: impl->watch_interval_ms = g_value_get_uint(value); break;
       case PROP_OBJECTS: {
         const char* s = g_value_get_string(value);
         const std::string names = s ? s : "";
@@ -216,6 +329,9 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_REFINE: g_value_set_enum(value, static_cast<gint>(impl->refine.mode)); break;
     case PROP_MIN_FIT: g_value_set_float(value, impl->refine.min_fit); break;
     case PROP_CONTOUR: g_value_set_boolean(value, impl->contour); break;
+    case PROP_WATCH_MODEL: g_value_set_boolean(value, impl->watch); break;
+    case PROP_WATCH_INTERVAL: g_value_set_uint(value, impl->watch_interval_ms); break;
+    case PROP_RELOAD_FAILURES: g_value_set_uint64(value, impl->reload_failures.load()); break;
     case PROP_OBJECTS: g_value_set_string(value, impl->objects.c_str()); break;
     case PROP_OWN_PYRAMIDS: g_value_set_uint64(value, impl->own_pyramids.load()); break;
     case PROP_SHARED_PYRAMIDS: g_value_set_uint64(value, impl->shared_pyramids.load()); break;
@@ -238,25 +354,39 @@ gboolean start(GstBaseTransform* trans) {
       GST_ELEMENT_ERROR(trans, RESOURCE, NOT_FOUND, ("No model file given."), ("set the \"model\" property"));
       return FALSE;
     }
+    GST_OBJECT_LOCK(trans);
+    const bool watch = impl->watch;
+    GST_OBJECT_UNLOCK(trans);
     Loaded l;
-    try {
-      l = load(path);
-    } catch (const std::exception& e) {
-      GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load model \"%s\".", path.c_str()), ("%s", e.what()));
-      return FALSE;
-    }
     std::vector<int> ids;
-    std::string err;
-    if (!l.model->objectIds(names, ids, err)) {
-      GST_ELEMENT_ERROR(trans, RESOURCE, SETTINGS, ("Model \"%s\" does not fit objects=\"%s\".", path.c_str(),
-                                                    names.c_str()), ("%s", err.c_str()));
-      return FALSE;
+    const FileVersion version = versionOf(path);
+    if (watch && !version.exists) {
+      // Learning into it has not saved yet: frames pass without detections until it appears.
+      GST_INFO_OBJECT(trans, "watching %s, which does not exist yet", path.c_str());
+    } else {
+      try {
+        l = load(path);
+      } catch (const std::exception& e) {
+        GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load model \"%s\".", path.c_str()), ("%s", e.what()));
+        return FALSE;
+      }
+      std::string err;
+      if (!l.model->objectIds(names, ids, err)) {
+        GST_ELEMENT_ERROR(trans, RESOURCE, SETTINGS, ("Model \"%s\" does not fit objects=\"%s\".", path.c_str(),
+                                                      names.c_str()), ("%s", err.c_str()));
+        return FALSE;
+      }
     }
     GST_OBJECT_LOCK(trans);
     impl->loaded = std::move(l);
     impl->object_ids = ids;
     impl->started = true;
     GST_OBJECT_UNLOCK(trans);
+    impl->reload_failures = 0;
+    if (watch) {
+      impl->watcher = std::make_unique<ModelWatcher>();
+      impl->watcher->thread = std::thread(watchLoop, self, version);
+    }
     impl->frame = 0;
     impl->warned_own_maps = false;
     impl->warned_no_color = false;
@@ -268,6 +398,7 @@ gboolean start(GstBaseTransform* trans) {
 
 gboolean stop(GstBaseTransform* trans) {
   DttMatchImpl* impl = DTT_MATCH(trans)->impl;
+  stopWatcher(impl);
   GST_OBJECT_LOCK(trans);
   impl->started = false;
   impl->loaded = Loaded();
@@ -343,6 +474,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
 gboolean setInfo(GstVideoFilter*, GstCaps*, GstVideoInfo*, GstCaps*, GstVideoInfo*) { return TRUE; }
 
 void finalize(GObject* object) {
+  stopWatcher(DTT_MATCH(object)->impl);
   delete DTT_MATCH(object)->impl;
   G_OBJECT_CLASS(gst_dtt_match_parent_class)->finalize(object);
 }
@@ -409,6 +541,19 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                            "Attach each detection's contour (the part's outline at its pose, or the template's "
                            "feature points) to its ROI's \"dtt\" structure",
                            FALSE, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_WATCH_MODEL,
+      g_param_spec_boolean("watch-model", "Watch model",
+                           "Reload the model file whenever it changes (e.g. while dttlearn learns into it): read in a "
+                           "thread of its own and swapped in between frames, so no frame waits or is dropped; a file "
+                           "that fails to load keeps the previous model and posts a warning",
+                           FALSE, DTT_PARAM_READY));
+  g_object_class_install_property(gobject, PROP_WATCH_INTERVAL,
+      g_param_spec_uint("watch-interval", "Watch interval", "With watch-model: how often the file is checked, in ms",
+                        10, 60000, 500, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_RELOAD_FAILURES,
+      g_param_spec_uint64("reload-failures", "Reload failures",
+                          "Model files (new versions, or model property changes) that failed to load while running",
+                          0, G_MAXUINT64, 0, DTT_PARAM_STATS));
   g_object_class_install_property(gobject, PROP_OBJECTS,
       g_param_spec_string("objects", "Objects", "Comma-separated object names to look for (empty = all)", "",
                           DTT_PARAM_PLAYING));

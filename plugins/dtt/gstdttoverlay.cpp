@@ -14,6 +14,7 @@
  * ]|
  */
 #include "elements.hpp"
+#include "learn_meta.hpp"
 #include "model_cache.hpp"
 #include "video_mat.hpp"
 
@@ -98,6 +99,34 @@ void drawDetection(DttCanvas& canvas, const DttDetection& d, const dtt::Model* m
     canvas.draw(p.colour, [&](cv::Mat& plane, double s, const cv::Scalar& c) { dtt::renderPrimitive(plane, p, s, &c); });
 }
 
+// What a dttlearn upstream did with the frame: its region (green when it gave a new template,
+// yellow otherwise) and the object's live template count at the top left.
+void drawLearnStatus(DttCanvas& canvas, const DttLearnStatus& st, int thickness) {
+  const cv::Scalar yellow(0, 220, 255), green(60, 220, 60), grey(200, 200, 200);
+  std::vector<dtt::DrawPrimitive> prims;
+  if (st.has_region) {
+    dtt::DrawPrimitive box;
+    box.colour = st.kept ? green : yellow;
+    const cv::Rect& r = st.region;
+    box.points = {cv::Point2f(r.x, r.y), cv::Point2f(r.x + r.width, r.y), cv::Point2f(r.x + r.width, r.y + r.height),
+                  cv::Point2f(r.x, r.y + r.height)};
+    box.size = static_cast<float>(thickness);
+    prims.push_back(box);
+  }
+  dtt::DrawPrimitive text;
+  text.kind = dtt::DrawPrimitive::Text;
+  text.colour = st.learning ? (st.kept ? green : yellow) : grey;
+  char b[200];
+  std::snprintf(b, sizeof b, "%s %s: %d templates", st.learning ? "learning" : "paused", st.object.c_str(),
+                st.templates);
+  text.text = b;
+  text.points = {cv::Point2f(8, 20)};
+  text.size = 1.2f;
+  prims.push_back(text);
+  for (const dtt::DrawPrimitive& p : prims)
+    canvas.draw(p.colour, [&](cv::Mat& plane, double s, const cv::Scalar& c) { dtt::renderPrimitive(plane, p, s, &c); });
+}
+
 void setFlag(unsigned& flags, unsigned bit, bool on) { flags = on ? (flags | bit) : (flags & ~bit); }
 
 void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
@@ -159,12 +188,14 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
   DttOverlayImpl* impl = DTT_OVERLAY(filter)->impl;
   return dttGuard(GST_ELEMENT(filter), GST_FLOW_ERROR, [&]() {
     const std::vector<DttDetection> dets = dtt::gst::detections(frame->buffer);
-    if (dets.empty()) return GST_FLOW_OK;
+    const auto learning = dttLearnMeta().find(frame->buffer, [](const DttLearnStatus&) { return true; });
+    if (dets.empty() && !learning) return GST_FLOW_OK;
     GST_OBJECT_LOCK(filter);
     const DttOverlayImpl opt = *impl;
     GST_OBJECT_UNLOCK(filter);
     DttCanvas canvas(*frame);
     for (const DttDetection& d : dets) drawDetection(canvas, d, opt.model.get(), opt);
+    if (learning) drawLearnStatus(canvas, *learning, opt.thickness);
     return GST_FLOW_OK;
   });
 }

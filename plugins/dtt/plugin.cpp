@@ -1,6 +1,7 @@
 // The dtt plugin: LINE-2D / DTT gradient-template detection elements.
 #include "elements.hpp"
 #include "pyramid_meta.hpp"
+#include "learn_meta.hpp"
 #include "raw_matches_meta.hpp"
 
 #ifndef PACKAGE
@@ -12,12 +13,14 @@
 static gboolean plugin_init(GstPlugin* plugin) {
   dttPyramidMeta();  // registers the meta API before any element uses it
   dttRawMatchesMeta();
+  dttLearnMeta();
   gboolean ok = TRUE;
   ok &= GST_ELEMENT_REGISTER(dttgradient, plugin);
   ok &= GST_ELEMENT_REGISTER(dttmatch, plugin);
   ok &= GST_ELEMENT_REGISTER(dttnms, plugin);
   ok &= GST_ELEMENT_REGISTER(dttoverlay, plugin);
   ok &= GST_ELEMENT_REGISTER(dttjson, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttlearn, plugin);
   ok &= GST_ELEMENT_REGISTER(dttdetect, plugin);  // last: it copies the others' properties
   return ok;
 }

@@ -14,10 +14,14 @@ template <class T>
 class DttSharedMeta {
  public:
   // One meta API per T, registered on first use under `api_name` ("...API") and `impl_name`.
-  DttSharedMeta(const char* api_name, const char* impl_name) {
-    static const gchar* tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR,
-                                  GST_META_TAG_VIDEO_ORIENTATION_STR, GST_META_TAG_VIDEO_COLORSPACE_STR, nullptr};
-    api_ = gst_meta_api_type_register(api_name, tags);
+  // By default it describes the pixels themselves (tagged so that any colour, size or orientation
+  // change drops it); `geometry_only` values (regions) survive colour conversion.
+  DttSharedMeta(const char* api_name, const char* impl_name, bool geometry_only = false) {
+    static const gchar* pixel_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR,
+                                        GST_META_TAG_VIDEO_ORIENTATION_STR, GST_META_TAG_VIDEO_COLORSPACE_STR, nullptr};
+    static const gchar* geometry_tags[] = {GST_META_TAG_VIDEO_STR, GST_META_TAG_VIDEO_SIZE_STR,
+                                           GST_META_TAG_VIDEO_ORIENTATION_STR, nullptr};
+    api_ = gst_meta_api_type_register(api_name, geometry_only ? geometry_tags : pixel_tags);
     info_ = gst_meta_register(api_, impl_name, sizeof(Meta), init, release, transform);
   }
   GType api() const { return api_; }

@@ -4,6 +4,7 @@
 // object costs nothing and every new aspect adds one. dttlearn runs this per frame.
 #pragma once
 
+#include "dtt/learn/dtt_opt.hpp"
 #include "dtt/learn/dtt_train.hpp"
 #include "dtt/model.hpp"
 #include "dtt/train.hpp"
@@ -22,6 +23,9 @@ struct OnlineOptions {
   int search = 4;
   int min_side = 12;            // regions with a shorter side (pixels) are not learnt from
   int dtt_candidates = 2;       // with DTT: candidate features per kept one
+  // Keep each new template's coarsest-level view (learn::positiveFromImage) for building the
+  // object's cascades later (learn::buildCascades).
+  bool keep_views = false;
 };
 
 struct OnlineStep {
@@ -49,6 +53,10 @@ class OnlineLearner {
   OnlineStep learn(const cv::Mat& image, const cv::Mat& mask, int frame = 0);
 
   const Model& model() const { return model_; }
+  // For changes that keep the templates (new cascades, calibration); never remove templates.
+  Model& editModel() { return model_; }
+  // The coarsest-level views of the templates learnt here (keep_views), in learning order.
+  const std::vector<learn::PositiveView>& views() const { return views_; }
   int objectId() const { return object_id_; }
   int templates() const { return static_cast<int>(kept_.size()); }
   const OnlineOptions& options() const { return options_; }
@@ -61,6 +69,7 @@ class OnlineLearner {
   OnlineOptions options_;
   std::shared_ptr<learn::TemplateRefiner> dtt_;
   std::vector<int> kept_;  // template ids of the object
+  std::vector<learn::PositiveView> views_;
 };
 
 // Removes every template of `object_id` (the object itself stays), with its cascades,
