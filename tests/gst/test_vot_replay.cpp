@@ -42,6 +42,51 @@ std::vector<cv::Rect2d> readGroundTruth(const std::string& path) {
   return boxes;
 }
 
+struct Replay {
+  int frames = 0, hits = 0, detected = 0;
+};
+
+// Frames `first`..`last` (1-based) through dttgradient ! dttmatch ! dttnms ! dttjson; each
+// frame's best detection scored against the ground truth.
+Replay replay(const std::string& seq, const std::string& model_path, int first, int last,
+              const std::vector<cv::Rect2d>& truth) {
+  Replay r;
+  const std::string json = scratchDir() + "/ball1-" + std::to_string(first) + ".jsonl";
+  const std::string desc = "multifilesrc location=" + seq + "/imgs/%08d.jpg start-index=" + std::to_string(first) +
+                           " stop-index=" + std::to_string(last) +
+                           " caps=image/jpeg,framerate=30/1 ! jpegdec ! videoconvert ! video/x-raw,format=BGR ! "
+                           "dttgradient ! dttmatch model=" + model_path + " threshold=50 max-detections=1 threads=2 ! "
+                           "dttnms mode=across-objects ! dttjson location=" + json + " ! fakesink sync=false";
+  GError* err = nullptr;
+  GstElement* pipe = gst_parse_launch(desc.c_str(), &err);
+  EXPECT_EQ(err, nullptr) << err->message;
+  if (!pipe) return r;
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  EXPECT_EQ(runToEos(pipe, 200), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  std::ifstream f(json);
+  std::string line;
+  while (std::getline(f, line)) {
+    const auto j = nlohmann::json::parse(line);
+    const size_t i = j["frame"].get<size_t>() + static_cast<size_t>(first - 1);
+    EXPECT_LT(i, truth.size());
+    if (i >= truth.size()) break;
+    double best_score = -1, best_iou = 0;
+    for (const auto& o : j["objects"]) {
+      const auto d = dtt::recordFromJson(o);
+      if (d.score > best_score) {
+        best_score = d.score;
+        best_iou = iou(d.box, truth[i]);
+      }
+    }
+    r.detected += best_score >= 0;
+    r.hits += best_iou >= 0.5;
+    ++r.frames;
+  }
+  return r;
+}
+
 }  // namespace
 
 TEST(VotReplay, Ball1FromFirstFrameBox) {
@@ -68,45 +113,49 @@ TEST(VotReplay, Ball1FromFirstFrameBox) {
   // Scored like a single-target tracker: the best detection of each frame. threshold=50 only
   // makes sure every frame yields its best candidate (the top-1 does not depend on the
   // threshold above that), max-detections=1 keeps just that one.
-  const std::string json = scratchDir() + "/ball1.jsonl";
-  const std::string desc = "multifilesrc location=" + seq + "/imgs/%08d.jpg start-index=1 stop-index=105 "
-                           "caps=image/jpeg,framerate=30/1 ! jpegdec ! videoconvert ! video/x-raw,format=BGR ! "
-                           "dttgradient ! dttmatch model=" + model_path + " threshold=50 max-detections=1 threads=2 ! "
-                           "dttnms mode=across-objects ! dttjson location=" + json + " ! fakesink sync=false";
-  GError* err = nullptr;
-  GstElement* pipe = gst_parse_launch(desc.c_str(), &err);
-  ASSERT_EQ(err, nullptr) << err->message;
-  gst_element_set_state(pipe, GST_STATE_PLAYING);
-  ASSERT_EQ(runToEos(pipe, 200), "");
-  gst_element_set_state(pipe, GST_STATE_NULL);
-  gst_object_unref(pipe);
-
-  std::ifstream f(json);
-  std::string line;
-  int frames = 0, hits = 0, detected = 0;
-  while (std::getline(f, line)) {
-    const auto j = nlohmann::json::parse(line);
-    const size_t i = j["frame"].get<size_t>();
-    ASSERT_LT(i, truth.size());
-    double best_score = -1, best_iou = 0;
-    for (const auto& o : j["objects"]) {
-      const auto d = dtt::recordFromJson(o);
-      if (d.score > best_score) {
-        best_score = d.score;
-        best_iou = iou(d.box, truth[i]);
-      }
-    }
-    detected += best_score >= 0;
-    hits += best_iou >= 0.5;
-    ++frames;
-  }
-  ASSERT_EQ(frames, 105);
-  const double share = double(hits) / frames;
+  const Replay r = replay(seq, model_path, 1, 105, truth);
+  ASSERT_EQ(r.frames, 105);
+  const double share = double(r.hits) / r.frames;
   std::printf("vot/ball1: %d templates; %d of %d frames with IoU >= 0.5 (%.1f%%), %d frames with a detection\n",
-              stats.kept, hits, frames, 100.0 * share, detected);
+              stats.kept, r.hits, r.frames, 100.0 * share, r.detected);
   RecordProperty("iou50_share", std::to_string(share));
   // Floor: frame 1 itself and its neighbours must be found (the ball barely moves there), and
   // the detector must do far better than chance (a box of the ball's size placed at random in a
   // 1280x720 frame overlaps it at IoU >= 0.5 well under 1% of the time).
+  EXPECT_GE(share, 0.20);
+}
+
+// Online learning on the same sequence (issue 13): dttlearn learns the ball from frames 1-30
+// with the regions of groundtruth.txt (its polygons as masks), then the model detects it in
+// frames 31-105, which it never saw.
+TEST(VotReplay, Ball1LearntOnlineFromFrames1To30) {
+  const std::string seq = dataDir() + "/vot/ball1";
+  const std::vector<cv::Rect2d> truth = readGroundTruth(seq + "/groundtruth.txt");
+  ASSERT_EQ(truth.size(), 105u) << "missing or short " << seq << "/groundtruth.txt (set DTT_DATA)";
+  const std::string model_path = scratchDir() + "/ball-online.dtt";
+  std::remove(model_path.c_str());
+  const std::string learn = "multifilesrc location=" + seq + "/imgs/%08d.jpg start-index=1 stop-index=30 "
+                            "caps=image/jpeg,framerate=30/1 ! jpegdec ! videoconvert ! video/x-raw,format=BGR ! "
+                            "dttlearn object=ball region-source=file regions=" + seq + "/groundtruth.txt model=" +
+                            model_path + " ! fakesink sync=false";
+  GError* err = nullptr;
+  GstElement* pipe = gst_parse_launch(learn.c_str(), &err);
+  ASSERT_EQ(err, nullptr) << err->message;
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  ASSERT_EQ(runToEos(pipe, 120), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  const dtt::Model model = dtt::loadModel(model_path);
+  const int templates = model.templateCount(0);
+  ASSERT_GT(templates, 0);
+
+  const Replay r = replay(seq, model_path, 31, 105, truth);
+  ASSERT_EQ(r.frames, 75);
+  const double share = double(r.hits) / r.frames;
+  std::printf("vot/ball1 online: %d templates from frames 1-30; %d of %d held-out frames (31-105) with IoU >= 0.5 "
+              "(%.1f%%)\n",
+              templates, r.hits, r.frames, 100.0 * share);
+  RecordProperty("online_iou50_share", std::to_string(share));
+  // The same floor as the one-frame model: far above chance (well under 1 %).
   EXPECT_GE(share, 0.20);
 }
