@@ -118,16 +118,21 @@ fuzz() {
 
 build_tsan() {
   configure "$TSAN" -Db_sanitize=thread -Dfuzzing=disabled
-  ninja -C "$TSAN" -j "$jobs" tests/gst/test-gst-pipelines plugins/dtt/libgstdtt.so tests/sanitizers/tsan-probe
+  ninja -C "$TSAN" -j "$jobs" tests/gst/test-gst-pipelines tests/gst/test-gst-learn plugins/dtt/libgstdtt.so \
+    tests/sanitizers/tsan-probe
 }
 
 # The pipeline tests with threads: settings changed and models swapped from other threads while a
 # threaded matcher runs, the hot swap, a tee with two matchers. Then the probe: a real race through
 # GStreamer's threads must be reported (GLib's locks are made visible by tsan_glib_sync.cpp).
+# Online learning: dttlearn's saver thread and learning switched off from the app's thread, and
+# dttmatch's watch-model thread swapping models under the streaming thread.
 tsan_tests() {
-  TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/sanitizers/tsan.supp" \
-    "$TSAN/tests/gst/test-gst-pipelines" \
+  local opts="halt_on_error=1:second_deadlock_stack=1:suppressions=$root/tests/sanitizers/tsan.supp"
+  TSAN_OPTIONS=$opts "$TSAN/tests/gst/test-gst-pipelines" \
     --gtest_filter='Pipeline.HotSwapWhilePlayingDropsNoFrames:Pipeline.SettingsAndSwapsFromOtherThreads:Pipeline.TeeWithTwoMatchersSharesOnePyramid'
+  TSAN_OPTIONS=$opts "$TSAN/tests/gst/test-gst-learn" \
+    --gtest_filter='Learn.LearningOffPassesFramesAndOverlayDrawsTheCount:WatchModel.*'
   meson test -C "$TSAN" --no-rebuild --print-errorlogs --suite sanitizers
 }
 

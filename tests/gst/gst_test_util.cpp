@@ -215,6 +215,23 @@ std::string runToEos(GstElement* pipeline, double timeout_s) {
   return result;
 }
 
+int runChildPipeline(const std::string& description) {
+  GError* err = nullptr;
+  GstElement* pipe = gst_parse_launch(description.c_str(), &err);
+  if (err) {
+    std::fprintf(stderr, "child pipeline: %s\n", err->message);
+    g_error_free(err);
+    if (pipe) gst_object_unref(pipe);
+    return 1;
+  }
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  const std::string result = runToEos(pipe, 3600);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+  if (!result.empty()) std::fprintf(stderr, "child pipeline: %s\n", result.c_str());
+  return result.empty() ? 0 : 1;
+}
+
 float iou(const cv::Rect2d& a, const cv::Rect2d& b) {
   const double inter = (a & b).area();
   const double uni = a.area() + b.area() - inter;

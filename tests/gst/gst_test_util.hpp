@@ -54,4 +54,7 @@ std::string runToEos(GstElement* pipeline, double timeout_s = 60);
 
 float iou(const cv::Rect2d& a, const cv::Rect2d& b);
 
+// Runs a gst-launch description to EOS; 0 on EOS, 1 with the error on stderr otherwise.
+int runChildPipeline(const std::string& description);
+
 }  // namespace dtt::test

@@ -18,6 +18,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cstring>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -367,13 +368,19 @@ TEST(Learn, BadSettingsFailWithAClearError) {
   EXPECT_FALSE(std::filesystem::exists(model));
 }
 
-// Runs `argv` as a child process with this test's environment; returns its pid.
-pid_t spawn(const std::vector<std::string>& args) {
-  std::vector<char*> argv;
-  for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-  argv.push_back(nullptr);
+// Runs a pipeline in a child process: this test binary again (the same build, sanitizers
+// included) with DTT_TEST_CHILD_PIPELINE set (tests/gst/test_main.cpp). Returns its pid.
+pid_t spawnPipeline(const std::string& description) {
+  std::vector<std::string> env_strings = {"DTT_TEST_CHILD_PIPELINE=" + description};
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "DTT_TEST_CHILD_PIPELINE=", 24) != 0) env_strings.emplace_back(*e);
+  std::vector<char*> envp;
+  for (std::string& e : env_strings) envp.push_back(e.data());
+  envp.push_back(nullptr);
+  std::string self = std::filesystem::read_symlink("/proc/self/exe").string();
+  char* argv[] = {self.data(), nullptr};
   pid_t pid = -1;
-  EXPECT_EQ(posix_spawnp(&pid, argv[0], nullptr, nullptr, argv.data(), environ), 0);
+  EXPECT_EQ(posix_spawn(&pid, self.c_str(), nullptr, nullptr, argv, envp.data()), 0);
   return pid;
 }
 
@@ -388,10 +395,10 @@ TEST(Learn, KilledWhileSavingLeavesALoadableModel) {
   size_t last = 0;
   int killed_running = 0;
   for (int round = 0; round < 8; ++round) {
-    const pid_t pid = spawn({"gst-launch-1.0", "-q", "videotestsrc", "pattern=snow", "num-buffers=100000", "!",
-                             "video/x-raw,format=GRAY8,width=320,height=240", "!", "dttlearn", "object=snow",
-                             "save-every=1", "max-templates=0", "region-source=rect", "rect=40,40,200,160",
-                             "model=" + model, "!", "fakesink"});
+    const pid_t pid = spawnPipeline(
+        "videotestsrc pattern=snow num-buffers=100000 ! video/x-raw,format=GRAY8,width=320,height=240 ! dttlearn "
+        "object=snow save-every=1 max-templates=0 region-source=rect rect=40,40,200,160 model=" + model +
+        " ! fakesink");
     ASSERT_GT(pid, 0);
     std::this_thread::sleep_for(std::chrono::milliseconds(after_ms(rng)));
     killed_running += ::kill(pid, SIGKILL) == 0;

@@ -6,6 +6,7 @@ if is_variable('dttrender_dep')
     'render-view-sampling' : 'test_view_sampling.cpp',
     'render-mesh-train' : 'test_mesh_train.cpp',
     'render-pose-refine' : 'test_pose_refine.cpp',
+    'render-online-turntable' : 'test_online_turntable.cpp',
   }
   foreach name, src : render_tests
     exe = executable(name, src,

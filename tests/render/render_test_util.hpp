@@ -2,6 +2,10 @@
 #pragma once
 
 #include "dtt/mesh.hpp"
+#include "dtt/types.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <opencv2/core.hpp>
 
@@ -101,6 +105,48 @@ inline void writeObj(const Mesh& m, const std::string& path) {
   for (const auto& v : m.vertices) o << "v " << v[0] << ' ' << v[1] << ' ' << v[2] << '\n';
   for (size_t t = 0; t < m.triangles(); ++t)
     o << "f " << m.indices[3 * t] + 1 << ' ' << m.indices[3 * t + 1] + 1 << ' ' << m.indices[3 * t + 2] + 1 << '\n';
+}
+
+inline dtt::Camera kinect() {
+  dtt::Camera c;
+  c.valid = true;
+  c.fx = 572.4;
+  c.fy = 573.6;
+  c.cx = 325.3;
+  c.cy = 242.0;
+  c.width = 640;
+  c.height = 480;
+  return c;
+}
+
+// An asymmetric object of coloured boxes (a base, a post at one corner, an arm), about 110 mm wide.
+inline dtt::Mesh asymmetricObject() {
+  dtt::Mesh m;
+  dtt::test::addBox(m, {-45, -30, -25}, {45, 30, -5}, [](int f) { return f < 2 ? cv::Vec3f(0.9f, 0.2f, 0.1f) : cv::Vec3f(0.8f, 0.6f, 0.1f); });
+  dtt::test::addBox(m, {20, 5, -5}, {40, 25, 55}, [](int f) { return f % 2 ? cv::Vec3f(0.1f, 0.3f, 0.9f) : cv::Vec3f(0.2f, 0.8f, 0.3f); });
+  dtt::test::addBox(m, {-40, -25, -5}, {10, -12, 10}, [](int) { return cv::Vec3f(0.9f, 0.9f, 0.9f); });
+  return m;
+}
+
+inline cv::Matx33d axisAngle(cv::Vec3d axis, double deg) {
+  cv::Mat R;
+  cv::Rodrigues(cv::Mat(axis / cv::norm(axis) * (deg * M_PI / 180)), R);
+  return cv::Matx33d(R);
+}
+
+// Busy background: noise plus random coloured shapes.
+inline cv::Mat clutter(cv::Size size, uint64_t seed) {
+  cv::RNG rng(seed);
+  cv::Mat bg(size, CV_8UC3);
+  rng.fill(bg, cv::RNG::UNIFORM, 40, 160);
+  cv::GaussianBlur(bg, bg, cv::Size(0, 0), 2.0);
+  for (int i = 0; i < 60; ++i) {
+    const cv::Scalar col(rng.uniform(0, 255), rng.uniform(0, 255), rng.uniform(0, 255));
+    const cv::Point p(rng.uniform(0, size.width), rng.uniform(0, size.height));
+    if (i % 2) cv::circle(bg, p, rng.uniform(5, 40), col, cv::FILLED, cv::LINE_AA);
+    else cv::rectangle(bg, cv::Rect(p, cv::Size(rng.uniform(5, 80), rng.uniform(5, 80))), col, cv::FILLED);
+  }
+  return bg;
 }
 
 inline std::string dataRoot() {

@@ -13,52 +13,15 @@
 
 namespace {
 
-dtt::Camera kinect() {
-  dtt::Camera c;
-  c.valid = true;
-  c.fx = 572.4;
-  c.fy = 573.6;
-  c.cx = 325.3;
-  c.cy = 242.0;
-  c.width = 640;
-  c.height = 480;
-  return c;
-}
-
-// An asymmetric object of coloured boxes (a base, a post at one corner, an arm), about 110 mm wide.
-dtt::Mesh asymmetricObject() {
-  dtt::Mesh m;
-  dtt::test::addBox(m, {-45, -30, -25}, {45, 30, -5}, [](int f) { return f < 2 ? cv::Vec3f(0.9f, 0.2f, 0.1f) : cv::Vec3f(0.8f, 0.6f, 0.1f); });
-  dtt::test::addBox(m, {20, 5, -5}, {40, 25, 55}, [](int f) { return f % 2 ? cv::Vec3f(0.1f, 0.3f, 0.9f) : cv::Vec3f(0.2f, 0.8f, 0.3f); });
-  dtt::test::addBox(m, {-40, -25, -5}, {10, -12, 10}, [](int) { return cv::Vec3f(0.9f, 0.9f, 0.9f); });
-  return m;
-}
-
 double angleDeg(const cv::Matx33d& a, const cv::Matx33d& b) {
   const cv::Matx33d d = a.t() * b;
   return std::acos(std::max(-1.0, std::min(1.0, (cv::trace(d) - 1) / 2))) * 180 / M_PI;
 }
 
-cv::Matx33d axisAngle(cv::Vec3d axis, double deg) {
-  cv::Mat R;
-  cv::Rodrigues(cv::Mat(axis / cv::norm(axis) * (deg * M_PI / 180)), R);
-  return cv::Matx33d(R);
-}
-
-// Busy background: noise plus random coloured shapes.
-cv::Mat clutter(cv::Size size, uint64_t seed) {
-  cv::RNG rng(seed);
-  cv::Mat bg(size, CV_8UC3);
-  rng.fill(bg, cv::RNG::UNIFORM, 40, 160);
-  cv::GaussianBlur(bg, bg, cv::Size(0, 0), 2.0);
-  for (int i = 0; i < 60; ++i) {
-    const cv::Scalar col(rng.uniform(0, 255), rng.uniform(0, 255), rng.uniform(0, 255));
-    const cv::Point p(rng.uniform(0, size.width), rng.uniform(0, size.height));
-    if (i % 2) cv::circle(bg, p, rng.uniform(5, 40), col, cv::FILLED, cv::LINE_AA);
-    else cv::rectangle(bg, cv::Rect(p, cv::Size(rng.uniform(5, 80), rng.uniform(5, 80))), col, cv::FILLED);
-  }
-  return bg;
-}
+using dtt::test::asymmetricObject;
+using dtt::test::axisAngle;
+using dtt::test::clutter;
+using dtt::test::kinect;
 
 struct Trained {
   std::shared_ptr<dtt::Model> model;
