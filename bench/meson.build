@@ -1,5 +1,5 @@
 subdir('common')
-foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine', 'soak']
+foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine', 'soak', 'learn']
   if import('fs').exists(d / 'meson.build')
     subdir(d)
   endif
