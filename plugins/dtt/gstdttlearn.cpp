@@ -61,6 +61,7 @@ struct Settings {
   bool learning = true;
   int max_templates = 1000;
   guint save_every = 10;
+  guint64 learn_frames = 0;  // 0 = every frame
   int features = 63;
   bool replace = false;
   bool cascades = false;
@@ -111,7 +112,7 @@ GST_ELEMENT_REGISTER_DEFINE(dttlearn, "dttlearn", GST_RANK_NONE, gst_dtt_learn_g
 enum {
   PROP_0, PROP_OBJECT, PROP_MODEL, PROP_MIN_DIFFERENCE, PROP_METHOD, PROP_LEARNING, PROP_MAX_TEMPLATES,
   PROP_REGION_SOURCE, PROP_RECT, PROP_REGIONS, PROP_ROI_TYPE, PROP_SAVE_EVERY, PROP_FEATURES, PROP_REPLACE,
-  PROP_CASCADES, PROP_NEGATIVES, PROP_TEMPLATES, PROP_LEARNT, PROP_SAVES, PROP_LEARN_MS
+  PROP_CASCADES, PROP_NEGATIVES, PROP_LEARN_FRAMES, PROP_TEMPLATES, PROP_LEARNT, PROP_SAVES, PROP_LEARN_MS
 };
 enum { SIGNAL_REBUILD_CASCADES, N_SIGNALS };
 static guint learn_signals[N_SIGNALS];
@@ -266,6 +267,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_MAX_TEMPLATES: s.max_templates = g_value_get_int(value); break;
       case PROP_REGION_SOURCE: s.source = static_cast<RegionSource>(g_value_get_enum(value)); break;
       case PROP_SAVE_EVERY: s.save_every = g_value_get_uint(value); break;
+      case PROP_LEARN_FRAMES: s.learn_frames = g_value_get_uint64(value); break;
       case PROP_FEATURES: s.features = g_value_get_int(value); break;
       case PROP_REPLACE: s.replace = g_value_get_boolean(value); break;
       case PROP_CASCADES: s.cascades = g_value_get_boolean(value); break;
@@ -313,6 +315,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_MAX_TEMPLATES: g_value_set_int(value, s.max_templates); break;
     case PROP_REGION_SOURCE: g_value_set_enum(value, static_cast<gint>(s.source)); break;
     case PROP_SAVE_EVERY: g_value_set_uint(value, s.save_every); break;
+    case PROP_LEARN_FRAMES: g_value_set_uint64(value, s.learn_frames); break;
     case PROP_FEATURES: g_value_set_int(value, s.features); break;
     case PROP_REPLACE: g_value_set_boolean(value, s.replace); break;
     case PROP_CASCADES: g_value_set_boolean(value, s.cascades); break;
@@ -571,13 +574,20 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     const Settings s = impl->settings;
     GST_OBJECT_UNLOCK(trans);
     const guint64 frame = impl->frame;
+    const bool past_frames = s.learn_frames > 0 && frame >= s.learn_frames;
+    if (past_frames && frame == s.learn_frames && s.learning) {
+      // The last frame to learn from has gone by: as if learning had been turned off.
+      if (impl->rebuild_cascades && !impl->cascades_current) postRebuild(self);
+      else if (impl->unsaved > 0) postSave(self);
+    }
+    const bool learning = s.learning && !past_frames;
     auto status = std::make_shared<DttLearnStatus>();
     status->object = s.object;
-    status->learning = s.learning;
+    status->learning = learning;
     status->templates = impl->templates;
     const bool may_have_region = s.source != RegionSource::File ||
                                  (frame < impl->regions.size() && impl->regions[frame].present());
-    if (s.learning && may_have_region) {
+    if (learning && may_have_region) {
       DttMappedFrame mapped(&filter->in_info, buf, GST_MAP_READ);
       if (!mapped.ok()) {
         GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
@@ -699,6 +709,11 @@ static void gst_dtt_learn_class_init(GstDttLearnClass* klass) {
                                               "Comma list of image/video files or folders without the object, for "
                                               "method=dtt and cascades (default: the opencv-doc package's images)",
                                               nullptr, DTT_PARAM_READY));
+  install(PROP_LEARN_FRAMES, g_param_spec_uint64("learn-frames", "Learn frames",
+                                                  "Learn from the first N frames only (0 = all), then save and pass "
+                                                  "the rest untouched: learn from a clip's first half, or from the "
+                                                  "first seconds of a camera",
+                                                  0, G_MAXUINT64, 0, DTT_PARAM_READY));
   install(PROP_TEMPLATES, g_param_spec_int("templates", "Templates", "The object's templates now", 0, G_MAXINT, 0,
                                            DTT_PARAM_STATS));
   install(PROP_LEARNT, g_param_spec_uint64("learnt", "Learnt", "Templates learnt since the element started", 0,

@@ -42,3 +42,8 @@ if 'dtt-train' in tool_targets
     depends : [dtt_plugin, dtt_example_app, tool_targets['dtt-train']],
     timeout : 180, suite : ['gst', 'demo'])
 endif
+
+# The online-learning example (examples/teach.sh) on VOT ball1.
+test('gst-teach-example', find_program('teach_example.sh'),
+  args : [meson.project_source_root(), meson.project_build_root(), dtt_data_default],
+  env : test_env, depends : [dtt_plugin], timeout : 120, suite : ['gst', 'demo'])

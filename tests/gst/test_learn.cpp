@@ -201,6 +201,24 @@ int learntAt(float min_difference) {
   return log.count("dttlearn-template");
 }
 
+TEST(Learn, LearnFramesStopsLearningAndSaves) {
+  const std::string model = fresh("learn-frames.dtt");
+  BusLog log;
+  learnClip("dttlearn object=arrow save-every=0 learn-frames=12 region-source=file regions=" + turntableRegions(36) +
+                " model=" + model,
+            36, log);
+  ASSERT_EQ(log.error, "");
+  ASSERT_GT(log.count("dttlearn-template"), 0);
+  for (const GstStructure* s : log.elements) {
+    guint64 frame = 0;
+    if (gst_structure_has_name(s, "dttlearn-template") && gst_structure_get_uint64(s, "frame", &frame)) {
+      EXPECT_LT(frame, 12u);
+    }
+  }
+  EXPECT_EQ(log.count("dttlearn-saved"), 1) << "saved once, when frame 12 went by (nothing new at EOS)";
+  EXPECT_EQ(dtt::loadModel(model).templateCount(0), log.count("dttlearn-template"));
+}
+
 TEST(Learn, KeptCountFallsAsMinDifferenceRises) {
   const int a = learntAt(2), b = learntAt(6), c = learntAt(20), d = learntAt(40);
   std::printf("templates of 36 turntable frames at min-difference 2/6/20/40 %%: %d %d %d %d\n", a, b, c, d);
