@@ -156,9 +156,9 @@ void postSaved(GstDttLearn* self, const std::string& path, const dtt::Model& m, 
   gst_element_post_message(GST_ELEMENT(self), gst_message_new_element(GST_OBJECT(self), s));
 }
 
-// Saves a snapshot of the learner's model in the worker. Saves queue behind each other; each
-// writes the newest snapshot taken when it was posted, atomically, so readers see old or new.
-void postSave(GstDttLearn* self) {
+// Writes the learner's model as it is now (in the worker thread), atomically, so readers see the
+// old file or the new one.
+void saveSnapshot(GstDttLearn* self) {
   DttLearnImpl* impl = self->impl;
   std::shared_ptr<const dtt::Model> snapshot;
   int templates = 0;
@@ -171,19 +171,23 @@ void postSave(GstDttLearn* self) {
   GST_OBJECT_LOCK(self);
   const std::string path = impl->settings.model_path;
   GST_OBJECT_UNLOCK(self);
-  impl->unsaved = 0;
-  impl->worker->post([self, snapshot, path, templates]() {
-    try {
-      dtt::saveModel(*snapshot, path);
-      ++self->impl->saves;
-      GST_INFO_OBJECT(self, "saved %s: %d templates of the object, %zu in all", path.c_str(), templates,
-                      snapshot->templates.size());
-      postSaved(self, path, *snapshot, templates);
-    } catch (const std::exception& e) {
-      GST_ELEMENT_WARNING(self, RESOURCE, WRITE, ("Could not save the model \"%s\"; learning goes on.", path.c_str()),
-                          ("%s", e.what()));
-    }
-  });
+  try {
+    dtt::saveModel(*snapshot, path);
+    ++impl->saves;
+    GST_INFO_OBJECT(self, "saved %s: %d templates of the object, %zu in all", path.c_str(), templates,
+                    snapshot->templates.size());
+    postSaved(self, path, *snapshot, templates);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_WARNING(self, RESOURCE, WRITE, ("Could not save the model \"%s\"; learning goes on.", path.c_str()),
+                        ("%s", e.what()));
+  }
+}
+
+// Saves in the worker: the streaming thread goes on at once. Saves queue behind each other and
+// behind a cascade rebuild; each writes the model as it is when it runs.
+void postSave(GstDttLearn* self) {
+  self->impl->unsaved = 0;
+  self->impl->worker->post([self]() { saveSnapshot(self); });
 }
 
 // The object's cascades (DTT-OPT) and the model's calibration, rebuilt in the worker on a
@@ -227,8 +231,9 @@ void postRebuild(GstDttLearn* self) {
       GST_ELEMENT_WARNING(self, LIBRARY, FAILED, ("Could not rebuild the cascades; the model keeps its old ones."),
                           ("%s", e.what()));
     }
+    saveSnapshot(self);
   });
-  postSave(self);
+  impl->unsaved = 0;
 }
 
 void rebuildCascadesAction(GstDttLearn* self) {

@@ -219,6 +219,48 @@ TEST(Learn, LearnFramesStopsLearningAndSaves) {
   EXPECT_EQ(dtt::loadModel(model).templateCount(0), log.count("dttlearn-template"));
 }
 
+TEST(Learn, DttMethodAndCascadesRebuiltInTheBackground) {
+  // method=dtt picks each template's features against the negative pool; cascades=true builds
+  // the object's cascades when learning stops (here after learn-frames, mid-stream) and on the
+  // rebuild-cascades action (here at frame 20), in the worker: frames keep flowing meanwhile.
+  const std::string model = fresh("learn-dtt.dtt");
+  constexpr int kFrames = 60;
+  GstElement* pipe = launch("appsrc name=src format=time block=true max-bytes=2000000 caps=\"" + srcCaps() +
+                            "\" ! dttlearn name=l object=arrow method=dtt cascades=true features=40 learn-frames=36 "
+                            "region-source=file regions=" + turntableRegions(36) + " model=" + model +
+                            " ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  GstElement* l = byName(pipe, "l");
+  ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  std::thread pusher([&]() {
+    for (int i = 0; i < kFrames; ++i) push(src, frameBuffer(turntable(i), GST_VIDEO_FORMAT_BGR), i);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+  });
+  int received = 0;
+  while (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    if (++received == 20) g_signal_emit_by_name(l, "rebuild-cascades");
+    gst_sample_unref(s);
+  }
+  pusher.join();
+  EXPECT_EQ(received, kFrames);
+  guint64 saves = 0;
+  g_object_get(l, "saves", &saves, nullptr);
+  EXPECT_GE(saves, 2u) << "one save after each rebuild";
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(l);
+  const dtt::Model m = dtt::loadModel(model);
+  ASSERT_GT(m.templateCount(0), 3);
+  for (const dtt::Template& t : m.templates)
+    for (const dtt::TemplateLevel& l : t.levels) EXPECT_LE(l.features.size(), 40u) << "DTT keeps `features` of twice as many";
+  int cascades = 0;
+  for (const dtt::Cascade& c : m.cascades) cascades += c.object_id == 0;
+  EXPECT_GT(cascades, 0) << "cascades built when learning stopped (learn-frames)";
+  EXPECT_EQ(m.calibration.size(), m.templates.size()) << "and the scores calibrated";
+  EXPECT_EQ(dtt::validateModel(m), "");
+  for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+}
+
 TEST(Learn, KeptCountFallsAsMinDifferenceRises) {
   const int a = learntAt(2), b = learntAt(6), c = learntAt(20), d = learntAt(40);
   std::printf("templates of 36 turntable frames at min-difference 2/6/20/40 %%: %d %d %d %d\n", a, b, c, d);
