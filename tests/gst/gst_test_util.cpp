@@ -3,6 +3,7 @@
 #include "dtt/train.hpp"
 
 #include <glib/gstdio.h>
+#include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
@@ -214,6 +215,16 @@ std::string runToEos(GstElement* pipeline, double timeout_s) {
   gst_message_unref(msg);
   return result;
 }
+
+GstElement* launch(const std::string& description) {
+  GError* err = nullptr;
+  GstElement* p = gst_parse_launch(description.c_str(), &err);
+  EXPECT_EQ(err, nullptr) << (err ? err->message : "") << "\n" << description;
+  if (err) g_error_free(err);
+  return p;
+}
+
+GstElement* byName(GstElement* bin, const char* name) { return gst_bin_get_by_name(GST_BIN(bin), name); }
 
 int runChildPipeline(const std::string& description) {
   GError* err = nullptr;

@@ -54,6 +54,11 @@ std::string runToEos(GstElement* pipeline, double timeout_s = 60);
 
 float iou(const cv::Rect2d& a, const cv::Rect2d& b);
 
+// gst_parse_launch with a test failure (naming the description) on a parse error.
+GstElement* launch(const std::string& description);
+// The element called `name` in `bin` (a new reference), or null.
+GstElement* byName(GstElement* bin, const char* name);
+
 // Runs a gst-launch description to EOS; 0 on EOS, 1 with the error on stderr otherwise.
 int runChildPipeline(const std::string& description);
 

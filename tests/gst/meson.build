@@ -5,7 +5,7 @@ endif
 
 gst_test_util = static_library('dtt-gst-test-util', 'gst_test_util.cpp',
   cpp_args : test_data_args,
-  dependencies : [dttcore_dep, gst_dep, gstvideo_dep, opencv_dep])
+  dependencies : [dttcore_dep, gst_dep, gstvideo_dep, opencv_dep, gtest_nomain_dep])
 gst_test_deps = [dttmeta_dep, dttcore_dep, gst_dep, gstbase_dep, gstvideo_dep, gstcheck_dep, gstapp_dep,
                  opencv_dep, json_dep, gtest_nomain_dep]
 

@@ -54,16 +54,6 @@ cv::Mat turntable(int i, cv::Rect* box = nullptr, cv::Mat* mask_out = nullptr, i
   return frame;
 }
 
-GstElement* launch(const std::string& desc) {
-  GError* err = nullptr;
-  GstElement* p = gst_parse_launch(desc.c_str(), &err);
-  EXPECT_EQ(err, nullptr) << (err ? err->message : "") << "\n" << desc;
-  if (err) g_error_free(err);
-  return p;
-}
-
-GstElement* byName(GstElement* bin, const char* name) { return gst_bin_get_by_name(GST_BIN(bin), name); }
-
 std::string srcCaps() { return rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width, kSize.height, kFps); }
 
 void push(GstElement* appsrc, GstBuffer* buf, int index) {
@@ -451,15 +441,20 @@ TEST(Learn, KilledWhileSavingLeavesALoadableModel) {
   const std::string model = fresh("learn-kill.dtt");
   makeModel(model, {1});
   std::mt19937 rng(7);
-  std::uniform_int_distribution<int> after_ms(150, 900);
+  std::uniform_int_distribution<int> after_ms(0, 400);
   size_t last = 0;
   int killed_running = 0;
   for (int round = 0; round < 8; ++round) {
+    const auto before = std::filesystem::last_write_time(model);
     const pid_t pid = spawnPipeline(
         "videotestsrc pattern=snow num-buffers=100000 ! video/x-raw,format=GRAY8,width=320,height=240 ! dttlearn "
         "object=snow save-every=1 max-templates=0 region-source=rect rect=40,40,200,160 model=" + model +
         " ! fakesink");
     ASSERT_GT(pid, 0);
+    // Once the child saves (a slow build, e.g. under ASan, takes a while to start), it saves
+    // without pause: then kill it at a random moment.
+    for (int waited = 0; waited < 6000 && std::filesystem::last_write_time(model) == before; ++waited)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
     std::this_thread::sleep_for(std::chrono::milliseconds(after_ms(rng)));
     killed_running += ::kill(pid, SIGKILL) == 0;
     int status = 0;

@@ -34,16 +34,6 @@ std::string crossModel() {
   return p;
 }
 
-GstElement* launch(const std::string& desc) {
-  GError* err = nullptr;
-  GstElement* p = gst_parse_launch(desc.c_str(), &err);
-  EXPECT_EQ(err, nullptr) << (err ? err->message : "") << "\n" << desc;
-  if (err) g_error_free(err);
-  return p;
-}
-
-GstElement* byName(GstElement* bin, const char* name) { return gst_bin_get_by_name(GST_BIN(bin), name); }
-
 void pushBgr(GstElement* appsrc, const cv::Mat& bgr, int index) {
   GstBuffer* buf = frameBuffer(bgr, GST_VIDEO_FORMAT_BGR);
   GST_BUFFER_PTS(buf) = gst_util_uint64_scale(index, GST_SECOND, kFps);
