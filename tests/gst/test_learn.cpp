@@ -326,6 +326,27 @@ TEST(Learn, FromRoiMetaRectAndAutoRegions) {
   }
 }
 
+TEST(Learn, OddFrameSizesAndEveryFormat) {
+  // Odd sizes in the subsampled formats, grey frames (no colour samples), packed 4-byte layouts.
+  cv::Rect b;
+  turntable(0, &b);
+  char rect[64];
+  std::snprintf(rect, sizeof rect, "%d,%d,%d,%d", b.x - 6, b.y - 6, b.width + 12, b.height + 12);
+  for (const char* caps : {"format=I420,width=321,height=241", "format=NV12,width=319,height=240",
+                           "format=GRAY8,width=321,height=241", "format=BGRx,width=320,height=240"}) {
+    const std::string model = fresh("learn-odd.dtt");
+    BusLog log;
+    learnClip(std::string("videoconvert ! videoscale ! video/x-raw,") + caps +
+                  " ! dttlearn object=arrow region-source=rect rect=" + rect + " model=" + model,
+              12, log);
+    ASSERT_EQ(log.error, "") << caps;
+    EXPECT_GT(log.count("dttlearn-template"), 1) << caps;
+    const dtt::Model m = dtt::loadModel(model);
+    const bool grey = std::string(caps).find("GRAY8") != std::string::npos;
+    for (const dtt::Template& t : m.templates) EXPECT_EQ(t.colors.empty(), grey) << caps;
+  }
+}
+
 TEST(Learn, LearningOffPassesFramesAndOverlayDrawsTheCount) {
   const std::string model = fresh("learn-overlay.dtt");
   GstElement* pipe = launch("appsrc name=src format=time caps=\"" + srcCaps() +
