@@ -64,14 +64,18 @@ Result runOurs(const Clip& clip, float min_difference, std::shared_ptr<dtt::lear
   return r;
 }
 
-// cv::linemod learns a template per call (no similarity rule): the every-frame regime.
-Result runLinemod(const Clip& clip) {
+// cv::linemod learns a template per call (no similarity rule): the every-frame regime. Given the
+// whole frame it computes the whole frame's gradients; `crop` hands it the region's box grown by
+// 16 pixels instead, as we do.
+Result runLinemod(const Clip& clip, bool crop) {
   cv::Ptr<cv::linemod::Detector> det = cv::linemod::getDefaultLINE();
   Result r;
   for (size_t i = 0; i < clip.frames.size(); ++i) {
     const auto t0 = Clock::now();
-    const std::vector<cv::Mat> sources = {clip.frames[i]};
-    r.kept += det->addTemplate(sources, "ball", clip.masks[i]) >= 0;
+    cv::Rect box(0, 0, clip.frames[i].cols, clip.frames[i].rows);
+    if (crop) box = (cv::boundingRect(clip.masks[i]) + cv::Size(32, 32) - cv::Point(16, 16)) & box;
+    const std::vector<cv::Mat> sources = {clip.frames[i](box)};
+    r.kept += det->addTemplate(sources, "ball", clip.masks[i](box)) >= 0;
     r.ms.push_back(msSince(t0));
   }
   return r;
@@ -82,7 +86,7 @@ void report(const char* what, int threads, const Result& r, double peer_median) 
   double sum = 0;
   for (double m : r.ms) sum += m;
   char ratio[32] = "-";
-  if (peer_median > 0) std::snprintf(ratio, sizeof ratio, "%.1fx", peer_median / med);
+  if (peer_median > 0) std::snprintf(ratio, sizeof ratio, "%.2fx", peer_median / med);
   std::printf("| %-34s | %7d | %5zu | %5d | %8.2f | %8.2f | %7.1f | %s |\n", what, threads, r.ms.size(), r.kept, med,
               sum / r.ms.size(), 1000.0 / med, ratio);
 }
@@ -120,15 +124,16 @@ int main(int argc, char** argv) {
     std::printf("clip: %zu frames of %dx%d; negative pool %zu windows (%s, %.1f s); %u hardware threads\n\n",
                 clip.frames.size(), clip.frames[0].cols, clip.frames[0].rows, refiner->pool.windows.size(),
                 note.c_str(), msSince(t_pool) / 1000, std::thread::hardware_concurrency());
-    std::printf("| what | threads | frames | kept | median ms | mean ms | fps (median) | cv::linemod ms / ours |\n"
+    std::printf("| what | threads | frames | kept | median ms | mean ms | fps (median) | cv::linemod (crop) ms / ours |\n"
                 "|---|---|---|---|---|---|---|---|\n");
     const int all = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
     for (int threads : {1, all}) {
       tbb::global_control limit(tbb::global_control::max_allowed_parallelism, static_cast<size_t>(threads));
       cv::setNumThreads(threads);
-      const Result peer = runLinemod(clip);
+      report("cv::linemod addTemplate, frame", threads, runLinemod(clip, false), 0);
+      const Result peer = runLinemod(clip, true);
       const double pm = dtt::bench::median(peer.ms);
-      report("cv::linemod addTemplate (peer)", threads, peer, 0);
+      report("cv::linemod addTemplate, crop (peer)", threads, peer, 0);
       report("line2d, every frame kept", threads, runOurs(clip, 0, nullptr), pm);
       report("line2d, 6 % rule", threads, runOurs(clip, 6, nullptr), pm);
       report("dtt, every frame kept", threads, runOurs(clip, 0, refiner), pm);

@@ -76,9 +76,18 @@ OnlineStep OnlineLearner::learn(const cv::Mat& image, const cv::Mat& mask_in, in
   const cv::Rect box = cv::boundingRect(mask);
   if (std::min(box.width, box.height) < options_.min_side) return finish(OnlineStep::NoRegion);
 
+  // Work on the region's surroundings only (the view builder crops the same way, with a smaller
+  // margin): the crop's corner sits on the coarsest level's pixel grid, so the template is the one
+  // the whole frame would give.
+  const int align = 1 << (model_.params.levels() - 1), margin = 64;
+  const int x0 = std::max(0, (box.x - margin) / align * align), y0 = std::max(0, (box.y - margin) / align * align);
+  const cv::Rect near(x0, y0, std::min(image.cols, box.br().x + margin) - x0,
+                      std::min(image.rows, box.br().y + margin) - y0);
+  const cv::Mat img = image(near), msk = mask(near);
+
   FeatureParams fp = options_.features;
   if (dtt_) fp.num_features *= std::clamp(options_.dtt_candidates, 1, 8);
-  std::optional<ViewTemplate> v = makeViewTemplate(image, mask, model_.params, fp);
+  std::optional<ViewTemplate> v = makeViewTemplate(img, msk, model_.params, fp);
   if (!v) return finish(OnlineStep::Weak);
 
   float best = 0;
@@ -92,7 +101,7 @@ OnlineStep OnlineLearner::learn(const cv::Mat& image, const cv::Mat& mask_in, in
   Template t = std::move(v->tpl);
   t.anchor = v->anchor;
   if (dtt_ || options_.keep_views) {
-    const cv::Mat view = image(v->crop), view_mask = mask(v->crop);
+    const cv::Mat view = img(v->crop), view_mask = msk(v->crop);
     cv::Mat bgr = view;
     if (view.channels() == 1) cv::cvtColor(view, bgr, cv::COLOR_GRAY2BGR);
     else if (view.channels() == 4) cv::cvtColor(view, bgr, cv::COLOR_BGRA2BGR);
