@@ -80,14 +80,19 @@ struct DttLearnImpl {
   std::unique_ptr<dtt::OnlineLearner> learner;
   std::shared_ptr<dtt::learn::NegativePool> pool;  // method=dtt or cascades
   std::vector<dtt::Region> regions;
-  bool rebuild_cascades = false;
+
+  // What saves and rebuilds need, under control_mutex: the streaming thread, the application's
+  // (learning=false, the rebuild-cascades action) and the state changes all post to the worker.
+  // Worker jobs never take it, so it may be held while waiting for them.
+  std::mutex control_mutex;
   std::unique_ptr<DttSerialWorker> worker;
+  bool rebuild_cascades = false;
+  int unsaved = 0;                // templates learnt since the last save was posted
+  bool cascades_current = true;   // nothing learnt since the last rebuild
 
   // Streaming thread.
   guint64 frame = 0;
-  int unsaved = 0;
   bool warned_no_region = false;
-  bool cascades_current = true;  // nothing learnt since the last rebuild
 
   // Statistics.
   std::atomic<int> templates{0};
@@ -184,18 +189,19 @@ void saveSnapshot(GstDttLearn* self) {
 }
 
 // Saves in the worker: the streaming thread goes on at once. Saves queue behind each other and
-// behind a cascade rebuild; each writes the model as it is when it runs.
+// behind a cascade rebuild; each writes the model as it is when it runs. control_mutex held.
 void postSave(GstDttLearn* self) {
+  if (!self->impl->worker) return;
   self->impl->unsaved = 0;
   self->impl->worker->post([self]() { saveSnapshot(self); });
 }
 
 // The object's cascades (DTT-OPT) and the model's calibration, rebuilt in the worker on a
 // snapshot and put back into the learner's model (templates are only ever appended, so the
-// snapshot's ids stay valid), then saved.
+// snapshot's ids stay valid), then saved. control_mutex held.
 void postRebuild(GstDttLearn* self) {
   DttLearnImpl* impl = self->impl;
-  if (!impl->rebuild_cascades || !impl->pool) return;
+  if (!impl->worker || !impl->rebuild_cascades || !impl->pool) return;
   auto snapshot = std::make_shared<dtt::Model>();
   std::vector<dtt::learn::PositiveView> views;
   int object_id = -1;
@@ -236,6 +242,14 @@ void postRebuild(GstDttLearn* self) {
   impl->unsaved = 0;
 }
 
+// Learning stopped (learning=false, learn-frames gone by, EOS, stop): rebuild the cascades if
+// anything was learnt since the last rebuild, else save what is unsaved. control_mutex held.
+void learningStopped(GstDttLearn* self) {
+  DttLearnImpl* impl = self->impl;
+  if (impl->rebuild_cascades && !impl->cascades_current) postRebuild(self);
+  else if (impl->unsaved > 0) postSave(self);
+}
+
 void rebuildCascadesAction(GstDttLearn* self) {
   dttGuardVoid(G_OBJECT(self), [&]() {
     GST_OBJECT_LOCK(self);
@@ -245,6 +259,7 @@ void rebuildCascadesAction(GstDttLearn* self) {
       GST_WARNING_OBJECT(self, "rebuild-cascades: not running");
       return;
     }
+    std::lock_guard<std::mutex> lock(self->impl->control_mutex);
     postRebuild(self);
   });
 }
@@ -297,8 +312,8 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     GST_OBJECT_UNLOCK(object);
     // Learning stopped: the moment to rebuild the cascades and to save what was learnt.
     if (stopped_learning) {
-      if (impl->rebuild_cascades && !impl->cascades_current) postRebuild(self);
-      else postSave(self);
+      std::lock_guard<std::mutex> lock(impl->control_mutex);
+      learningStopped(self);
     }
   });
 }
@@ -453,13 +468,16 @@ gboolean start(GstBaseTransform* trans) {
       std::lock_guard<std::mutex> lock(impl->model_mutex);
       impl->learner = std::move(learner);
     }
-    impl->pool = pool;
     impl->regions = std::move(regions);
-    impl->rebuild_cascades = rebuild;
-    impl->cascades_current = true;
-    impl->worker = std::make_unique<DttSerialWorker>();
+    {
+      std::lock_guard<std::mutex> lock(impl->control_mutex);
+      impl->pool = pool;
+      impl->rebuild_cascades = rebuild;
+      impl->cascades_current = true;
+      impl->worker = std::make_unique<DttSerialWorker>();
+      impl->unsaved = replaced ? 1 : 0;  // the file still has the old templates
+    }
     impl->frame = 0;
-    impl->unsaved = replaced ? 1 : 0;  // the file still has the old templates
     impl->warned_no_region = false;
     impl->learnt = 0;
     impl->frames_learning = 0;
@@ -476,9 +494,9 @@ gboolean start(GstBaseTransform* trans) {
 // learnt templates are never lost to a stop.
 void finishLearning(GstDttLearn* self) {
   DttLearnImpl* impl = self->impl;
+  std::lock_guard<std::mutex> lock(impl->control_mutex);
   if (!impl->worker) return;
-  if (impl->rebuild_cascades && !impl->cascades_current) postRebuild(self);
-  else if (impl->unsaved > 0) postSave(self);
+  learningStopped(self);
   impl->worker->waitIdle();
 }
 
@@ -487,13 +505,16 @@ gboolean stop(GstBaseTransform* trans) {
   DttLearnImpl* impl = self->impl;
   return dttGuard(GST_ELEMENT(trans), FALSE, [&]() -> gboolean {
     finishLearning(self);
-    impl->worker.reset();
+    {
+      std::lock_guard<std::mutex> lock(impl->control_mutex);
+      impl->worker.reset();  // after the jobs still queued
+      impl->pool.reset();
+    }
     GST_OBJECT_LOCK(trans);
     impl->started = false;
     GST_OBJECT_UNLOCK(trans);
     std::lock_guard<std::mutex> lock(impl->model_mutex);
     impl->learner.reset();
-    impl->pool.reset();
     impl->regions.clear();
     return TRUE;
   });
@@ -582,8 +603,8 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     const bool past_frames = s.learn_frames > 0 && frame >= s.learn_frames;
     if (past_frames && frame == s.learn_frames && s.learning) {
       // The last frame to learn from has gone by: as if learning had been turned off.
-      if (impl->rebuild_cascades && !impl->cascades_current) postRebuild(self);
-      else if (impl->unsaved > 0) postSave(self);
+      std::lock_guard<std::mutex> lock(impl->control_mutex);
+      learningStopped(self);
     }
     const bool learning = s.learning && !past_frames;
     auto status = std::make_shared<DttLearnStatus>();
@@ -628,10 +649,10 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
         if (step.outcome == dtt::OnlineStep::Kept) {
           status->kept = true;
           ++impl->learnt;
-          impl->cascades_current = false;
           postTemplate(self, step, s.object, frame, GST_BUFFER_PTS(buf), box);
-          if (s.save_every > 0 && ++impl->unsaved >= static_cast<int>(s.save_every)) postSave(self);
-          else if (s.save_every == 0) ++impl->unsaved;
+          std::lock_guard<std::mutex> lock(impl->control_mutex);
+          impl->cascades_current = false;
+          if (++impl->unsaved >= static_cast<int>(s.save_every) && s.save_every > 0) postSave(self);
         }
       }
     }
