@@ -51,6 +51,8 @@ const Proxy kProxies[] = {{"model", 1, "model"},
                           {"refine", 1, "refine"},
                           {"min-fit", 1, "min-fit"},
                           {"contour", 1, "contour"},
+                          {"watch-model", 1, "watch-model"},
+                          {"watch-interval", 1, "watch-interval"},
                           {"iou-threshold", 2, "iou-threshold"},
                           {"nms-mode", 2, "mode"},
                           {"nms-overlap", 2, "overlap"},
@@ -89,6 +91,22 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
   g_object_get_property(G_OBJECT(child(self, p.child)), p.child_name, value);
 }
 
+// The gradient reads its pyramid parameters from the model when it starts. A model that
+// watch-model waits for (not written yet) has none to give: the gradient then uses the default
+// parameters, which is what dttlearn writes, and dttmatch recomputes the maps if they differ.
+GstStateChangeReturn changeState(GstElement* element, GstStateChange transition) {
+  GstDttDetect* self = DTT_DETECT(element);
+  if (transition == GST_STATE_CHANGE_READY_TO_PAUSED) {
+    gchar* model = nullptr;
+    gboolean watch = FALSE;
+    g_object_get(self->match, "model", &model, "watch-model", &watch, nullptr);
+    const bool waiting = watch && model && !g_file_test(model, G_FILE_TEST_EXISTS);
+    g_object_set(self->gradient, "model", waiting ? nullptr : model, nullptr);
+    g_free(model);
+  }
+  return GST_ELEMENT_CLASS(gst_dtt_detect_parent_class)->change_state(element, transition);
+}
+
 }  // namespace
 
 static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
@@ -96,6 +114,7 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
   GstElementClass* element = GST_ELEMENT_CLASS(klass);
   gobject->set_property = setProperty;
   gobject->get_property = getProperty;
+  element->change_state = changeState;
   // Copy the children's property specs (type, range, default, blurb) under the bin's names.
   const GType types[3] = {gst_dtt_gradient_get_type(), gst_dtt_match_get_type(), gst_dtt_nms_get_type()};
   GObjectClass* classes[3] = {};

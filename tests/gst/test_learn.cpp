@@ -572,6 +572,39 @@ TEST(WatchModel, ReloadsBetweenFramesDropsNoneAndNeverUsesATornFile) {
   for (GstElement* e : {src, sink, m, pipe}) gst_object_unref(e);
 }
 
+TEST(WatchModel, DttdetectWaitsForAModelNotWrittenYet) {
+  const std::string model = fresh("watch-later.dtt");
+  GstElement* pipe = launch("appsrc name=src format=time block=true caps=\"" + srcCaps() +
+                            "\" ! dttdetect watch-model=true watch-interval=20 threshold=85 model=" + model +
+                            " ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  auto detectsArrow = [&](int i) {
+    push(src, frameBuffer(makeFrame(kSize, {{60, 50}}, 700 + i), GST_VIDEO_FORMAT_BGR), i);
+    GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink));
+    EXPECT_NE(s, nullptr);
+    if (!s) return false;
+    bool found = false;
+    for (const auto& d : dtt::gst::dttDetections(gst_sample_get_buffer(s))) found |= std::string(d.object) == "arrow";
+    gst_sample_unref(s);
+    return found;
+  };
+  for (int i = 0; i < 5; ++i) EXPECT_FALSE(detectsArrow(i)) << "no model yet";
+  makeModel(scratchDir() + "/watch-later.tmp", {0});
+  std::filesystem::rename(scratchDir() + "/watch-later.tmp", model);
+  bool found = false;
+  for (int i = 5; i < 60 && !found; ++i) {
+    found = detectsArrow(i);
+    if (!found) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  EXPECT_TRUE(found) << "the model appeared and was picked up";
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  EXPECT_EQ(runToEos(pipe, 20), "");
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+}
+
 TEST(WatchModel, DetectsWhatATeeBranchIsLearning) {
   // One pipeline: a tee feeds dttlearn (into a file that does not exist yet) and a dttmatch
   // watching that file. The object turns on clutter; early frames find nothing, later ones it.
