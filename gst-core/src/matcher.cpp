@@ -652,6 +652,8 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (opt.color_check > 0 && (pyr.color_map.type() != CV_8U || pyr.color_map.size() != pyr.size()))
     throw std::invalid_argument("the colour check needs a pyramid built with its colour map from a colour frame");
 
+  if (opt.search == SearchMode::FirstMatch) return firstMatch(pyr, opt, timings, t0);
+
   const PackedTemplates& p = *packed_;
   auto wanted = [&](size_t i) {
     return p.level_count[i] == static_cast<int>(pyr.levels.size()) &&
@@ -734,10 +736,34 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   for (Match& m : all) placeMatch(*model_, m);  // rotated boxes and placements (dtt/shape.hpp)
   if (timings) {
     *timings = counts;
+    timings->objects_tried = static_cast<int>(opt.objects.empty() ? m.objects.size() : opt.objects.size());
     timings->matching_ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   return all;
+}
+
+std::vector<Match> Matcher::firstMatch(const FeaturePyramid& pyr, const MatchOptions& opt, MatchTimings* timings,
+                                       std::chrono::steady_clock::time_point t0) const {
+  std::vector<int> order = opt.objects;
+  if (order.empty())
+    for (int i = 0; i < static_cast<int>(model_->objects.size()); ++i) order.push_back(i);
+  MatchOptions one = opt;
+  one.search = SearchMode::All;
+  MatchTimings total, t;
+  std::vector<Match> found;
+  for (int id : order) {
+    one.objects = {id};
+    found = match(pyr, one, &t);
+    total.addCounts(t);
+    if (!found.empty()) break;  // the first object with a match above the threshold
+  }
+  if (timings) {
+    *timings = total;
+    timings->matching_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
+  return found;
 }
 
 std::vector<Match> Matcher::detect(const cv::Mat& image, const MatchOptions& options) const {

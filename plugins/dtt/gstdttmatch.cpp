@@ -94,6 +94,7 @@ struct DttMatchImpl {
   guint interval = 1;
   int threads = dtt::defaults::kThreads;
   dtt::MatchMethod method = dtt::MatchMethod::Auto;
+  dtt::SearchMode search = dtt::SearchMode::All;
   bool calibrated = true;
   dtt::RefineOptions refine;
   bool contour = false;
@@ -133,7 +134,7 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
   PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED, PROP_REFINE, PROP_MIN_FIT,
-  PROP_CONTOUR, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
+  PROP_CONTOUR, PROP_SEARCH, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
 };
 
 namespace {
@@ -148,6 +149,21 @@ GType matchMethodType() {
        "exhaustive"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttMatchMethod", values));
+  return type;
+}
+
+// The enum values are dtt::SearchMode's.
+GType searchModeType() {
+  static GType type = 0;
+  static const GEnumValue values[] = {
+      {static_cast<gint>(dtt::SearchMode::All), "Every object at once: all their detections (best-match search)",
+       "all"},
+      {static_cast<gint>(dtt::SearchMode::FirstMatch),
+       "The objects one after the other, in the order of the objects property (the model's when empty), stopping "
+       "at the first with a detection",
+       "first-match"},
+      {0, nullptr, nullptr}};
+  if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttSearchMode", values));
   return type;
 }
 
@@ -285,6 +301,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_INTERVAL: impl->interval = g_value_get_uint(value); break;
       case PROP_THREADS: impl->threads = g_value_get_int(value); break;
       case PROP_METHOD: impl->method = static_cast<dtt::MatchMethod>(g_value_get_enum(value)); break;
+      case PROP_SEARCH: impl->search = static_cast<dtt::SearchMode>(g_value_get_enum(value)); break;
       case PROP_CALIBRATED: impl->calibrated = g_value_get_boolean(value); break;
       case PROP_REFINE: impl->refine.mode = static_cast<dtt::RefineMode>(g_value_get_enum(value)); break;
       case PROP_MIN_FIT: impl->refine.min_fit = g_value_get_float(value); break;
@@ -325,6 +342,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_INTERVAL: g_value_set_uint(value, impl->interval); break;
     case PROP_THREADS: g_value_set_int(value, impl->threads); break;
     case PROP_METHOD: g_value_set_enum(value, static_cast<gint>(impl->method)); break;
+    case PROP_SEARCH: g_value_set_enum(value, static_cast<gint>(impl->search)); break;
     case PROP_CALIBRATED: g_value_set_boolean(value, impl->calibrated); break;
     case PROP_REFINE: g_value_set_enum(value, static_cast<gint>(impl->refine.mode)); break;
     case PROP_MIN_FIT: g_value_set_float(value, impl->refine.min_fit); break;
@@ -419,6 +437,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     opt.max_detections = impl->max_detections;
     opt.threads = impl->threads;
     opt.method = impl->method;
+    opt.search = impl->search;
     opt.calibrated = impl->calibrated;
     opt.objects = impl->object_ids;
     const dtt::RefineOptions refine = impl->refine;
@@ -520,6 +539,11 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                         "How templates are searched: auto runs the model's DTT-OPT cascades (dtt-train --method "
                         "dtt-opt or --upgrade) where it has them; exhaustive matches every template everywhere",
                         matchMethodType(), static_cast<gint>(dtt::MatchMethod::Auto), DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_SEARCH,
+      g_param_spec_enum("search", "Search",
+                        "all: every object's detections; first-match: try the objects in the order of the objects "
+                        "property and stop at the first that has a detection above the threshold",
+                        searchModeType(), static_cast<gint>(dtt::SearchMode::All), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_CALIBRATED,
       g_param_spec_boolean("calibrated", "Calibrated",
                            "Use the model's calibrated scores (dtt-train --method dtt-opt or --upgrade) where it has "
@@ -582,6 +606,7 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
   trans->transform_ip = transformIp;
   GST_VIDEO_FILTER_CLASS(klass)->set_info = setInfo;
   gst_type_mark_as_plugin_api(refineModeType(), static_cast<GstPluginAPIFlags>(0));
+  gst_type_mark_as_plugin_api(searchModeType(), static_cast<GstPluginAPIFlags>(0));
 }
 
 static void gst_dtt_match_init(GstDttMatch* self) {

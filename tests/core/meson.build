@@ -14,6 +14,7 @@ core_tests = {
   'core-real-data' : 'test_real_data.cpp',
   'core-nms-overlap' : 'test_nms_overlap.cpp',
   'core-online' : 'test_online.cpp',
+  'core-search' : 'test_search.cpp',
 }
 # Tests that also use dtt-eval's library (composites: exact warps and piles of real parts).
 core_eval_tests = {

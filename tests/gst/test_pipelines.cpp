@@ -11,6 +11,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <set>
 #include <thread>
 
 using namespace dtt::test;
@@ -265,6 +266,36 @@ TEST(Pipeline, SettingsAndSwapsFromOtherThreads) {
   for (GstElement* e : {src, sink, m, n, o, pipe}) gst_object_unref(e);
 }
 
+// search=first-match: the objects in the order of `objects`, stopping at the first with a
+// detection; all (the default) gives both.
+TEST(Pipeline, FirstMatchSearchFollowsTheObjectsOrder) {
+  const std::string both = makeModel(scratchDir() + "/arrow-cross.dtt", {0, 1});
+  auto found = [&](const std::string& props) {
+    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width,
+                              kSize.height, kFps) + "\" ! dttdetect threshold=85 model=" + both + " " + props +
+                              " ! appsink name=sink sync=false");
+    GstElement* src = byName(pipe, "src");
+    GstElement* sink = byName(pipe, "sink");
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    pushBgr(src, makeFrame(kSize, {{40, 60}, {180, 120}}, 77, {0, 1}), 0);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+    std::set<std::string> names;
+    if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+      for (const auto& d : dtt::gst::dttDetections(gst_sample_get_buffer(s))) names.insert(d.object);
+      gst_sample_unref(s);
+    }
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+    std::string out;
+    for (const auto& n : names) out += n + ";";
+    return out;
+  };
+  EXPECT_EQ(found(""), "arrow;cross;");
+  EXPECT_EQ(found("search=first-match"), "arrow;");
+  EXPECT_EQ(found("search=first-match objects=cross,arrow"), "cross;");
+  EXPECT_EQ(found("search=all objects=cross,arrow"), "arrow;cross;");
+}
+
 TEST(Pipeline, TeeWithTwoMatchersSharesOnePyramid) {
   constexpr int kFrames = 10;
   GstElement* pipe = launch(
@@ -392,7 +423,8 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
       {opt_model, "--method exhaustive --plain-scores", "method=exhaustive calibrated=false"},
       // Refinement (issue 11) and the overlap measures for rotated parts, contours carried.
       {model, "--refine full --nms-overlap mask", "refine=full nms-overlap=mask"},
-      {model, "--refine fast --min-fit 0 --nms-overlap rbox --contour", "refine=fast min-fit=0 nms-overlap=rbox contour=true"}};
+      {model, "--refine fast --min-fit 0 --nms-overlap rbox --contour", "refine=fast min-fit=0 nms-overlap=rbox contour=true"},
+      {opt_model, "--search first-match", "search=first-match"}};
   std::vector<std::vector<nlohmann::json>> results;
   for (const Setting& s : settings) {
     SCOPED_TRACE((s.model == model ? "LINE-2D model, " : "DTT-OPT model, ") +
@@ -422,7 +454,7 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
     results.push_back(tool);
   }
   // Exhaustive matching with plain scores ignores the new chunks: the LINE-2D model's detections.
-  ASSERT_EQ(results.size(), 6u);
+  ASSERT_EQ(results.size(), 7u);
   // Refined detections say so, carry a fit, a rotated box and sub-pixel placements; contours when asked.
   for (int r : {4, 5})
     for (int i = 0; i < kFrames; ++i)
@@ -436,5 +468,7 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
         EXPECT_EQ(d.contains("contour"), r == 5);
       }
   for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[3][i]["detections"], results[0][i]["detections"]) << "frame " << i;
+  // One object: first-match search is best-match search.
+  for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[6][i]["detections"], results[2][i]["detections"]) << "frame " << i;
 }
 

@@ -51,7 +51,9 @@ void help() {
       "                        fewer than MIN (0..1) of them (default 0 = off; needs colour images and a\n"
       "                        model learnt from colour images or meshes)\n"
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
-      "  --objects A,B         only look for these objects\n"
+      "  --objects A,B         only look for these objects (with --search first-match: in this order)\n"
+      "  --search S            all (default: every object's detections) or first-match (the objects\n"
+      "                        one after the other, stopping at the first with a detection)\n"
       "  --threads N           matching threads (default %d)\n"
       "  --method M            auto (default: the model's DTT-OPT cascades where it has them) or\n"
       "                        exhaustive (every template everywhere)\n"
@@ -97,7 +99,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
-                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw"},
+                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search"},
                  {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -116,6 +118,11 @@ int main(int argc, char** argv) {
     const std::string m = args.get("method");
     if (m != "auto" && m != "exhaustive") return cli::usageError(kTool, "--method must be auto or exhaustive");
     opt.method = m == "auto" ? MatchMethod::Auto : MatchMethod::Exhaustive;
+  }
+  if (args.has("search")) {
+    const std::string m = args.get("search");
+    if (m != "all" && m != "first-match") return cli::usageError(kTool, "--search must be all or first-match");
+    opt.search = m == "all" ? SearchMode::All : SearchMode::FirstMatch;
   }
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");

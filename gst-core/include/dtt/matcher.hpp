@@ -6,6 +6,7 @@
 #include "dtt/model.hpp"
 #include "dtt/pyramid.hpp"
 
+#include <chrono>
 #include <memory>
 #include <vector>
 
@@ -14,6 +15,11 @@ namespace dtt {
 // How templates are searched. Auto runs a model's DTT-OPT cascades (dtt/cascade.hpp) where it
 // has them and every other template exhaustively; Exhaustive ignores the cascades (to compare).
 enum class MatchMethod { Auto = 0, Exhaustive = 1 };
+// All: every wanted object at once (best-match search). FirstMatch: the objects one after the
+// other, in `MatchOptions::objects` order (the model's when empty), stopping at the first that
+// has a match above the threshold (Mercier et al. 2017's first-match search; with a ranking in
+// front, the likeliest object comes first).
+enum class SearchMode { All = 0, FirstMatch = 1 };
 
 struct MatchOptions {
   MatchMethod method = MatchMethod::Auto;
@@ -37,7 +43,8 @@ struct MatchOptions {
   bool calibrated = true;
   int max_detections = 0;         // keep the best N after matching (0 = all)
   int threads = defaults::kThreads;  // worker threads (1 = the single-threaded reference)
-  std::vector<int> objects;       // object ids to try (empty = all)
+  std::vector<int> objects;       // object ids to try (empty = all); FirstMatch tries them in this order
+  SearchMode search = SearchMode::All;
 
   float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }
 };
@@ -48,6 +55,7 @@ struct MatchTimings {
   // rejected, summed over the cascades run; then the windows that reached a cascade's end.
   std::vector<uint64_t> stage_in, stage_rejected;
   uint64_t windows = 0, windows_passed = 0;
+  int objects_tried = 0;  // objects matched (FirstMatch: up to and with the first that passed)
 
   // Adds another call's cascade counts (the times stay).
   void addCounts(const MatchTimings& o) {
@@ -61,6 +69,7 @@ struct MatchTimings {
     }
     windows += o.windows;
     windows_passed += o.windows_passed;
+    objects_tried += o.objects_tried;
   }
 };
 
@@ -89,6 +98,8 @@ class Matcher {
   static float scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, int y);
 
  private:
+  std::vector<Match> firstMatch(const FeaturePyramid& pyramid, const MatchOptions& options, MatchTimings* timings,
+                                std::chrono::steady_clock::time_point t0) const;
   std::shared_ptr<const Model> model_;
   std::shared_ptr<const PackedTemplates> packed_;
 };
