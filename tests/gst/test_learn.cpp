@@ -191,6 +191,23 @@ int learntAt(float min_difference) {
   return log.count("dttlearn-template");
 }
 
+TEST(Learn, ReplaceStartsTheObjectOver) {
+  const std::string model = fresh("learn-replace.dtt");
+  makeModel(model, {0, 1});  // an "arrow" from the training image, and a "cross"
+  const dtt::Model before = dtt::loadModel(model);
+  const int old_arrow = before.templateCount(0), cross = before.templateCount(1);
+  ASSERT_GT(old_arrow, 0);
+  BusLog log;
+  learnClip("dttlearn object=arrow replace=true learn-frames=8 region-source=file regions=" + turntableRegions(36) +
+                " model=" + model,
+            12, log);
+  ASSERT_EQ(log.error, "");
+  const dtt::Model m = dtt::loadModel(model);
+  EXPECT_EQ(m.templateCount(0), log.count("dttlearn-template")) << "only what was learnt now";
+  EXPECT_EQ(m.templateCount(1), cross) << "the other object is untouched";
+  EXPECT_EQ(dtt::validateModel(m), "");
+}
+
 TEST(Learn, LearnFramesStopsLearningAndSaves) {
   const std::string model = fresh("learn-frames.dtt");
   BusLog log;
