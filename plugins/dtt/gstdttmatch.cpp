@@ -24,6 +24,7 @@
 #include "video_mat.hpp"
 
 #include "dtt/gst/detections.hpp"
+#include "dtt/gst/ranking_meta.h"
 #include "dtt/defaults.hpp"
 #include "dtt/matcher.hpp"
 #include "dtt/refine.hpp"
@@ -110,6 +111,7 @@ struct DttMatchImpl {
   std::atomic<guint64> own_pyramids{0};
   std::atomic<guint64> shared_pyramids{0};
   std::atomic<guint64> swaps{0};
+  std::atomic<guint64> objects_matched{0};
   std::unique_ptr<dtt::PyramidBuilder> builder;  // streaming thread only; reuses frame buffers
   // watch-model.
   bool watch = false;
@@ -134,7 +136,7 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
   PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED, PROP_REFINE, PROP_MIN_FIT,
-  PROP_CONTOUR, PROP_SEARCH, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
+  PROP_CONTOUR, PROP_SEARCH, PROP_OBJECTS_MATCHED, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
 };
 
 namespace {
@@ -354,6 +356,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_OWN_PYRAMIDS: g_value_set_uint64(value, impl->own_pyramids.load()); break;
     case PROP_SHARED_PYRAMIDS: g_value_set_uint64(value, impl->shared_pyramids.load()); break;
     case PROP_SWAPS: g_value_set_uint64(value, impl->swaps.load()); break;
+    case PROP_OBJECTS_MATCHED: g_value_set_uint64(value, impl->objects_matched.load()); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(object);
@@ -424,6 +427,36 @@ gboolean stop(GstBaseTransform* trans) {
   return TRUE;
 }
 
+// First-match order from the buffer's rankings (dtt/gst/ranking_meta.h): the whole-frame one,
+// else each object's best score over the regions'. Objects the ranking leaves out follow in
+// their own order (`wanted`, the objects property, or the model's), and only wanted objects
+// count. Empty when the buffer has no ranking.
+std::vector<int> rankedOrder(GstBuffer* buf, const dtt::Model& model, const std::vector<int>& wanted) {
+  const guint count = dtt_buffer_get_ranking_count(buf);
+  if (count == 0) return {};
+  std::vector<double> best(model.objects.size(), -1.0);
+  bool whole = false;
+  for (guint r = 0; r < count && !whole; ++r) {
+    gboolean frame = FALSE;
+    const guint n = dtt_buffer_get_ranking(buf, r, nullptr, &frame, nullptr, nullptr, 0);
+    std::vector<const gchar*> names(n);
+    std::vector<gdouble> scores(n);
+    dtt_buffer_get_ranking(buf, r, nullptr, &frame, names.data(), scores.data(), n);
+    if (frame) std::fill(best.begin(), best.end(), -1.0);  // the whole-frame ranking decides alone
+    for (guint i = 0; i < n; ++i) {
+      const int id = model.findObject(names[i]);
+      // Best first: a whole-frame ranking's order counts even where its scores tie.
+      if (id >= 0) best[id] = std::max(best[id], frame ? static_cast<double>(n - i) : scores[i]);
+    }
+    whole = frame;
+  }
+  std::vector<int> order = wanted;
+  if (order.empty())
+    for (int i = 0; i < static_cast<int>(model.objects.size()); ++i) order.push_back(i);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return best[a] > best[b]; });
+  return order;
+}
+
 GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
   GstDttMatch* self = DTT_MATCH(trans);
   DttMatchImpl* impl = self->impl;
@@ -469,7 +502,13 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
       }
       opt.color_check = 0;
     }
-    std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt);
+    if (opt.search == dtt::SearchMode::FirstMatch) {
+      std::vector<int> order = rankedOrder(buf, *l.model, opt.objects);
+      if (!order.empty()) opt.objects = std::move(order);
+    }
+    dtt::MatchTimings timings;
+    std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt, &timings);
+    impl->objects_matched += static_cast<guint64>(timings.objects_tried);
     if (refine.mode != dtt::RefineMode::None && !matches.empty()) {
       // Refinement reads the frame's own pixels (the pyramid keeps only quantized maps).
       DttMappedFrame mapped(&filter->in_info, buf, GST_MAP_READ);
@@ -541,8 +580,9 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                         matchMethodType(), static_cast<gint>(dtt::MatchMethod::Auto), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_SEARCH,
       g_param_spec_enum("search", "Search",
-                        "all: every object's detections; first-match: try the objects in the order of the objects "
-                        "property and stop at the first that has a detection above the threshold",
+                        "all: every object's detections; first-match: try the objects one after the other and stop "
+                        "at the first that has a detection above the threshold, in the order of the buffer's "
+                        "ranking meta (dtt/gst/ranking_meta.h) when it has one, else of the objects property",
                         searchModeType(), static_cast<gint>(dtt::SearchMode::All), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_CALIBRATED,
       g_param_spec_boolean("calibrated", "Calibrated",
@@ -588,6 +628,10 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
   g_object_class_install_property(gobject, PROP_SHARED_PYRAMIDS,
       g_param_spec_uint64("pyramids-shared", "Pyramids shared", "Frames matched on a dttgradient meta", 0, G_MAXUINT64,
                           0, DTT_PARAM_STATS));
+  g_object_class_install_property(gobject, PROP_OBJECTS_MATCHED,
+      g_param_spec_uint64("objects-matched", "Objects matched",
+                          "Objects matched so far, summed over the frames (first-match stops early)", 0, G_MAXUINT64, 0,
+                          DTT_PARAM_STATS));
   g_object_class_install_property(gobject, PROP_SWAPS,
       g_param_spec_uint64("model-swaps", "Model swaps", "Models swapped in while running", 0, G_MAXUINT64, 0,
                           DTT_PARAM_STATS));

@@ -4,6 +4,7 @@
 
 #include "dtt/detection_json.hpp"
 #include "dtt/gst/detections.hpp"
+#include "dtt/gst/ranking_meta.h"
 
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
@@ -294,6 +295,88 @@ TEST(Pipeline, FirstMatchSearchFollowsTheObjectsOrder) {
   EXPECT_EQ(found("search=first-match"), "arrow;");
   EXPECT_EQ(found("search=first-match objects=cross,arrow"), "cross;");
   EXPECT_EQ(found("search=all objects=cross,arrow"), "arrow;cross;");
+}
+
+TEST(RankingMeta, RoundTripAndCopies) {
+  GstBuffer* buf = gst_buffer_new();
+  const gchar* names[] = {"cross", "arrow"};
+  const gdouble scores[] = {0.9, 0.1};
+  ASSERT_TRUE(dtt_buffer_add_ranking(buf, nullptr, names, scores, 2));
+  const GstVideoRectangle region = {10, 20, 30, 40};
+  const gchar* one[] = {"arrow"};
+  const gdouble one_score[] = {0.7};
+  ASSERT_TRUE(dtt_buffer_add_ranking(buf, &region, one, one_score, 1));
+  EXPECT_FALSE(dtt_buffer_add_ranking(buf, nullptr, nullptr, scores, 2)) << "names are required";
+  GstBuffer* copy = gst_buffer_copy(buf);
+  for (GstBuffer* b : {buf, copy}) {
+    ASSERT_EQ(dtt_buffer_get_ranking_count(b), 2u);
+    const gchar* got[4] = {};
+    gdouble got_scores[4] = {};
+    GstVideoRectangle r;
+    gboolean whole = FALSE;
+    ASSERT_EQ(dtt_buffer_get_ranking(b, 0, &r, &whole, got, got_scores, 4), 2u);
+    EXPECT_TRUE(whole);
+    EXPECT_STREQ(got[0], "cross");
+    EXPECT_STREQ(got[1], "arrow");
+    EXPECT_DOUBLE_EQ(got_scores[0], 0.9);
+    ASSERT_EQ(dtt_buffer_get_ranking(b, 1, &r, &whole, got, got_scores, 1), 1u);
+    EXPECT_FALSE(whole);
+    EXPECT_EQ(r.x, 10);
+    EXPECT_EQ(r.h, 40);
+    EXPECT_STREQ(got[0], "arrow");
+    EXPECT_EQ(dtt_buffer_get_ranking(b, 2, nullptr, nullptr, nullptr, nullptr, 0), 0u);
+  }
+  gst_buffer_unref(copy);
+  gst_buffer_unref(buf);
+  EXPECT_EQ(dtt_buffer_get_ranking_count(nullptr), 0u);
+}
+
+// A ranking on the buffer (an application's, here) orders first-match search; objects it leaves
+// out come after it, names the model lacks are ignored.
+TEST(Pipeline, FirstMatchFollowsTheRankingMeta) {
+  const std::string both = makeModel(scratchDir() + "/arrow-cross.dtt", {0, 1});
+  struct Case {
+    std::vector<const gchar*> ranking;
+    bool whole;
+    std::string expect;
+  };
+  const Case cases[] = {{{"cross", "arrow"}, true, "cross;"},
+                        {{"arrow", "cross"}, true, "arrow;"},
+                        {{"unicorn", "cross"}, true, "cross;"},
+                        {{"cross"}, false, "cross;"},
+                        {{}, true, "arrow;"}};
+  for (const Case& c : cases) {
+    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width,
+                              kSize.height, kFps) + "\" ! dttdetect name=d threshold=85 search=first-match model=" +
+                              both + " ! appsink name=sink sync=false");
+    GstElement* src = byName(pipe, "src");
+    GstElement* sink = byName(pipe, "sink");
+    GstElement* d = byName(pipe, "d");
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    GstBuffer* buf = frameBuffer(makeFrame(kSize, {{40, 60}, {180, 120}}, 77, {0, 1}), GST_VIDEO_FORMAT_BGR);
+    std::vector<gdouble> scores(c.ranking.size(), 0.5);
+    const GstVideoRectangle region = {0, 0, 100, 100};
+    ASSERT_TRUE(dtt_buffer_add_ranking(buf, c.whole ? nullptr : &region, c.ranking.data(), scores.data(),
+                                       static_cast<guint>(c.ranking.size())));
+    GST_BUFFER_PTS(buf) = 0;
+    ASSERT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+    std::set<std::string> names;
+    if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+      for (const auto& det : dtt::gst::dttDetections(gst_sample_get_buffer(s))) names.insert(det.object);
+      gst_sample_unref(s);
+    }
+    std::string got;
+    for (const auto& n : names) got += n + ";";
+    EXPECT_EQ(got, c.expect) << (c.ranking.empty() ? "(empty ranking)" : c.ranking[0]);
+    GstElement* match = gst_bin_get_by_name(GST_BIN(d), "match");
+    guint64 matched = 0;
+    g_object_get(match, "objects-matched", &matched, nullptr);
+    EXPECT_EQ(matched, 1u) << "the first object tried had a detection";
+    gst_object_unref(match);
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    for (GstElement* e : {src, sink, d, pipe}) gst_object_unref(e);
+  }
 }
 
 TEST(Pipeline, TeeWithTwoMatchersSharesOnePyramid) {
