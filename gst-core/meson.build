@@ -26,6 +26,7 @@ core_sources = files(
   'src/train.cpp',
   'src/online.cpp',
   'src/regions.cpp',
+  'src/rank.cpp',
   'src/learn/negatives.cpp',
   'src/learn/feature_svm.cpp',
   'src/learn/dtt_train.cpp',

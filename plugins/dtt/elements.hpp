@@ -15,12 +15,14 @@ GST_ELEMENT_REGISTER_DECLARE(dttoverlay);
 GST_ELEMENT_REGISTER_DECLARE(dttjson);
 GST_ELEMENT_REGISTER_DECLARE(dttdetect);
 GST_ELEMENT_REGISTER_DECLARE(dttlearn);
+GST_ELEMENT_REGISTER_DECLARE(dttrank);
 G_END_DECLS
 
 // Element types, for dttdetect's property proxies.
 GType gst_dtt_gradient_get_type();
 GType gst_dtt_match_get_type();
 GType gst_dtt_nms_get_type();
+GType gst_dtt_rank_get_type();
 
 // Flags of every property that may change while PLAYING.
 #define DTT_PARAM_PLAYING \

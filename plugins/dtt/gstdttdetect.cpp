@@ -2,7 +2,8 @@
  * SECTION:element-dttdetect
  * @title: dttdetect
  *
- * A bin of dttgradient ! dttmatch ! dttnms for one-element pipelines. The gradient takes its
+ * A bin of dttrank ! dttgradient ! dttmatch ! dttnms for one-element pipelines; dttrank ranks the
+ * objects only when `rank` names a ranking network (it passes frames through otherwise). The gradient takes its
  * pyramid parameters from the model, so the maps always fit it. Its settings and their defaults
  * are dtt-detect's: the same model on the same frames gives the same detections.
  *
@@ -14,6 +15,7 @@
 #include "elements.hpp"
 #include "video_mat.hpp"
 
+#include <gst/base/gstbasetransform.h>
 #include <gst/video/video.h>
 
 struct GstDttDetect {
@@ -21,6 +23,7 @@ struct GstDttDetect {
   GstElement* gradient;
   GstElement* match;
   GstElement* nms;
+  GstElement* rank;
 };
 struct GstDttDetectClass {
   GstBinClass parent_class;
@@ -36,7 +39,7 @@ namespace {
 // Each bin property forwards to the child property of the same (or the given) name.
 struct Proxy {
   const char* name;
-  int child;  // 0 gradient, 1 match, 2 nms
+  int child;  // 0 gradient, 1 match, 2 nms, 3 rank
   const char* child_name;
 };
 // Every setting of dtt-detect has its property here, with the same default (dtt/defaults.hpp).
@@ -57,11 +60,15 @@ const Proxy kProxies[] = {{"model", 1, "model"},
                           {"iou-threshold", 2, "iou-threshold"},
                           {"nms-mode", 2, "mode"},
                           {"nms-overlap", 2, "overlap"},
-                          {"max-detections", 2, "max-detections"}};
+                          {"max-detections", 2, "max-detections"},
+                          {"rank", 3, "network"},
+                          {"top-k", 3, "top-k"},
+                          {"min-score", 3, "min-score"}};
 constexpr guint kNumProxies = sizeof(kProxies) / sizeof(kProxies[0]);
 
 GstElement* child(GstDttDetect* self, int which) {
-  return which == 0 ? self->gradient : which == 1 ? self->match : self->nms;
+  GstElement* const children[] = {self->gradient, self->match, self->nms, self->rank};
+  return children[which];
 }
 
 void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
@@ -104,6 +111,10 @@ GstStateChangeReturn changeState(GstElement* element, GstStateChange transition)
     const bool waiting = watch && model && !g_file_test(model, G_FILE_TEST_EXISTS);
     g_object_set(self->gradient, "model", waiting ? nullptr : model, nullptr);
     g_free(model);
+    gchar* net = nullptr;
+    g_object_get(self->rank, "network", &net, nullptr);
+    gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self->rank), net == nullptr || *net == '\0');
+    g_free(net);
   }
   return GST_ELEMENT_CLASS(gst_dtt_detect_parent_class)->change_state(element, transition);
 }
@@ -117,9 +128,10 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
   gobject->get_property = getProperty;
   element->change_state = changeState;
   // Copy the children's property specs (type, range, default, blurb) under the bin's names.
-  const GType types[3] = {gst_dtt_gradient_get_type(), gst_dtt_match_get_type(), gst_dtt_nms_get_type()};
-  GObjectClass* classes[3] = {};
-  for (int i = 0; i < 3; ++i) classes[i] = G_OBJECT_CLASS(g_type_class_ref(types[i]));
+  const GType types[4] = {gst_dtt_gradient_get_type(), gst_dtt_match_get_type(), gst_dtt_nms_get_type(),
+                          gst_dtt_rank_get_type()};
+  GObjectClass* classes[4] = {};
+  for (int i = 0; i < 4; ++i) classes[i] = G_OBJECT_CLASS(g_type_class_ref(types[i]));
   for (guint i = 0; i < kNumProxies; ++i) {
     GParamSpec* src = g_object_class_find_property(classes[kProxies[i].child], kProxies[i].child_name);
     g_assert(src != nullptr);
@@ -146,6 +158,10 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
     else if (G_IS_PARAM_SPEC_ENUM(src))
       spec = g_param_spec_enum(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
                                src->value_type, g_value_get_enum(&def), flags);
+    else if (G_IS_PARAM_SPEC_DOUBLE(src))
+      spec = g_param_spec_double(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
+                                 G_PARAM_SPEC_DOUBLE(src)->minimum, G_PARAM_SPEC_DOUBLE(src)->maximum,
+                                 g_value_get_double(&def), flags);
     else if (G_IS_PARAM_SPEC_BOOLEAN(src))
       spec = g_param_spec_boolean(kProxies[i].name, g_param_spec_get_nick(src), g_param_spec_get_blurb(src),
                                   g_value_get_boolean(&def), flags);
@@ -162,7 +178,7 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
   gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
   gst_caps_unref(caps);
   gst_element_class_set_static_metadata(element, "DTT detector", "Filter/Analyzer/Video",
-      "dttgradient ! dttmatch ! dttnms in one element. Example: gst-launch-1.0 filesrc location=clip.avi ! decodebin "
+      "dttrank ! dttgradient ! dttmatch ! dttnms in one element. Example: gst-launch-1.0 filesrc location=clip.avi ! decodebin "
       "! videoconvert ! dttdetect model=part.dtt threshold=85 ! dttjson location=- ! fakesink",
       "gst-dtt developers");
 }
@@ -171,9 +187,10 @@ static void gst_dtt_detect_init(GstDttDetect* self) {
   self->gradient = gst_element_factory_make("dttgradient", "gradient");
   self->match = gst_element_factory_make("dttmatch", "match");
   self->nms = gst_element_factory_make("dttnms", "nms");
-  gst_bin_add_many(GST_BIN(self), self->gradient, self->match, self->nms, nullptr);
-  gst_element_link_many(self->gradient, self->match, self->nms, nullptr);
-  GstPad* sink = gst_element_get_static_pad(self->gradient, "sink");
+  self->rank = gst_element_factory_make("dttrank", "rank");
+  gst_bin_add_many(GST_BIN(self), self->rank, self->gradient, self->match, self->nms, nullptr);
+  gst_element_link_many(self->rank, self->gradient, self->match, self->nms, nullptr);
+  GstPad* sink = gst_element_get_static_pad(self->rank, "sink");
   GstPad* src = gst_element_get_static_pad(self->nms, "src");
   GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
   gst_element_add_pad(GST_ELEMENT(self), gst_ghost_pad_new_from_template(

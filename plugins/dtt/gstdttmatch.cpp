@@ -25,6 +25,7 @@
 
 #include "dtt/gst/detections.hpp"
 #include "dtt/gst/ranking_meta.h"
+#include "dtt/rank.hpp"
 #include "dtt/defaults.hpp"
 #include "dtt/matcher.hpp"
 #include "dtt/refine.hpp"
@@ -164,6 +165,9 @@ GType searchModeType() {
        "The objects one after the other, in the order of the objects property (the model's when empty), stopping "
        "at the first with a detection",
        "first-match"},
+      {static_cast<gint>(dtt::SearchMode::Ranked),
+       "Per region of the ranking meta, the objects its ranking lists (dttrank top-k); every object without one",
+       "ranked"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttSearchMode", values));
   return type;
@@ -427,34 +431,23 @@ gboolean stop(GstBaseTransform* trans) {
   return TRUE;
 }
 
-// First-match order from the buffer's rankings (dtt/gst/ranking_meta.h): the whole-frame one,
-// else each object's best score over the regions'. Objects the ranking leaves out follow in
-// their own order (`wanted`, the objects property, or the model's), and only wanted objects
-// count. Empty when the buffer has no ranking.
-std::vector<int> rankedOrder(GstBuffer* buf, const dtt::Model& model, const std::vector<int>& wanted) {
+// The buffer's rankings (dtt/gst/ranking_meta.h), in the engine's terms.
+std::vector<dtt::RegionRanking> bufferRankings(GstBuffer* buf) {
+  std::vector<dtt::RegionRanking> out;
   const guint count = dtt_buffer_get_ranking_count(buf);
-  if (count == 0) return {};
-  std::vector<double> best(model.objects.size(), -1.0);
-  bool whole = false;
-  for (guint r = 0; r < count && !whole; ++r) {
+  for (guint r = 0; r < count; ++r) {
+    GstVideoRectangle rect{0, 0, 0, 0};
     gboolean frame = FALSE;
-    const guint n = dtt_buffer_get_ranking(buf, r, nullptr, &frame, nullptr, nullptr, 0);
+    const guint n = dtt_buffer_get_ranking(buf, r, &rect, &frame, nullptr, nullptr, 0);
     std::vector<const gchar*> names(n);
     std::vector<gdouble> scores(n);
-    dtt_buffer_get_ranking(buf, r, nullptr, &frame, names.data(), scores.data(), n);
-    if (frame) std::fill(best.begin(), best.end(), -1.0);  // the whole-frame ranking decides alone
-    for (guint i = 0; i < n; ++i) {
-      const int id = model.findObject(names[i]);
-      // Best first: a whole-frame ranking's order counts even where its scores tie.
-      if (id >= 0) best[id] = std::max(best[id], frame ? static_cast<double>(n - i) : scores[i]);
-    }
-    whole = frame;
+    dtt_buffer_get_ranking(buf, r, &rect, &frame, names.data(), scores.data(), n);
+    dtt::RegionRanking rk;
+    if (!frame) rk.box = cv::Rect2d(rect.x, rect.y, rect.w, rect.h);
+    for (guint i = 0; i < n; ++i) rk.objects.push_back({names[i], static_cast<float>(scores[i])});
+    out.push_back(std::move(rk));
   }
-  std::vector<int> order = wanted;
-  if (order.empty())
-    for (int i = 0; i < static_cast<int>(model.objects.size()); ++i) order.push_back(i);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return best[a] > best[b]; });
-  return order;
+  return out;
 }
 
 GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
@@ -502,12 +495,21 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
       }
       opt.color_check = 0;
     }
+    const std::vector<dtt::RegionRanking> rankings =
+        opt.search == dtt::SearchMode::All ? std::vector<dtt::RegionRanking>() : bufferRankings(buf);
+    bool match_none = false;
     if (opt.search == dtt::SearchMode::FirstMatch) {
-      std::vector<int> order = rankedOrder(buf, *l.model, opt.objects);
+      std::vector<int> order = dtt::rankedObjectOrder(rankings, *l.model, opt.objects);
       if (!order.empty()) opt.objects = std::move(order);
+    } else if (opt.search == dtt::SearchMode::Ranked && !rankings.empty()) {
+      opt.objects = dtt::rankedObjectSet(rankings, *l.model, opt.objects);
+      match_none = opt.objects.empty();  // the rankings list none of the model's objects
     }
     dtt::MatchTimings timings;
-    std::vector<dtt::Match> matches = l.matcher->match(*pyramid, opt, &timings);
+    std::vector<dtt::Match> matches;
+    if (!match_none) matches = l.matcher->match(*pyramid, opt, &timings);
+    if (opt.search == dtt::SearchMode::Ranked && !rankings.empty())
+      matches = dtt::keepRankedMatches(matches, rankings, *l.model);
     impl->objects_matched += static_cast<guint64>(timings.objects_tried);
     if (refine.mode != dtt::RefineMode::None && !matches.empty()) {
       // Refinement reads the frame's own pixels (the pyramid keeps only quantized maps).
@@ -582,7 +584,9 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
       g_param_spec_enum("search", "Search",
                         "all: every object's detections; first-match: try the objects one after the other and stop "
                         "at the first that has a detection above the threshold, in the order of the buffer's "
-                        "ranking meta (dtt/gst/ranking_meta.h) when it has one, else of the objects property",
+                        "ranking meta (dtt/gst/ranking_meta.h, dttrank) when it has one, else of the objects "
+                        "property; ranked: in each ranked region only the objects its ranking lists (all objects "
+                        "when the buffer has no ranking)",
                         searchModeType(), static_cast<gint>(dtt::SearchMode::All), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_CALIBRATED,
       g_param_spec_boolean("calibrated", "Calibrated",

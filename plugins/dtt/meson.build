@@ -2,7 +2,7 @@
 dtt_plugin = shared_module('gstdtt',
   'plugin.cpp', 'pyramid_meta.cpp', 'raw_matches_meta.cpp', 'model_cache.cpp', 'video_mat.cpp',
   'gstdttgradient.cpp', 'gstdttmatch.cpp', 'gstdttnms.cpp', 'gstdttoverlay.cpp', 'gstdttjson.cpp',
-  'gstdttdetect.cpp', 'gstdttlearn.cpp', 'learn_meta.cpp',
+  'gstdttdetect.cpp', 'gstdttlearn.cpp', 'learn_meta.cpp', 'gstdttrank.cpp',
   cpp_args : ['-DDTT_VERSION="' + meson.project_version() + '"', '-DGST_USE_UNSTABLE_API'],
   dependencies : [dttmeta_dep, dttcore_dep, gst_dep, gstbase_dep, gstvideo_dep, opencv_dep],
   install : true,

@@ -21,6 +21,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok &= GST_ELEMENT_REGISTER(dttoverlay, plugin);
   ok &= GST_ELEMENT_REGISTER(dttjson, plugin);
   ok &= GST_ELEMENT_REGISTER(dttlearn, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttrank, plugin);
   ok &= GST_ELEMENT_REGISTER(dttdetect, plugin);  // last: it copies the others' properties
   return ok;
 }

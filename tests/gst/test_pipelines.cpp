@@ -12,6 +12,7 @@
 
 #include <atomic>
 #include <fstream>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -377,6 +378,60 @@ TEST(Pipeline, FirstMatchFollowsTheRankingMeta) {
     gst_element_set_state(pipe, GST_STATE_NULL);
     for (GstElement* e : {src, sink, d, pipe}) gst_object_unref(e);
   }
+}
+
+// search=ranked: in each ranked region only the objects its ranking lists; no ranking = all.
+TEST(Pipeline, RankedSearchKeepsTheRankedObjectsInTheirRegions) {
+  const std::string both = makeModel(scratchDir() + "/arrow-cross.dtt", {0, 1});
+  const cv::Mat frame = makeFrame(kSize, {{40, 60}, {180, 120}}, 78, {0, 1});
+  struct Ranking {
+    std::vector<const gchar*> objects;
+    std::string around;  // the object whose all-search box is the region ("" = whole frame)
+  };
+  auto run = [&](const std::string& search, const std::vector<Ranking>& rankings,
+                 std::map<std::string, cv::Rect>* boxes) {
+    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width,
+                              kSize.height, kFps) + "\" ! dttdetect threshold=85 search=" + search + " model=" + both +
+                              " ! appsink name=sink sync=false");
+    GstElement* src = byName(pipe, "src");
+    GstElement* sink = byName(pipe, "sink");
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    GstBuffer* buf = frameBuffer(frame, GST_VIDEO_FORMAT_BGR);
+    for (const Ranking& r : rankings) {
+      std::vector<gdouble> scores(r.objects.size(), 0.9);
+      GstVideoRectangle region{0, 0, 0, 0};
+      if (!r.around.empty()) {
+        const cv::Rect b = boxes->at(r.around);
+        region = {b.x, b.y, b.width, b.height};
+      }
+      EXPECT_TRUE(dtt_buffer_add_ranking(buf, r.around.empty() ? nullptr : &region, r.objects.data(), scores.data(),
+                                         static_cast<guint>(r.objects.size())));
+    }
+    GST_BUFFER_PTS(buf) = 0;
+    EXPECT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+    std::set<std::string> names;
+    if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+      for (const auto& det : dtt::gst::dttDetections(gst_sample_get_buffer(s))) {
+        names.insert(det.object);
+        if (boxes && rankings.empty()) (*boxes)[det.object] = cv::Rect(det.x, det.y, det.width, det.height);
+      }
+      gst_sample_unref(s);
+    }
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+    std::string got;
+    for (const auto& n : names) got += n + ";";
+    return got;
+  };
+  std::map<std::string, cv::Rect> boxes;
+  ASSERT_EQ(run("all", {}, &boxes), "arrow;cross;");
+  EXPECT_EQ(run("ranked", {}, &boxes), "arrow;cross;") << "no ranking: as all";
+  EXPECT_EQ(run("ranked", {{{"arrow"}, "arrow"}}, &boxes), "arrow;");
+  EXPECT_EQ(run("ranked", {{{"cross"}, "arrow"}}, &boxes), "") << "the cross lies outside the region ranked cross";
+  EXPECT_EQ(run("ranked", {{{"arrow"}, "arrow"}, {{"cross"}, "cross"}}, &boxes), "arrow;cross;");
+  EXPECT_EQ(run("ranked", {{{"cross"}, ""}}, &boxes), "cross;") << "a whole-frame ranking holds every region";
+  EXPECT_EQ(run("ranked", {{{"unicorn"}, ""}}, &boxes), "") << "a ranking of none of the model's objects";
 }
 
 TEST(Pipeline, TeeWithTwoMatchersSharesOnePyramid) {

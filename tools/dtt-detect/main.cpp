@@ -7,6 +7,7 @@
 #include "dtt/model.hpp"
 #include "dtt/nms.hpp"
 #include "dtt/pyramid.hpp"
+#include "dtt/rank.hpp"
 #include "dtt/refine.hpp"
 #ifdef DTT_HAVE_CAMERA_IO
 #include "dtt/camera_io.hpp"
@@ -52,8 +53,15 @@ void help() {
       "                        model learnt from colour images or meshes)\n"
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
       "  --objects A,B         only look for these objects (with --search first-match: in this order)\n"
-      "  --search S            all (default: every object's detections) or first-match (the objects\n"
-      "                        one after the other, stopping at the first with a detection)\n"
+      "  --search S            all (default: every object's detections), first-match (the objects\n"
+      "                        one after the other, stopping at the first with a detection; in the\n"
+      "                        order of --rank when given, else of --objects) or ranked (with --rank:\n"
+      "                        only the --top-k objects the network ranks first)\n"
+      "  --rank NET            rank the objects on each whole image first with the ranking network NET\n"
+      "                        (the .json descriptor from dtt-rank-train); the JSON line gets\n"
+      "                        \"ranking\": [{\"object\", \"score\"}, ...], best first\n"
+      "  --top-k K             objects the ranking keeps (default 0 = all)\n"
+      "  --min-score S         objects the network scores under S (0..1) are left out (default 0)\n"
       "  --threads N           matching threads (default %d)\n"
       "  --method M            auto (default: the model's DTT-OPT cascades where it has them) or\n"
       "                        exhaustive (every template everywhere)\n"
@@ -99,7 +107,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
-                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search"},
+                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score"},
                  {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -121,9 +129,13 @@ int main(int argc, char** argv) {
   }
   if (args.has("search")) {
     const std::string m = args.get("search");
-    if (m != "all" && m != "first-match") return cli::usageError(kTool, "--search must be all or first-match");
-    opt.search = m == "all" ? SearchMode::All : SearchMode::FirstMatch;
+    if (m != "all" && m != "first-match" && m != "ranked")
+      return cli::usageError(kTool, "--search must be all, first-match or ranked");
+    opt.search = m == "all" ? SearchMode::All : m == "ranked" ? SearchMode::Ranked : SearchMode::FirstMatch;
+    if (opt.search == SearchMode::Ranked && !args.has("rank")) return cli::usageError(kTool, "--search ranked needs --rank NET");
   }
+  const int top_k = args.integer("top-k", 0, 0, 1000000);
+  const double min_score = args.number("min-score", 0, 0, 1);
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
   if (args.has("nms-overlap") && !parseNmsOverlap(args.get("nms-overlap"), nms_opt.overlap))
@@ -163,6 +175,19 @@ int main(int argc, char** argv) {
     return cli::kFailure;
 #endif
   }
+  std::unique_ptr<Ranker> ranker;
+  std::vector<std::string> ranked_names;  // the model's objects the ranking may list
+  if (args.has("rank")) {
+    try {
+      ranker = std::make_unique<Ranker>(args.get("rank"));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+      return cli::kFailure;
+    }
+    for (size_t id = 0; id < model->objects.size(); ++id)
+      if (opt.objects.empty() || std::count(opt.objects.begin(), opt.objects.end(), static_cast<int>(id)))
+        ranked_names.push_back(model->objects[id].name);
+  }
   const Matcher matcher(model);
   PyramidBuilder builder(model->params);
   builder.setColorMaps(opt.color_check > 0);
@@ -176,19 +201,34 @@ int main(int argc, char** argv) {
         ++failures;
         continue;
       }
-      std::vector<double> tg, tr, tm, tf, tn, tt;
+      std::vector<double> tk, tg, tr, tm, tf, tn, tt;
       std::vector<Match> dets;
+      std::vector<RegionRanking> rankings;
+      int objects_matched = 0;
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
+        MatchOptions o = opt;
+        if (ranker) {
+          rankings = {RegionRanking{cv::Rect2d(), ranker->rank(img, cv::Rect2d(), ranked_names)}};
+          trimRanking(rankings[0].objects, top_k, min_score);
+          if (o.search == SearchMode::FirstMatch) o.objects = rankedObjectOrder(rankings, *model, opt.objects);
+          if (o.search == SearchMode::Ranked) o.objects = rankedObjectSet(rankings, *model, opt.objects);
+        }
+        const auto tr0 = std::chrono::steady_clock::now();
         PyramidTimings pt;
         auto pyr = builder.build(img, &pt);
         MatchTimings mt;
-        std::vector<Match> raw = matcher.match(*pyr, opt, &mt);
+        std::vector<Match> raw;
+        // Ranked search with a ranking that keeps none of the model's objects matches nothing.
+        if (!(o.search == SearchMode::Ranked && o.objects.empty())) raw = matcher.match(*pyr, o, &mt);
+        if (o.search == SearchMode::Ranked) raw = keepRankedMatches(raw, rankings, *model);
+        objects_matched = mt.objects_tried;
         const auto t1 = std::chrono::steady_clock::now();
         raw = refineMatches(img, *model, raw, refine);
         const auto t2 = std::chrono::steady_clock::now();
         dets = nms(raw, nms_opt, model.get());
         const auto t3 = std::chrono::steady_clock::now();
+        tk.push_back(std::chrono::duration<double, std::milli>(tr0 - t0).count());
         tg.push_back(pt.gradients_ms + pt.color_ms);
         tr.push_back(pt.response_ms);
         tm.push_back(mt.matching_ms);
@@ -203,12 +243,19 @@ int main(int argc, char** argv) {
         arr.push_back(toJson(makeRecord(*model, m, &pose, with_contour)));
       }
       line["detections"] = arr;
+      if (ranker) {
+        nlohmann::json r = nlohmann::json::array();
+        for (const ObjectScore& o : rankings[0].objects) r.push_back({{"object", o.object}, {"score", o.score}});
+        line["ranking"] = r;
+      }
       std::cout << line.dump() << std::endl;
       if (args.has("repeat")) {
         nlohmann::json t = {{"image", path},
                             {"repeat", repeat},
                             {"threads", opt.threads},
                             {"templates", model->templates.size()},
+                            {"objects_matched", objects_matched},
+                            {"rank", median(tk)},
                             {"gradients", median(tg)},
                             {"response", median(tr)},
                             {"matching", median(tm)},

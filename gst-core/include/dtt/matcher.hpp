@@ -19,7 +19,10 @@ enum class MatchMethod { Auto = 0, Exhaustive = 1 };
 // other, in `MatchOptions::objects` order (the model's when empty), stopping at the first that
 // has a match above the threshold (Mercier et al. 2017's first-match search; with a ranking in
 // front, the likeliest object comes first).
-enum class SearchMode { All = 0, FirstMatch = 1 };
+// All: every object's detections (best-match search). FirstMatch: the objects in `objects` order,
+// stopping at the first with a detection. Ranked: matched as All; the caller lists the objects a
+// ranking kept (dtt/rank.hpp rankedObjectSet) and keeps their matches inside their regions.
+enum class SearchMode { All = 0, FirstMatch = 1, Ranked = 2 };
 
 struct MatchOptions {
   MatchMethod method = MatchMethod::Auto;

@@ -1,0 +1,106 @@
+// Object ranking before matching (Mercier et al., WACV 2017): a small CNN looks at a crop around
+// a region and scores how likely each object is there, so that matching tries the objects best
+// first and can stop at the first that passes. The network (ONNX, run by cv::dnn) maps a crop to
+// an embedding; each object has a prototype, and an object's score is the softmax over the
+// objects of scale * cos(embedding, prototype). An object added later needs only a prototype.
+#pragma once
+
+#include "dtt/model.hpp"
+
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace dtt {
+
+// Thrown by RankerDescription::load and Ranker: what() names the file and what is wrong.
+class RankerError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// The ranker descriptor (a JSON file, "format": "dtt-ranker", version 1), next to its network.
+struct RankerDescription {
+  std::string path;          // the descriptor file
+  std::string network;       // the ONNX file, resolved against the descriptor's folder
+  int input_size = 96;       // square input, pixels
+  bool rgb = true;           // channel order the network wants
+  cv::Scalar mean, stddev;   // per channel of the network's order, on 0..1 values
+  double context = 1.5;      // crop side over the region's longer side
+  double scale = 16;         // softmax temperature of the cosine scores
+  int embedding = 0;         // embedding length
+  std::vector<std::string> objects;
+  cv::Mat prototypes;        // CV_32F, one unit row per object
+
+  static RankerDescription load(const std::string& path);
+};
+
+struct ObjectScore {
+  std::string object;
+  float score = 0;  // softmax probability over the objects ranked, 0..1
+};
+
+// The network's input crop: the square of side round(max(w, h) * context) centred on the box,
+// padded by replicating the border where it leaves the image, resized to size x size by area.
+// Training cuts its composites with the same function (tools/dtt-rank-train), so this is part
+// of the model. Colour (BGR) or grey input; the crop is BGR.
+cv::Mat rankingCrop(const cv::Mat& image, const cv::Rect2d& box, double context, int size);
+
+// One ranking as the matcher reads it: a region (empty = the whole frame) and its objects, best
+// first. dttrank writes them as ranking metas; dtt-detect --rank makes one for the whole frame.
+struct RegionRanking {
+  cv::Rect2d box;  // empty: the whole frame
+  std::vector<ObjectScore> objects;
+  bool wholeFrame() const { return box.width <= 0 || box.height <= 0; }
+};
+
+// Keeps the best `top_k` objects (0 = all) scoring at least `min_score`.
+void trimRanking(std::vector<ObjectScore>& objects, int top_k, double min_score);
+
+// The order first-match search tries the objects in (model ids): a whole-frame ranking decides
+// alone, else each object's best score over the regions. Objects no ranking lists follow in
+// their own order (`wanted`, else the model's); only wanted objects (empty = all) count.
+// Empty when there is no ranking.
+std::vector<int> rankedObjectOrder(const std::vector<RegionRanking>& rankings, const Model& model,
+                                   const std::vector<int>& wanted);
+// Ranked search: the objects some ranking lists (model ids, wanted only), to be matched.
+std::vector<int> rankedObjectSet(const std::vector<RegionRanking>& rankings, const Model& model,
+                                 const std::vector<int>& wanted);
+// Ranked search: keeps the matches whose object a ranking lists for a region that holds the
+// match's box centre (a whole-frame ranking holds every centre).
+std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const std::vector<RegionRanking>& rankings,
+                                     const Model& model);
+
+class Ranker {
+ public:
+  // Loads the descriptor and its network. Throws RankerError naming the file.
+  explicit Ranker(const std::string& descriptor_path);
+  ~Ranker();
+  Ranker(const Ranker&) = delete;
+  Ranker& operator=(const Ranker&) = delete;
+
+  const RankerDescription& description() const { return desc_; }
+
+  // Un-normalised embeddings (one CV_32F row per crop) of crops already cut by rankingCrop.
+  cv::Mat embed(const std::vector<cv::Mat>& crops) const;
+  // Scores of `objects` (names; empty = every object the ranker knows) for each crop, best first.
+  // Objects the ranker has no prototype for are left out.
+  std::vector<std::vector<ObjectScore>> score(const std::vector<cv::Mat>& crops,
+                                              const std::vector<std::string>& objects = {}) const;
+  // One region of a frame; box = the whole frame when empty (context 1 then).
+  std::vector<ObjectScore> rank(const cv::Mat& image, const cv::Rect2d& box,
+                                const std::vector<std::string>& objects = {}) const;
+  // The same for many regions, in one network call.
+  std::vector<std::vector<ObjectScore>> rank(const cv::Mat& image, const std::vector<cv::Rect2d>& boxes,
+                                             const std::vector<std::string>& objects = {}) const;
+
+ private:
+  RankerDescription desc_;
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace dtt
