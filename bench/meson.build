@@ -1,5 +1,5 @@
 subdir('common')
-foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine', 'soak', 'learn']
+foreach d : ['linemod', 'lmo', 'pipeline', 'cascade', 'refine', 'soak', 'learn', 'rank']
   if import('fs').exists(d / 'meson.build')
     subdir(d)
   endif

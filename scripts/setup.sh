@@ -14,6 +14,7 @@ PACKAGES=(
   liblinear-dev libassimp-dev libosmesa6-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev llvm-14
+  python3-torch python3-onnx python3-opencv python3-numpy
 )
 
 if [ "${DTT_SKIP_APT:-0}" != 1 ]; then

@@ -15,6 +15,7 @@ core_tests = {
   'core-nms-overlap' : 'test_nms_overlap.cpp',
   'core-online' : 'test_online.cpp',
   'core-search' : 'test_search.cpp',
+  'core-rank' : 'test_rank.cpp',
 }
 # Tests that also use dtt-eval's library (composites: exact warps and piles of real parts).
 core_eval_tests = {

@@ -22,7 +22,8 @@ endif
 foreach t : [['gst-elements', 'test_elements.cpp', 120],
              ['gst-pipelines', 'test_pipelines.cpp', 240],
              ['gst-vot-replay', 'test_vot_replay.cpp', 240],
-             ['gst-learn', 'test_learn.cpp', 240]]
+             ['gst-learn', 'test_learn.cpp', 240],
+             ['gst-rank', 'test_rank.cpp', 120]]
   exe = executable('test-' + t[0], t[1], 'test_main.cpp', gst_tsan_src,
     export_dynamic : gst_tsan_src.length() > 0,
     cpp_args : test_data_args + ['-DDTT_TEST_BINARY="' + t[0] + '"'],

@@ -1,0 +1,327 @@
+// Object ranking benchmark (issue 14): how well the ranking network ranks the true object on the
+// real LM-O frames, what it costs, and what first-match search with it saves against matching
+// every object (speed, objects and templates matched, recall and F1 against the threshold).
+#include "cli.hpp"
+#include "lmo_data.hpp"
+#include "stats.hpp"
+
+#include "dtt/matcher.hpp"
+#include "dtt/model.hpp"
+#include "dtt/nms.hpp"
+#include "dtt/pyramid.hpp"
+#include "dtt/rank.hpp"
+
+#include <nlohmann/json.hpp>
+#include <opencv2/core/utils/logger.hpp>
+#include <opencv2/imgcodecs.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <random>
+
+namespace fs = std::filesystem;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+const char* kTool = "dtt-bench-rank";
+
+double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+double mean(const std::vector<double>& v) {
+  double s = 0;
+  for (double x : v) s += x;
+  return v.empty() ? 0 : s / static_cast<double>(v.size());
+}
+
+double boxIou(const cv::Rect& a, const cv::Rect& b) {
+  const double i = (a & b).area();
+  return i > 0 ? i / (a.area() + b.area() - i) : 0.0;
+}
+
+void help() {
+  std::printf(
+      "Usage: dtt-bench-rank --net NET [--model MODEL] [options]\n"
+      "Average rank of the true object on crops around every ground-truth instance of the LM-O\n"
+      "frames (the network's own context), the network's cost, and with --model (the 8 LM-O\n"
+      "objects, e.g. bench/rank/run.sh trains it) search all against first-match, unranked and\n"
+      "ranked, on windows around each well-visible instance: ms, objects and templates matched,\n"
+      "recall and F1 against the threshold. Prints a JSON summary on stdout.\n\n"
+      "  --net NET             ranker descriptor (models/rank/lmo-rank.json)\n"
+      "  --model MODEL         the LM-O objects' templates (names ape, can, ...)\n"
+      "  --data DIR            data folder (default $DTT_DATA, else ../shared/data)\n"
+      "  --exclude-image ID    a frame used in training, left out of every figure (default 3)\n"
+      "  --window F            search window side over the instance's longer side (default 2)\n"
+      "  --thresholds LIST     thresholds of the F1 curves (default 75,80,85,90,95)\n"
+      "  --threshold T         the threshold of the speed figures (default 85)\n"
+      "  --windows N           at most N windows, spread over the sequence (default 0 = all)\n"
+      "  --threads N           the all-threads pass (default 0 = the machine's)\n"
+      "  --out FILE            also write the JSON summary to FILE\n");
+}
+
+struct Window {
+  const dtt::bench::Frame* frame;
+  size_t target;  // index into frame->gt
+  cv::Rect rect;  // the window in the frame
+};
+
+struct Run {
+  double ms = 0;
+  int objects = 0;
+  size_t templates = 0;
+  std::vector<dtt::Match> dets;  // in window coordinates, after NMS
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace dtt;
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+  cli::Args args(argc, argv,
+                 {"net", "model", "data", "exclude-image", "window", "thresholds", "threshold", "windows", "threads",
+                  "out"},
+                 {"help"});
+  if (args.has("help")) {
+    help();
+    return cli::kOk;
+  }
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+  if (!args.has("net")) return cli::usageError(kTool, "--net is required");
+  const int exclude = args.integer("exclude-image", 3, -1, 1 << 30);
+  const double window_factor = args.number("window", 2.0, 1.0, 10.0);
+  const float threshold = static_cast<float>(args.number("threshold", 85, 0, 100));
+  const int max_windows = args.integer("windows", 0, 0, 1 << 30);
+  int threads = args.integer("threads", 0, 0, 256);
+  if (threads == 0) threads = std::max(1, cv::getNumberOfCPUs());
+  std::vector<float> thresholds = {75, 80, 85, 90, 95};
+  if (args.has("thresholds")) {
+    thresholds.clear();
+    std::stringstream ss(args.get("thresholds"));
+    std::string t;
+    while (std::getline(ss, t, ',')) thresholds.push_back(std::stof(t));
+  }
+  if (!args.ok()) return cli::usageError(kTool, args.error());
+
+  try {
+    const std::vector<bench::Frame> frames = bench::loadLmoScene(bench::dataDir(args.get("data")));
+    const Ranker ranker(args.get("net"));
+    const double context = ranker.description().context;
+    nlohmann::json summary = {{"net", args.get("net")}, {"excluded_image", exclude}};
+
+    // 1. Average rank of the true object on the crops, by visibility.
+    struct Crop {
+      int obj_id;
+      double visib;
+      cv::Mat crop;
+    };
+    std::vector<Crop> crops;
+    for (const bench::Frame& f : frames) {
+      if (f.image_id == exclude) continue;
+      const cv::Mat img = cv::imread(f.path, cv::IMREAD_COLOR);
+      for (const bench::GtInstance& g : f.gt)
+        if (g.box.area() > 0)
+          crops.push_back({g.obj_id, g.visib_fract, rankingCrop(img, cv::Rect2d(g.box), context,
+                                                                ranker.description().input_size)});
+    }
+    std::vector<cv::Mat> tiles;
+    for (const Crop& c : crops) tiles.push_back(c.crop);
+    const auto scores = ranker.score(tiles);
+    nlohmann::json ranks = nlohmann::json::array();
+    for (double min_visib : {0.0, 0.1, 0.5}) {
+      double sum = 0;
+      int n = 0, top1 = 0, top2 = 0;
+      std::map<std::string, std::pair<double, int>> per_object;
+      for (size_t i = 0; i < crops.size(); ++i) {
+        if (crops[i].visib < min_visib) continue;
+        const std::string name = bench::lmoName(crops[i].obj_id);
+        int r = 0;
+        for (size_t k = 0; k < scores[i].size(); ++k)
+          if (scores[i][k].object == name) r = static_cast<int>(k) + 1;
+        sum += r;
+        ++n;
+        top1 += r == 1;
+        top2 += r <= 2;
+        per_object[name].first += r;
+        per_object[name].second += 1;
+      }
+      nlohmann::json po;
+      for (const auto& [name, v] : per_object) po[name] = v.first / v.second;
+      ranks.push_back({{"min_visib_fract", min_visib}, {"crops", n}, {"average_rank", sum / std::max(1, n)},
+                       {"top1", static_cast<double>(top1) / std::max(1, n)},
+                       {"top2", static_cast<double>(top2) / std::max(1, n)}, {"per_object", po}});
+      std::fprintf(stderr, "%s: visib >= %.1f: %d crops, average rank %.3f (random 4.5), top-1 %.3f, top-2 %.3f\n",
+                   kTool, min_visib, n, sum / std::max(1, n), static_cast<double>(top1) / std::max(1, n),
+                   static_cast<double>(top2) / std::max(1, n));
+    }
+    summary["real_crops"] = ranks;
+
+    // The network's cost: one crop at a time, one thread and all threads.
+    nlohmann::json cost;
+    for (int t : {1, threads}) {
+      cv::setNumThreads(t);
+      std::vector<double> ms;
+      for (size_t i = 0; i < std::min<size_t>(tiles.size(), 200); ++i) {
+        const auto t0 = Clock::now();
+        ranker.score({tiles[i]});
+        ms.push_back(msSince(t0));
+      }
+      cost[t == 1 ? "one_thread_ms" : "all_threads_ms"] = bench::median(ms);
+      std::fprintf(stderr, "%s: network %.2f ms a crop (median, %d thread%s)\n", kTool, bench::median(ms), t,
+                   t == 1 ? "" : "s");
+    }
+    cv::setNumThreads(-1);
+    cost["threads"] = threads;
+    summary["network_cost"] = cost;
+
+    // 2. Search: all against first-match, on windows around each well-visible instance.
+    if (args.has("model")) {
+      const auto model = std::make_shared<const Model>(loadModel(args.get("model")));
+      const Matcher matcher(model);
+      PyramidBuilder builder(model->params);
+      std::vector<size_t> per_object_templates(model->objects.size(), 0);
+      for (const Template& t : model->templates) ++per_object_templates[t.object_id];
+      std::vector<Window> windows;
+      for (const bench::Frame& f : frames) {
+        if (f.image_id == exclude) continue;
+        for (size_t g = 0; g < f.gt.size(); ++g) {
+          const bench::GtInstance& gi = f.gt[g];
+          if (gi.visib_fract < 0.5 || model->findObject(bench::lmoName(gi.obj_id)) < 0) continue;
+          const int side = std::max(128, static_cast<int>(std::lround(std::max(gi.box.width, gi.box.height) * window_factor)));
+          const cv::Point c(gi.box.x + gi.box.width / 2, gi.box.y + gi.box.height / 2);
+          cv::Rect r(c.x - side / 2, c.y - side / 2, side, side);
+          r &= cv::Rect(0, 0, 640, 480);
+          windows.push_back({&f, g, r});
+        }
+      }
+      if (max_windows > 0 && static_cast<int>(windows.size()) > max_windows) {
+        std::vector<Window> kept;
+        for (int i = 0; i < max_windows; ++i) kept.push_back(windows[i * windows.size() / max_windows]);
+        windows = kept;
+      }
+      std::fprintf(stderr, "%s: %zu windows (instances with visib_fract >= 0.5), model %zu templates, %zu objects\n",
+                   kTool, windows.size(), model->templates.size(), model->objects.size());
+      NmsOptions nms_opt;
+      enum Mode { kAll, kFirstUnranked, kFirstRanked, kModes };
+      const char* mode_names[kModes] = {"all", "first-match unranked", "first-match ranked"};
+      // A random but fixed object order per window for unranked first-match (the paper's baseline).
+      std::mt19937 rng(7);
+      auto search = [&](const Window& w, const cv::Mat& img, Mode mode, float thr, int nthreads) {
+        Run run;
+        const auto t0 = Clock::now();
+        MatchOptions opt;
+        opt.threshold = thr;
+        opt.threads = nthreads;
+        opt.color_check = 0.8f;
+        const cv::Mat sub = img(w.rect);
+        if (mode == kFirstRanked) {
+          opt.search = SearchMode::FirstMatch;
+          const std::vector<RegionRanking> r = {RegionRanking{cv::Rect2d(), ranker.rank(sub, cv::Rect2d())}};
+          opt.objects = rankedObjectOrder(r, *model, {});
+        } else if (mode == kFirstUnranked) {
+          opt.search = SearchMode::FirstMatch;
+          for (int i = 0; i < static_cast<int>(model->objects.size()); ++i) opt.objects.push_back(i);
+          std::shuffle(opt.objects.begin(), opt.objects.end(), rng);
+        }
+        builder.setColorMaps(true);
+        auto pyr = builder.build(sub);
+        MatchTimings mt;
+        std::vector<Match> raw = matcher.match(*pyr, opt, &mt);
+        run.dets = nms(raw, nms_opt, model.get());
+        run.ms = msSince(t0);
+        run.objects = mt.objects_tried;
+        if (mode == kAll) {
+          for (size_t n : per_object_templates) run.templates += n;
+        } else {
+          for (int i = 0; i < mt.objects_tried && i < static_cast<int>(opt.objects.size()); ++i)
+            run.templates += per_object_templates[opt.objects[i]];
+        }
+        return run;
+      };
+      // Scores a window's detections: the target found (IoU >= 0.5, its object), and false
+      // positives (detections that overlap no ground-truth instance of their object in the window).
+      auto score = [&](const Window& w, const Run& run, int& tp, int& fp) {
+        const bench::GtInstance& t = w.frame->gt[w.target];
+        bool found = false;
+        for (const Match& m : run.dets) {
+          const cv::Rect b = m.box + w.rect.tl();
+          const std::string name = model->objects[m.object_id].name;
+          if (name == bench::lmoName(t.obj_id) && boxIou(b, t.box) >= 0.5) {
+            found = true;
+            continue;
+          }
+          bool other = false;
+          for (const bench::GtInstance& g : w.frame->gt)
+            if (name == bench::lmoName(g.obj_id) && boxIou(b, g.box) >= 0.5) other = true;
+          if (!other) ++fp;
+        }
+        tp += found;
+      };
+      std::map<std::string, cv::Mat> images;
+      for (const Window& w : windows)
+        if (!images.count(w.frame->path)) images[w.frame->path] = cv::imread(w.frame->path, cv::IMREAD_COLOR);
+
+      nlohmann::json speed = nlohmann::json::array();
+      for (int nthreads : {1, threads}) {
+        std::vector<std::vector<double>> ms(kModes);
+        std::vector<double> objects(kModes, 0), templates(kModes, 0);
+        std::vector<int> tp(kModes, 0), fp(kModes, 0);
+        for (const Window& w : windows)
+          for (int m = 0; m < kModes; ++m) {  // the modes in turns, window by window
+            const Run r = search(w, images[w.frame->path], static_cast<Mode>(m), threshold, nthreads);
+            ms[m].push_back(r.ms);
+            objects[m] += r.objects;
+            templates[m] += static_cast<double>(r.templates);
+            score(w, r, tp[m], fp[m]);
+          }
+        for (int m = 0; m < kModes; ++m) {
+          const double n = static_cast<double>(windows.size());
+          const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
+          speed.push_back({{"mode", mode_names[m]}, {"threads", nthreads}, {"threshold", threshold},
+                           {"median_ms", bench::median(ms[m])}, {"mean_ms", mean(ms[m])},
+                           {"objects_matched", objects[m] / n}, {"templates_matched", templates[m] / n},
+                           {"recall", recall}, {"precision", precision},
+                           {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
+          std::fprintf(stderr,
+                       "%s: %d thread%s, %-21s median %7.2f ms, mean %7.2f ms, objects %.2f, templates %7.0f, "
+                       "recall %.3f, precision %.3f\n",
+                       kTool, nthreads, nthreads == 1 ? " " : "s", mode_names[m], bench::median(ms[m]),
+                       mean(ms[m]), objects[m] / n, templates[m] / n, recall, precision);
+        }
+      }
+      summary["search"] = speed;
+
+      nlohmann::json curves = nlohmann::json::array();
+      for (float thr : thresholds) {
+        std::vector<int> tp(kModes, 0), fp(kModes, 0);
+        std::vector<double> objects(kModes, 0);
+        for (const Window& w : windows)
+          for (int m = 0; m < kModes; ++m) {
+            const Run r = search(w, images[w.frame->path], static_cast<Mode>(m), thr, threads);
+            objects[m] += r.objects;
+            score(w, r, tp[m], fp[m]);
+          }
+        for (int m = 0; m < kModes; ++m) {
+          const double n = static_cast<double>(windows.size());
+          const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
+          const double f1 = recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0;
+          curves.push_back({{"mode", mode_names[m]}, {"threshold", thr}, {"recall", recall}, {"precision", precision},
+                            {"f1", f1}, {"objects_matched", objects[m] / n}});
+          std::fprintf(stderr, "%s: threshold %.0f %-21s recall %.3f precision %.3f F1 %.3f objects %.2f\n", kTool, thr,
+                       mode_names[m], recall, precision, f1, objects[m] / n);
+        }
+      }
+      summary["f1_curves"] = curves;
+      summary["windows"] = windows.size();
+    }
+    std::cout << summary.dump(2) << std::endl;
+    if (args.has("out")) std::ofstream(args.get("out")) << summary.dump(2) << "\n";
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+    return cli::kFailure;
+  }
+  return cli::kOk;
+}

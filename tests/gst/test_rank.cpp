@@ -1,0 +1,197 @@
+// dttrank: rankings per region or for the whole frame from the committed network, the same as
+// the engine's; top-k and min-score; clear errors for bad settings; dttdetect rank=.
+#include "gst_test_util.hpp"
+
+#include "dtt/gst/ranking_meta.h"
+#include "dtt/rank.hpp"
+
+#include <gst/app/gstappsink.h>
+#include <gst/app/gstappsrc.h>
+#include <gst/video/video.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <fstream>
+
+using namespace dtt::test;
+
+namespace {
+
+const std::string kNet = std::string(DTT_SOURCE_ROOT) + "/models/rank/lmo-rank.json";
+
+struct GotRanking {
+  bool whole = false;
+  GstVideoRectangle rect{0, 0, 0, 0};
+  std::vector<std::string> objects;
+  std::vector<double> scores;
+};
+
+std::vector<GotRanking> rankingsOf(GstBuffer* buf) {
+  std::vector<GotRanking> out;
+  for (guint i = 0; i < dtt_buffer_get_ranking_count(buf); ++i) {
+    GotRanking r;
+    gboolean whole = FALSE;
+    const guint n = dtt_buffer_get_ranking(buf, i, &r.rect, &whole, nullptr, nullptr, 0);
+    std::vector<const gchar*> names(n);
+    r.scores.resize(n);
+    dtt_buffer_get_ranking(buf, i, &r.rect, &whole, names.data(), r.scores.data(), n);
+    r.whole = whole;
+    for (const gchar* s : names) r.objects.push_back(s);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+// Pushes `frame` (with ROI metas at `rois`, of type `roi_type`) through "appsrc ! DESC ! appsink"
+// and returns the rankings on the buffer that comes out.
+std::vector<GotRanking> rankThrough(const std::string& desc, const cv::Mat& frame, const std::vector<cv::Rect>& rois,
+                                    const char* roi_type = "box", GstVideoFormat format = GST_VIDEO_FORMAT_BGR) {
+  GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(format, frame.cols, frame.rows) +
+                            "\" ! " + desc + " ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  EXPECT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  GstBuffer* buf = frameBuffer(frame, format);
+  for (const cv::Rect& r : rois)
+    gst_buffer_add_video_region_of_interest_meta(buf, roi_type, r.x, r.y, r.width, r.height);
+  GST_BUFFER_PTS(buf) = 0;
+  EXPECT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  std::vector<GotRanking> got;
+  if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    got = rankingsOf(gst_sample_get_buffer(s));
+    gst_sample_unref(s);
+  }
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+  return got;
+}
+
+cv::Mat lmoFrame() {
+  const cv::Mat img = cv::imread(dataDir() + "/lmo/test/000002/rgb/000017.png", cv::IMREAD_COLOR);
+  EXPECT_FALSE(img.empty()) << "the LM-O frame under " << dataDir();
+  return img;
+}
+
+// Starting a pipeline with this dttrank setting fails with an error holding `says`.
+void expectStartError(const std::string& settings, const std::string& says) {
+  GstElement* pipe = launch("videotestsrc num-buffers=2 ! video/x-raw,format=BGR,width=64,height=48 ! dttrank " +
+                            settings + " ! fakesink");
+  gst_element_set_state(pipe, GST_STATE_PLAYING);
+  const std::string err = runToEos(pipe, 30);
+  EXPECT_NE(err.find(says), std::string::npos) << settings << " gave: " << err;
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  gst_object_unref(pipe);
+}
+
+}  // namespace
+
+TEST(Rank, WholeFrameRankingIsTheEnginesAndSumsToOne) {
+  const cv::Mat img = lmoFrame();
+  const std::vector<GotRanking> got = rankThrough("dttrank network=" + kNet, img, {});
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_TRUE(got[0].whole);
+  const dtt::Ranker ranker(kNet);
+  const std::vector<dtt::ObjectScore> want = ranker.rank(img, cv::Rect2d());
+  ASSERT_EQ(got[0].objects.size(), want.size());
+  double sum = 0;
+  for (size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(got[0].objects[i], want[i].object);
+    EXPECT_NEAR(got[0].scores[i], want[i].score, 1e-6);
+    if (i > 0) {
+      EXPECT_LE(got[0].scores[i], got[0].scores[i - 1]) << "best first";
+    }
+    sum += got[0].scores[i];
+  }
+  EXPECT_NEAR(sum, 1.0, 1e-4);
+}
+
+TEST(Rank, OneRankingPerRegionOfInterestWithTopKAndMinScore) {
+  const cv::Mat img = lmoFrame();
+  // Two boxes in frame 17: any boxes do; the point is the regions.
+  const std::vector<cv::Rect> rois = {{300, 180, 60, 70}, {100, 220, 90, 80}};
+  const std::vector<GotRanking> got = rankThrough("dttrank top-k=3 network=" + kNet, img, rois);
+  ASSERT_EQ(got.size(), 2u);
+  const dtt::Ranker ranker(kNet);
+  for (size_t i = 0; i < rois.size(); ++i) {
+    EXPECT_FALSE(got[i].whole);
+    EXPECT_EQ(got[i].rect.x, rois[i].x);
+    EXPECT_EQ(got[i].rect.w, rois[i].width);
+    ASSERT_EQ(got[i].objects.size(), 3u);
+    const auto want = ranker.rank(img, cv::Rect2d(rois[i]));
+    for (size_t k = 0; k < 3; ++k) {
+      EXPECT_EQ(got[i].objects[k], want[k].object);
+      EXPECT_NEAR(got[i].scores[k], want[k].score, 1e-6);
+    }
+  }
+  // min-score leaves out the objects below it; objects= restricts the softmax to those.
+  for (const GotRanking& r : rankThrough("dttrank min-score=0.2 network=" + kNet, img, rois))
+    for (double s : r.scores) EXPECT_GE(s, 0.2);
+  for (const GotRanking& r : rankThrough("dttrank objects=duck,cat network=" + kNet, img, rois)) {
+    ASSERT_EQ(r.objects.size(), 2u);
+    EXPECT_NEAR(r.scores[0] + r.scores[1], 1.0, 1e-4);
+  }
+  // roi-type picks the regions; regions=frame ignores them; regions=roi without any ranks nothing.
+  EXPECT_EQ(rankThrough("dttrank roi-type=other network=" + kNet, img, rois).size(), 1u) << "none fits: whole frame";
+  EXPECT_EQ(rankThrough("dttrank roi-type=box network=" + kNet, img, rois).size(), 2u);
+  const auto frame = rankThrough("dttrank regions=frame network=" + kNet, img, rois);
+  ASSERT_EQ(frame.size(), 1u);
+  EXPECT_TRUE(frame[0].whole);
+  EXPECT_TRUE(rankThrough("dttrank regions=roi network=" + kNet, img, {}).empty());
+  EXPECT_EQ(rankThrough("dttrank max-regions=1 network=" + kNet, img, rois).size(), 1u);
+}
+
+TEST(Rank, AnyFormatAndOddSizesAndRegionsOffTheFrame) {
+  const cv::Mat img = lmoFrame();
+  for (GstVideoFormat f : {GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FORMAT_I420, GST_VIDEO_FORMAT_NV12,
+                           GST_VIDEO_FORMAT_RGBx}) {
+    const auto got = rankThrough("dttrank network=" + kNet, img, {}, "box", f);
+    ASSERT_EQ(got.size(), 1u) << gst_video_format_to_string(f);
+    EXPECT_EQ(got[0].objects.size(), 8u);
+  }
+  for (cv::Size s : {cv::Size(1, 1), cv::Size(7, 5), cv::Size(1, 300), cv::Size(333, 2)}) {
+    cv::Mat small;
+    cv::resize(img, small, s);
+    EXPECT_EQ(rankThrough("dttrank network=" + kNet, small, {}).size(), 1u) << s;
+  }
+  // A region reaching over the border is clipped; one entirely off the frame is skipped.
+  const auto got = rankThrough("dttrank regions=roi network=" + kNet, img, {{600, 440, 100, 100}, {900, 900, 10, 10}});
+  ASSERT_EQ(got.size(), 1u);
+  EXPECT_EQ(got[0].rect.w, 40);
+}
+
+TEST(Rank, BadSettingsFailTheStartWithAClearError) {
+  expectStartError("", "No ranking network given");
+  expectStartError("network=/nonexistent/rank.json", "/nonexistent/rank.json: cannot open");
+  const std::string junk = scratchDir() + "/junk-rank.json";
+  std::ofstream(junk) << "{\"format\": \"dtt-ranker\", \"version\": 1, ";
+  expectStartError("network=" + junk, junk + ": not a JSON ranker descriptor");
+  const std::string onnx = scratchDir() + "/junk-rank.onnx";
+  std::ofstream(onnx) << std::string(3000, 'z');
+  std::ifstream in(kNet);
+  nlohmann::json j = nlohmann::json::parse(in);
+  j["network"] = onnx;
+  const std::string bad_net = scratchDir() + "/bad-net.json";
+  std::ofstream(bad_net) << j.dump();
+  expectStartError("network=" + bad_net, onnx);
+  expectStartError("objects=duck,unicorn network=" + kNet, "no prototype for: unicorn");
+}
+
+// dttdetect rank=NET puts a dttrank in front: its rankings reach the buffer and first-match
+// reads them; without rank= the bin passes frames through it untouched.
+TEST(Rank, DttdetectRanksWhenGivenANetwork) {
+  const std::string model = makeModel(scratchDir() + "/rank-arrow.dtt", {0});
+  const cv::Mat frame = makeFrame({320, 240}, {{100, 80}}, 5);
+  const auto with = rankThrough("dttdetect search=first-match top-k=2 rank=" + kNet + " model=" + model, frame, {});
+  ASSERT_EQ(with.size(), 1u);
+  EXPECT_EQ(with[0].objects.size(), 2u);
+  EXPECT_TRUE(rankThrough("dttdetect model=" + model, frame, {}).empty());
+  GstElement* d = gst_element_factory_make("dttdetect", nullptr);
+  guint k = 0;
+  g_object_set(d, "top-k", 4u, nullptr);
+  g_object_get(d, "top-k", &k, nullptr);
+  EXPECT_EQ(k, 4u);
+  gst_object_unref(d);
+}
