@@ -48,9 +48,13 @@ RankerDescription RankerDescription::load(const std::string& path) {
   if (!in) fail(path, "cannot open the ranker descriptor");
   std::stringstream text;
   text << in.rdbuf();
+  return parse(text.str(), path);
+}
+
+RankerDescription RankerDescription::parse(const std::string& text, const std::string& path) {
   json j;
   try {
-    j = json::parse(text.str());
+    j = json::parse(text);
   } catch (const json::exception& e) {
     fail(path, std::string("not a JSON ranker descriptor (") + e.what() + ")");
   }

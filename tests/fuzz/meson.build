@@ -39,6 +39,7 @@ fuzz_targets = {
                           dtteval_dep],
   'fuzz-negative-pool' : ['fuzz_negative_pool.cpp', files(src / 'src/learn/negatives.cpp'), dttcore_dep],
   'fuzz-camera' : ['fuzz_camera.cpp', files(src / 'render/src/camera_io.cpp'), [dttcamera_dep, json_dep]],
+  'fuzz-rank-descriptor' : ['fuzz_rank_descriptor.cpp', files(src / 'src/rank.cpp'), dttcore_dep],
 }
 fuzz_exes = []
 foreach name, t : fuzz_targets

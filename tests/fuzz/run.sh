@@ -45,6 +45,7 @@ targets=(
   "fuzz-gt-json-boxes 4096 json.dict"
   "fuzz-negative-pool 8192 -"
   "fuzz-camera 1024 json.dict"
+  "fuzz-rank-descriptor 65536 json.dict"
 )
 
 scratch=$(mktemp -d "${TMPDIR:-/tmp}/dtt-fuzz-run.XXXXXX")

@@ -36,6 +36,8 @@ struct RankerDescription {
   cv::Mat prototypes;        // CV_32F, one unit row per object
 
   static RankerDescription load(const std::string& path);
+  // The same from the file's text; `path` names it in errors and resolves "network".
+  static RankerDescription parse(const std::string& text, const std::string& path);
 };
 
 struct ObjectScore {
