@@ -14,6 +14,7 @@
 #include <nlohmann/json.hpp>
 #include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -59,6 +60,9 @@ void help() {
       "  --thresholds LIST     thresholds of the F1 curves (default 75,80,85,90,95)\n"
       "  --threshold T         the threshold of the speed figures (default 85)\n"
       "  --windows N           at most N windows, spread over the sequence (default 0 = all)\n"
+      "  --canvas WxH          also search each window pasted at a random place into a frame of this\n"
+      "                        size made of a background photo (default 640x480; 0 = windows only)\n"
+      "  --backgrounds DIR     photos for those frames (default opencv-doc's)\n"
       "  --threads N           the all-threads pass (default 0 = the machine's)\n"
       "  --out FILE            also write the JSON summary to FILE\n");
 }
@@ -67,6 +71,13 @@ struct Window {
   const dtt::bench::Frame* frame;
   size_t target;  // index into frame->gt
   cv::Rect rect;  // the window in the frame
+};
+
+// What one search runs on: the window itself, or the window pasted into a VGA frame.
+struct SearchImage {
+  cv::Mat image;
+  cv::Rect window;    // where the window lies in `image` (the region ranked)
+  cv::Point to_lmo;   // image coordinates + to_lmo = LM-O frame coordinates
 };
 
 struct Run {
@@ -83,7 +94,7 @@ int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   cli::Args args(argc, argv,
                  {"net", "model", "data", "exclude-image", "window", "thresholds", "threshold", "windows", "threads",
-                  "out"},
+                  "out", "canvas", "backgrounds"},
                  {"help"});
   if (args.has("help")) {
     help();
@@ -104,6 +115,14 @@ int main(int argc, char** argv) {
     std::string t;
     while (std::getline(ss, t, ',')) thresholds.push_back(std::stof(t));
   }
+  cv::Size canvas(640, 480);
+  if (args.has("canvas")) {
+    if (args.get("canvas") == "0") canvas = cv::Size();
+    else if (std::sscanf(args.get("canvas").c_str(), "%dx%d", &canvas.width, &canvas.height) != 2 ||
+             canvas.width < 64 || canvas.height < 64)
+      return cli::usageError(kTool, "--canvas wants WxH (at least 64x64) or 0");
+  }
+  const std::string bg_dir = args.get("backgrounds", "/usr/share/doc/opencv-doc/examples/data");
   if (!args.ok()) return cli::usageError(kTool, args.error());
 
   try {
@@ -205,40 +224,50 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: %zu windows (instances with visib_fract >= 0.5), model %zu templates, %zu objects\n",
                    kTool, windows.size(), model->templates.size(), model->objects.size());
       NmsOptions nms_opt;
-      enum Mode { kAll, kFirstUnranked, kFirstRanked, kModes };
-      const char* mode_names[kModes] = {"all", "first-match unranked", "first-match ranked"};
+      enum Mode { kAll, kFirstUnranked, kFirstRanked, kRankedTop2, kModes };
+      const char* mode_names[kModes] = {"all", "first-match unranked", "first-match ranked", "ranked top-2"};
       // A random but fixed object order per window for unranked first-match (the paper's baseline).
       std::mt19937 rng(7);
-      auto search = [&](const Window& w, const cv::Mat& img, Mode mode, float thr, int nthreads) {
+      auto search = [&](const SearchImage& si, Mode mode, float thr, int nthreads) {
         Run run;
         const auto t0 = Clock::now();
         MatchOptions opt;
         opt.threshold = thr;
         opt.threads = nthreads;
         opt.color_check = 0.8f;
-        const cv::Mat sub = img(w.rect);
-        if (mode == kFirstRanked) {
-          opt.search = SearchMode::FirstMatch;
-          const std::vector<RegionRanking> r = {RegionRanking{cv::Rect2d(), ranker.rank(sub, cv::Rect2d())}};
-          opt.objects = rankedObjectOrder(r, *model, {});
+        std::vector<RegionRanking> r;
+        if (mode == kFirstRanked || mode == kRankedTop2) {
+          r = {RegionRanking{cv::Rect2d(), ranker.rank(si.image(si.window), cv::Rect2d())}};
+          if (mode == kRankedTop2) {
+            trimRanking(r[0].objects, 2, 0);
+            opt.search = SearchMode::Ranked;
+            opt.objects = rankedObjectSet(r, *model, {});
+          } else {
+            opt.search = SearchMode::FirstMatch;
+            opt.objects = rankedObjectOrder(r, *model, {});
+          }
         } else if (mode == kFirstUnranked) {
           opt.search = SearchMode::FirstMatch;
           for (int i = 0; i < static_cast<int>(model->objects.size()); ++i) opt.objects.push_back(i);
           std::shuffle(opt.objects.begin(), opt.objects.end(), rng);
         }
         builder.setColorMaps(true);
-        auto pyr = builder.build(sub);
+        auto pyr = builder.build(si.image);
         MatchTimings mt;
-        std::vector<Match> raw = matcher.match(*pyr, opt, &mt);
+        std::vector<Match> raw;
+        if (!(mode == kRankedTop2 && opt.objects.empty())) raw = matcher.match(*pyr, opt, &mt);
         run.dets = nms(raw, nms_opt, model.get());
         run.ms = msSince(t0);
         run.objects = mt.objects_tried;
-        if (mode == kAll) {
-          for (size_t n : per_object_templates) run.templates += n;
+        if (mode == kAll || mode == kRankedTop2) {
+          for (int i = 0; i < static_cast<int>(model->objects.size()); ++i)
+            if (mode == kAll || std::count(opt.objects.begin(), opt.objects.end(), i))
+              run.templates += per_object_templates[i];
         } else {
           for (int i = 0; i < mt.objects_tried && i < static_cast<int>(opt.objects.size()); ++i)
             run.templates += per_object_templates[opt.objects[i]];
         }
+        for (Match& m : run.dets) m.box += si.to_lmo;
         return run;
       };
       // Scores a window's detections: the target found (IoU >= 0.5, its object), and false
@@ -247,7 +276,7 @@ int main(int argc, char** argv) {
         const bench::GtInstance& t = w.frame->gt[w.target];
         bool found = false;
         for (const Match& m : run.dets) {
-          const cv::Rect b = m.box + w.rect.tl();
+          const cv::Rect b = m.box;
           const std::string name = model->objects[m.object_id].name;
           if (name == bench::lmoName(t.obj_id) && boxIou(b, t.box) >= 0.5) {
             found = true;
@@ -263,57 +292,91 @@ int main(int argc, char** argv) {
       std::map<std::string, cv::Mat> images;
       for (const Window& w : windows)
         if (!images.count(w.frame->path)) images[w.frame->path] = cv::imread(w.frame->path, cv::IMREAD_COLOR);
-
-      nlohmann::json speed = nlohmann::json::array();
-      for (int nthreads : {1, threads}) {
-        std::vector<std::vector<double>> ms(kModes);
-        std::vector<double> objects(kModes, 0), templates(kModes, 0);
-        std::vector<int> tp(kModes, 0), fp(kModes, 0);
-        for (const Window& w : windows)
-          for (int m = 0; m < kModes; ++m) {  // the modes in turns, window by window
-            const Run r = search(w, images[w.frame->path], static_cast<Mode>(m), threshold, nthreads);
-            ms[m].push_back(r.ms);
-            objects[m] += r.objects;
-            templates[m] += static_cast<double>(r.templates);
-            score(w, r, tp[m], fp[m]);
+      // The two sets: each window alone, and each pasted into a frame of a background photo.
+      std::vector<std::pair<std::string, std::vector<SearchImage>>> sets(1);
+      sets[0].first = "windows";
+      for (const Window& w : windows)
+        sets[0].second.push_back({images[w.frame->path](w.rect).clone(), cv::Rect(cv::Point(), w.rect.size()),
+                                  w.rect.tl()});
+      if (!canvas.empty()) {
+        std::vector<std::string> photos;
+        for (const auto& e : fs::directory_iterator(bg_dir)) {
+          const std::string ext = e.path().extension().string();
+          if (ext == ".jpg" || ext == ".png") photos.push_back(e.path().string());
+        }
+        std::sort(photos.begin(), photos.end());
+        std::vector<cv::Mat> bgs;
+        for (const std::string& p : photos) {
+          cv::Mat b = cv::imread(p, cv::IMREAD_COLOR);
+          if (b.cols >= 200 && b.rows >= 200) {
+            cv::resize(b, b, canvas, 0, 0, cv::INTER_AREA);
+            bgs.push_back(b);
           }
-        for (int m = 0; m < kModes; ++m) {
-          const double n = static_cast<double>(windows.size());
-          const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
-          speed.push_back({{"mode", mode_names[m]}, {"threads", nthreads}, {"threshold", threshold},
-                           {"median_ms", bench::median(ms[m])}, {"mean_ms", mean(ms[m])},
-                           {"objects_matched", objects[m] / n}, {"templates_matched", templates[m] / n},
-                           {"recall", recall}, {"precision", precision},
-                           {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
-          std::fprintf(stderr,
-                       "%s: %d thread%s, %-21s median %7.2f ms, mean %7.2f ms, objects %.2f, templates %7.0f, "
-                       "recall %.3f, precision %.3f\n",
-                       kTool, nthreads, nthreads == 1 ? " " : "s", mode_names[m], bench::median(ms[m]),
-                       mean(ms[m]), objects[m] / n, templates[m] / n, recall, precision);
+        }
+        if (bgs.empty()) throw std::runtime_error(bg_dir + ": no background photos of at least 200x200 (opencv-doc)");
+        std::mt19937 place(11);
+        sets.push_back({"frames " + std::to_string(canvas.width) + "x" + std::to_string(canvas.height), {}});
+        for (size_t i = 0; i < windows.size(); ++i) {
+          const Window& w = windows[i];
+          cv::Mat frame = bgs[i % bgs.size()].clone();
+          const cv::Size ws(std::min(w.rect.width, canvas.width), std::min(w.rect.height, canvas.height));
+          const cv::Point at(static_cast<int>(place() % (canvas.width - ws.width + 1)),
+                             static_cast<int>(place() % (canvas.height - ws.height + 1)));
+          images[w.frame->path](cv::Rect(w.rect.tl(), ws)).copyTo(frame(cv::Rect(at, ws)));
+          sets.back().second.push_back({frame, cv::Rect(at, ws), w.rect.tl() - at});
+        }
+      }
+      nlohmann::json speed = nlohmann::json::array();
+      nlohmann::json curves = nlohmann::json::array();
+      for (const auto& [set_name, items] : sets) {
+        const double n = static_cast<double>(items.size());
+        for (int nthreads : {1, threads}) {
+          std::vector<std::vector<double>> ms(kModes);
+          std::vector<double> objects(kModes, 0), templates(kModes, 0);
+          std::vector<int> tp(kModes, 0), fp(kModes, 0);
+          for (size_t i = 0; i < items.size(); ++i)
+            for (int m = 0; m < kModes; ++m) {  // the modes in turns, image by image
+              const Run r = search(items[i], static_cast<Mode>(m), threshold, nthreads);
+              ms[m].push_back(r.ms);
+              objects[m] += r.objects;
+              templates[m] += static_cast<double>(r.templates);
+              score(windows[i], r, tp[m], fp[m]);
+            }
+          for (int m = 0; m < kModes; ++m) {
+            const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
+            speed.push_back({{"set", set_name}, {"mode", mode_names[m]}, {"threads", nthreads}, {"threshold", threshold},
+                             {"median_ms", bench::median(ms[m])}, {"mean_ms", mean(ms[m])},
+                             {"objects_matched", objects[m] / n}, {"templates_matched", templates[m] / n},
+                             {"recall", recall}, {"precision", precision},
+                             {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
+            std::fprintf(stderr,
+                         "%s: %s, %d thread%s, %-21s median %7.2f ms, mean %7.2f ms, objects %.2f, templates %7.0f, "
+                         "recall %.3f, precision %.3f\n",
+                         kTool, set_name.c_str(), nthreads, nthreads == 1 ? " " : "s", mode_names[m],
+                         bench::median(ms[m]), mean(ms[m]), objects[m] / n, templates[m] / n, recall, precision);
+          }
+        }
+        if (set_name != "windows") continue;  // the F1 curves on the windows only (the frames add clutter, not insight)
+        for (float thr : thresholds) {
+          std::vector<int> tp(kModes, 0), fp(kModes, 0);
+          std::vector<double> objects(kModes, 0);
+          for (size_t i = 0; i < items.size(); ++i)
+            for (int m = 0; m < kModes; ++m) {
+              const Run r = search(items[i], static_cast<Mode>(m), thr, threads);
+              objects[m] += r.objects;
+              score(windows[i], r, tp[m], fp[m]);
+            }
+          for (int m = 0; m < kModes; ++m) {
+            const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
+            const double f1 = recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0;
+            curves.push_back({{"mode", mode_names[m]}, {"threshold", thr}, {"recall", recall},
+                              {"precision", precision}, {"f1", f1}, {"objects_matched", objects[m] / n}});
+            std::fprintf(stderr, "%s: threshold %.0f %-21s recall %.3f precision %.3f F1 %.3f objects %.2f\n", kTool,
+                         thr, mode_names[m], recall, precision, f1, objects[m] / n);
+          }
         }
       }
       summary["search"] = speed;
-
-      nlohmann::json curves = nlohmann::json::array();
-      for (float thr : thresholds) {
-        std::vector<int> tp(kModes, 0), fp(kModes, 0);
-        std::vector<double> objects(kModes, 0);
-        for (const Window& w : windows)
-          for (int m = 0; m < kModes; ++m) {
-            const Run r = search(w, images[w.frame->path], static_cast<Mode>(m), thr, threads);
-            objects[m] += r.objects;
-            score(w, r, tp[m], fp[m]);
-          }
-        for (int m = 0; m < kModes; ++m) {
-          const double n = static_cast<double>(windows.size());
-          const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
-          const double f1 = recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0;
-          curves.push_back({{"mode", mode_names[m]}, {"threshold", thr}, {"recall", recall}, {"precision", precision},
-                            {"f1", f1}, {"objects_matched", objects[m] / n}});
-          std::fprintf(stderr, "%s: threshold %.0f %-21s recall %.3f precision %.3f F1 %.3f objects %.2f\n", kTool, thr,
-                       mode_names[m], recall, precision, f1, objects[m] / n);
-        }
-      }
       summary["f1_curves"] = curves;
       summary["windows"] = windows.size();
     }

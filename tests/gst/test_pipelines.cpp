@@ -553,6 +553,7 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
   struct Setting {
     std::string model, tool_flags, bin_props;
   };
+  const std::string rank_net = std::string(DTT_SOURCE_ROOT) + "/models/rank/lmo-rank.json";
   const Setting settings[] = {
       {model, "", ""},
       {model, "--threshold 70 --nms 0.2 --nms-mode across-objects --max-detections 3 --color-check 0.5",
@@ -562,7 +563,9 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
       // Refinement (issue 11) and the overlap measures for rotated parts, contours carried.
       {model, "--refine full --nms-overlap mask", "refine=full nms-overlap=mask"},
       {model, "--refine fast --min-fit 0 --nms-overlap rbox --contour", "refine=fast min-fit=0 nms-overlap=rbox contour=true"},
-      {opt_model, "--search first-match", "search=first-match"}};
+      {opt_model, "--search first-match", "search=first-match"},
+      // The ranking network in front (the pin is none of its objects: ranked after them, still found).
+      {opt_model, "--search first-match --top-k 2 --rank " + rank_net, "search=first-match top-k=2 rank=" + rank_net}};
   std::vector<std::vector<nlohmann::json>> results;
   for (const Setting& s : settings) {
     SCOPED_TRACE((s.model == model ? "LINE-2D model, " : "DTT-OPT model, ") +
@@ -592,7 +595,7 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
     results.push_back(tool);
   }
   // Exhaustive matching with plain scores ignores the new chunks: the LINE-2D model's detections.
-  ASSERT_EQ(results.size(), 7u);
+  ASSERT_EQ(results.size(), 8u);
   // Refined detections say so, carry a fit, a rotated box and sub-pixel placements; contours when asked.
   for (int r : {4, 5})
     for (int i = 0; i < kFrames; ++i)
@@ -608,5 +611,6 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
   for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[3][i]["detections"], results[0][i]["detections"]) << "frame " << i;
   // One object: first-match search is best-match search.
   for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[6][i]["detections"], results[2][i]["detections"]) << "frame " << i;
+  for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[7][i]["detections"], results[2][i]["detections"]) << "frame " << i;
 }
 
