@@ -126,13 +126,19 @@ cv::Mat rankingCrop(const cv::Mat& image, const cv::Rect2d& box, double context,
   cv::Mat square;
   if (inside == want) {
     square = bgr(want);
-  } else if (inside.empty()) {
-    // Nothing of the square in the image: the replicated border is the nearest pixel's colour.
-    const int nx = std::clamp(x0 + side / 2, 0, bgr.cols - 1), ny = std::clamp(y0 + side / 2, 0, bgr.rows - 1);
-    square = cv::Mat(side, side, CV_8UC3, cv::Scalar(bgr.at<cv::Vec3b>(ny, nx)));
-  } else {
+  } else if (!inside.empty()) {
     cv::copyMakeBorder(bgr(inside), square, inside.y - want.y, want.br().y - inside.br().y, inside.x - want.x,
                        want.br().x - inside.br().x, cv::BORDER_REPLICATE);
+  } else {
+    // Missing the image entirely: each pixel takes the nearest edge pixel, as the replicated
+    // border does and as the training script's crop does.
+    cv::Mat mx(side, side, CV_32F), my(side, side, CV_32F);
+    for (int i = 0; i < side; ++i)
+      for (int j = 0; j < side; ++j) {
+        mx.at<float>(i, j) = static_cast<float>(std::clamp(x0 + j, 0, bgr.cols - 1));
+        my.at<float>(i, j) = static_cast<float>(std::clamp(y0 + i, 0, bgr.rows - 1));
+      }
+    cv::remap(bgr, square, mx, my, cv::INTER_NEAREST, cv::BORDER_REPLICATE);
   }
   cv::Mat out;
   cv::resize(square, out, cv::Size(size, size), 0, 0, cv::INTER_AREA);

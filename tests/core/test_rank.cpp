@@ -76,9 +76,11 @@ TEST(RankingCrop, ReplicatesTheBorderOutsideTheImage) {
   const cv::Mat crop = dtt::rankingCrop(img, cv::Rect2d(0, 40, 20, 20), 2.0, 40);
   EXPECT_EQ(crop.at<cv::Vec3b>(20, 0), cv::Vec3b(200, 100, 50));
   EXPECT_EQ(crop.at<cv::Vec3b>(20, 39), cv::Vec3b(10, 20, 30));
-  // Entirely outside: the nearest pixel's colour everywhere.
+  // Entirely outside: each pixel the nearest edge pixel's colour (left of the image: the edge column).
   const cv::Mat far = dtt::rankingCrop(img, cv::Rect2d(500, 500, 10, 10), 1.5, 8);
   EXPECT_EQ(far.at<cv::Vec3b>(4, 4), cv::Vec3b(10, 20, 30));
+  const cv::Mat left = dtt::rankingCrop(img, cv::Rect2d(-300, 40, 10, 10), 1.5, 8);
+  EXPECT_EQ(left.at<cv::Vec3b>(4, 4), cv::Vec3b(200, 100, 50));
   // Grey input gives a BGR crop; a bad box is refused.
   EXPECT_EQ(dtt::rankingCrop(cv::Mat(50, 50, CV_8U, cv::Scalar(7)), cv::Rect2d(0, 0, 50, 50), 1, 16).type(), CV_8UC3);
   EXPECT_THROW(dtt::rankingCrop(img, cv::Rect2d(0, 0, 0, 5), 1.5, 16), std::invalid_argument);
@@ -209,6 +211,19 @@ TEST(Ranker, CommittedNetworkMatchesPyTorchAndItsAccuracy) {
     truth.push_back(crops["crops"][i]["object"].get<std::string>());
   }
   ASSERT_EQ(tiles.size(), check["embeddings"].size());
+  // The training script cut the tiles; rankingCrop cuts the very same pixels from the frames.
+  const std::string data = std::getenv("DTT_DATA") ? std::getenv("DTT_DATA") : DTT_DATA_DEFAULT;
+  for (size_t i = 0; i < tiles.size(); ++i) {
+    const nlohmann::json& c = crops["crops"][i];
+    char name[32];
+    std::snprintf(name, sizeof name, "%06d.png", c["image_id"].get<int>());
+    const cv::Mat frame = cv::imread(data + "/lmo/test/000002/rgb/" + name, cv::IMREAD_COLOR);
+    ASSERT_FALSE(frame.empty()) << data << "/lmo/test/000002/rgb/" << name;
+    const cv::Rect2d box(c["box"][0].get<double>(), c["box"][1].get<double>(), c["box"][2].get<double>(),
+                         c["box"][3].get<double>());
+    EXPECT_EQ(cv::norm(dtt::rankingCrop(frame, box, ranker.description().context, tile), tiles[i], cv::NORM_INF), 0)
+        << "crop " << i;
+  }
   const cv::Mat e = ranker.embed(tiles);
   ASSERT_EQ(e.cols, ranker.description().embedding);
   const double tol = check["tolerance"].get<double>();
