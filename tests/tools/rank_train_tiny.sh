@@ -28,6 +28,15 @@ names = sorted(r["object"] for r in line["ranking"])
 assert names == ["ape", "cat", "duck"], names
 assert abs(sum(r["score"] for r in line["ranking"]) - 1) < 1e-4
 '
+# An object added later gets a prototype from its cut-outs, without retraining, and ranks.
+"$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/new" --views 4 --seed 5 --mesh glue="$m/obj_000011.ply" 2>/dev/null
+"$py" "$root/tools/dtt-rank-train/train_rank.py" prototype --descriptor "$work/tiny.json" --name glue \
+  --cutouts "$work/new/glue" --samples 16
+"$rank_bin" --net "$work/tiny.json" "$data/lmo/test/000002/rgb/000017.png" | "$py" -c '
+import json, sys
+names = sorted(r["object"] for r in json.loads(sys.stdin.read())["ranking"])
+assert names == ["ape", "cat", "duck", "glue"], names
+'
 # A bad prefix folder is a clear error, not a traceback.
 if "$py" "$root/tools/dtt-rank-train/train_rank.py" train --cutouts "$work/none" --out "$work/x" 2>"$work/err"; then
   echo "rank_train_tiny: a missing cut-out folder was accepted" >&2; exit 1
