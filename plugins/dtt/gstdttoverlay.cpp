@@ -15,6 +15,7 @@
  */
 #include "elements.hpp"
 #include "learn_meta.hpp"
+#include "dtt/gst/ranking_meta.h"
 #include "model_cache.hpp"
 #include "video_mat.hpp"
 
@@ -127,6 +128,48 @@ void drawLearnStatus(DttCanvas& canvas, const DttLearnStatus& st, int thickness)
     canvas.draw(p.colour, [&](cv::Mat& plane, double s, const cv::Scalar& c) { dtt::renderPrimitive(plane, p, s, &c); });
 }
 
+// The rankings of a dttrank upstream: each region's box with its three best objects above it,
+// the whole frame's at the top left (below dttlearn's status line when there is one).
+void drawRankings(DttCanvas& canvas, GstBuffer* buf, int thickness, bool learning) {
+  const guint count = dtt_buffer_get_ranking_count(buf);
+  const cv::Scalar cyan(230, 200, 40);
+  std::vector<dtt::DrawPrimitive> prims;
+  for (guint i = 0; i < count; ++i) {
+    const gchar* names[3] = {nullptr, nullptr, nullptr};
+    gdouble scores[3] = {0, 0, 0};
+    GstVideoRectangle r{0, 0, 0, 0};
+    gboolean whole = FALSE;
+    const guint n = std::min(3u, dtt_buffer_get_ranking(buf, i, &r, &whole, names, scores, 3));
+    std::string label;
+    for (guint k = 0; k < n; ++k) {
+      char b[96];
+      std::snprintf(b, sizeof b, "%s%s %.2f", k ? ", " : "", names[k], scores[k]);
+      label += b;
+    }
+    if (label.empty()) label = "(none)";
+    dtt::DrawPrimitive text;
+    text.kind = dtt::DrawPrimitive::Text;
+    text.colour = cyan;
+    text.size = 1.0f;
+    if (whole) {
+      text.text = "ranked: " + label;
+      text.points = {cv::Point2f(8, learning ? 44.0f : 20.0f)};
+    } else {
+      dtt::DrawPrimitive box;
+      box.colour = cyan;
+      box.points = {cv::Point2f(r.x, r.y), cv::Point2f(r.x + r.w, r.y), cv::Point2f(r.x + r.w, r.y + r.h),
+                    cv::Point2f(r.x, r.y + r.h)};
+      box.size = static_cast<float>(std::max(1, thickness / 2));
+      prims.push_back(box);
+      text.text = label;
+      text.points = {cv::Point2f(r.x, std::max(12, r.y - 6))};
+    }
+    prims.push_back(text);
+  }
+  for (const dtt::DrawPrimitive& p : prims)
+    canvas.draw(p.colour, [&](cv::Mat& plane, double s, const cv::Scalar& c) { dtt::renderPrimitive(plane, p, s, &c); });
+}
+
 void setFlag(unsigned& flags, unsigned bit, bool on) { flags = on ? (flags | bit) : (flags & ~bit); }
 
 void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* pspec) {
@@ -189,13 +232,14 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
   return dttGuard(GST_ELEMENT(filter), GST_FLOW_ERROR, [&]() {
     const std::vector<DttDetection> dets = dtt::gst::detections(frame->buffer);
     const auto learning = dttLearnMeta().find(frame->buffer, [](const DttLearnStatus&) { return true; });
-    if (dets.empty() && !learning) return GST_FLOW_OK;
+    if (dets.empty() && !learning && dtt_buffer_get_ranking_count(frame->buffer) == 0) return GST_FLOW_OK;
     GST_OBJECT_LOCK(filter);
     const DttOverlayImpl opt = *impl;
     GST_OBJECT_UNLOCK(filter);
     DttCanvas canvas(*frame);
     for (const DttDetection& d : dets) drawDetection(canvas, d, opt.model.get(), opt);
     if (learning) drawLearnStatus(canvas, *learning, opt.thickness);
+    drawRankings(canvas, frame->buffer, opt.thickness, static_cast<bool>(learning));
     return GST_FLOW_OK;
   });
 }

@@ -179,6 +179,36 @@ TEST(Rank, BadSettingsFailTheStartWithAClearError) {
   expectStartError("objects=duck,unicorn network=" + kNet, "no prototype for: unicorn");
 }
 
+// dttoverlay draws the rankings: each region's box and best objects, or the whole frame's.
+TEST(Rank, OverlayDrawsTheRankings) {
+  const cv::Mat img = lmoFrame();
+  for (const char* regions : {"frame", "roi"}) {
+    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, img.cols, img.rows) +
+                              "\" ! dttrank regions=" + regions + " network=" + kNet +
+                              " ! dttoverlay ! appsink name=sink sync=false");
+    GstElement* src = byName(pipe, "src");
+    GstElement* sink = byName(pipe, "sink");
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    GstBuffer* buf = frameBuffer(img, GST_VIDEO_FORMAT_BGR);
+    gst_buffer_add_video_region_of_interest_meta(buf, "box", 300, 180, 60, 70);
+    GST_BUFFER_PTS(buf) = 0;
+    ASSERT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+    GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink));
+    ASSERT_NE(s, nullptr);
+    GstVideoInfo info;
+    gst_video_info_from_caps(&info, gst_sample_get_caps(s));
+    const cv::Mat out = bufferToBgr(gst_sample_get_buffer(s), info);
+    gst_sample_unref(s);
+    // Whole frame: text at the top left; a region: its box edge and the text above it.
+    const cv::Rect where = std::string(regions) == "frame" ? cv::Rect(0, 0, 200, 30) : cv::Rect(295, 160, 70, 100);
+    EXPECT_GT(cv::norm(out(where), img(where), cv::NORM_L1), 1000.0) << regions;
+    EXPECT_EQ(cv::norm(out(cv::Rect(500, 400, 100, 60)), img(cv::Rect(500, 400, 100, 60)), cv::NORM_INF), 0) << regions;
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+  }
+}
+
 // dttdetect rank=NET puts a dttrank in front: its rankings reach the buffer and first-match
 // reads them; without rank= the bin passes frames through it untouched.
 TEST(Rank, DttdetectRanksWhenGivenANetwork) {
