@@ -8,3 +8,8 @@ if tool_targets.has_key('dtt-render-cutouts')
     args : [tool_targets['dtt-render-cutouts'], tool_targets['dtt-rank']],
     env : test_env, suite : 'tools', timeout : 300)
 endif
+
+# dtt-rank's command line with the committed network.
+test('dtt-rank-cli', find_program('dtt_rank_cli.sh'),
+  args : [tool_targets['dtt-rank'], tool_targets['dtt-train']],
+  env : test_env, suite : 'tools', timeout : 120)

@@ -1,0 +1,46 @@
+#!/usr/bin/env bash
+# dtt-rank on the command line: the committed network over a model's objects, options, and the
+# exit codes and messages of bad input. Usage: dtt_rank_cli.sh DTT_RANK DTT_TRAIN
+set -euo pipefail
+rank=$1 train=$2
+root=$(cd "$(dirname "$0")/../.." && pwd)
+net=$root/models/rank/lmo-rank.json
+data=${DTT_DATA:-$DTT_DATA_DEFAULT}
+frame=$data/lmo/test/000002/rgb/000017.png
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+fail() { echo "dtt_rank_cli: $*" >&2; exit 1; }
+py=${DTT_PYTHON:-/usr/bin/python3}
+
+"$rank" --help | grep -q "Usage: dtt-rank" || fail "--help"
+set +e
+"$rank" "$frame" 2>"$work/e"; [ $? = 2 ] || fail "no --net: want exit 2"
+"$rank" --net /nonexistent.json "$frame" 2>"$work/e"; [ $? = 1 ] || fail "missing net: want exit 1"
+grep -q "/nonexistent.json: cannot open" "$work/e" || fail "missing net: $(cat "$work/e")"
+"$rank" --net "$net" "$work/none.png" 2>"$work/e"; [ $? = 1 ] || fail "missing image: want exit 1"
+grep -q "$work/none.png: cannot read the image" "$work/e" || fail "missing image: $(cat "$work/e")"
+"$rank" --net "$net" --top-k x "$frame" 2>/dev/null; [ $? = 2 ] || fail "bad --top-k: want exit 2"
+"$rank" --net "$net" --box 1,2,0,4 "$frame" 2>/dev/null; [ $? = 2 ] || fail "bad --box: want exit 2"
+"$rank" --net "$net" --objects duck,unicorn "$frame" 2>"$work/e"; [ $? = 2 ] || fail "unknown object: want exit 2"
+set -e
+
+# Every object, best first, scores summing to 1; --top-k and --box; the timing field.
+"$rank" --net "$net" --timing "$frame" "$frame" > "$work/all.jsonl"
+"$py" - "$work/all.jsonl" <<'PY'
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+assert len(lines) == 2 and lines[0]["ranking"] == lines[1]["ranking"], lines
+r = lines[0]["ranking"]
+assert len(r) == 8 and abs(sum(x["score"] for x in r) - 1) < 1e-4, r
+assert all(r[i]["score"] >= r[i + 1]["score"] for i in range(7)), r
+assert lines[0]["ms"] > 0
+PY
+[ "$("$rank" --net "$net" --top-k 2 --box 300,180,60,70 "$frame" | "$py" -c 'import json,sys; print(len(json.load(sys.stdin)["ranking"]))')" = 2 ] || fail "--top-k 2"
+
+# A model's objects: those the network knows are ranked, the others named on stderr.
+"$train" --image "$root/examples/data/pin/train.png" --auto-mask --name duck --output "$work/m.dtt" 2>/dev/null
+"$train" --image "$root/examples/data/pin/train.png" --auto-mask --name pin --output "$work/m.dtt" 2>/dev/null
+"$rank" --net "$net" --model "$work/m.dtt" "$frame" > "$work/m.jsonl" 2>"$work/e"
+grep -q 'object "pin" has no prototype' "$work/e" || fail "the unknown model object is not named: $(cat "$work/e")"
+"$py" -c 'import json,sys; r=json.load(open(sys.argv[1]))["ranking"]; assert [x["object"] for x in r]==["duck"] and abs(r[0]["score"]-1)<1e-6, r' "$work/m.jsonl"
+echo "dtt_rank_cli: ok"
