@@ -253,17 +253,22 @@ def load_cutouts(root, names_expected=None):
         raise Failure(f"{objs}: objects {names} differ from the expected {names_expected}")
     views = {}
     for n in names:
-        files = sorted(glob.glob(os.path.join(root, n, "*.png")))
-        if not files:
-            raise Failure(f"{os.path.join(root, n)}: no cut-out PNG for object '{n}'")
-        vs = []
-        for p in files:
-            im = cv2.imread(p, cv2.IMREAD_UNCHANGED)
-            if im is None or im.ndim != 3 or im.shape[2] != 4:
-                raise Failure(f"{p}: not a BGRA PNG cut-out")
-            vs.append(im)
-        views[n] = vs
+        views[n] = read_cutout_folder(os.path.join(root, n), f" for object '{n}'")
     return names, views
+
+
+def read_cutout_folder(folder, what=""):
+    """Every BGRA cut-out PNG of one object's folder, sorted by name."""
+    files = sorted(glob.glob(os.path.join(folder, "*.png")))
+    if not files:
+        raise Failure(f"{folder}: no cut-out PNG{what}")
+    vs = []
+    for p in files:
+        im = cv2.imread(p, cv2.IMREAD_UNCHANGED)
+        if im is None or im.ndim != 3 or im.shape[2] != 4:
+            raise Failure(f"{p}: not a BGRA PNG cut-out")
+        vs.append(im)
+    return vs
 
 
 def split_views(views, hold_every=10):
@@ -955,15 +960,7 @@ def cmd_prototype(a):
     names = [o["name"] for o in desc["objects"]]
     if a.name in names and not a.replace:
         raise Failure(f"{a.descriptor}: already has an object '{a.name}' (pass --replace)")
-    files = sorted(glob.glob(os.path.join(a.cutouts, "*.png")))
-    if not files:
-        raise Failure(f"{a.cutouts}: no cut-out PNG")
-    vs = []
-    for p in files:
-        im = cv2.imread(p, cv2.IMREAD_UNCHANGED)
-        if im is None or im.ndim != 3 or im.shape[2] != 4:
-            raise Failure(f"{p}: not a BGRA PNG cut-out")
-        vs.append(im)
+    vs = read_cutout_folder(a.cutouts)
     bgs, _ = load_backgrounds(a.backgrounds)
     rng = np.random.default_rng(a.seed)
     crops = np.asarray([make_composite(rng, 0, [a.name], {a.name: vs}, bgs, hard=False)
