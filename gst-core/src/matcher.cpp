@@ -502,6 +502,20 @@ void finishTemplate(const Item& t, const FeaturePyramid& pyr, const MatchOptions
   if (!s.cells.empty()) refine(*t.tpl, t.levels[0], pyr.levels[0], t.threshold, t.calibration, s.cells, k, s);
 }
 
+// Whether a coarsest-level candidate of `tpl` at `cell` (that level's pixels) may end in one of
+// the regions: its level-0 box, grown by what the finer levels may still move it, meets one.
+bool mayReachRegion(const Template& tpl, cv::Point cell, const FeaturePyramid& pyr, const MatchOptions& opt) {
+  if (opt.regions.empty()) return true;
+  const int top = static_cast<int>(pyr.levels.size()) - 1;
+  const int scale = 1 << top;
+  const int tol = (pyr.levels[top].T + 1) * scale;
+  const cv::Rect2d grown(cell.x * scale + tpl.box.x - tol, cell.y * scale + tpl.box.y - tol, tpl.box.width + 2.0 * tol,
+                         tpl.box.height + 2.0 * tol);
+  for (const cv::Rect2d& r : opt.regions)
+    if ((grown & r).area() > 0) return true;
+  return false;
+}
+
 // Every template of the group. `keep(i, cell)` (optional) drops template i's coarsest-level
 // candidates outside a cascade's surviving windows.
 template <typename Keep>
@@ -518,7 +532,7 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
     s.cells.clear();
     levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s);
     for (const auto& c : s.cells)
-      if (keep(i, c.first)) s.coarse.push_back(c);
+      if (keep(i, c.first) && mayReachRegion(*t.tpl, c.first, pyr, opt)) s.coarse.push_back(c);
     s.coarse_end.push_back(s.coarse.size());
   }
   size_t begin = 0;
@@ -619,6 +633,12 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
 }
 
 }  // namespace
+
+bool inRegion(const cv::Rect& box, const cv::Rect2d& region) {
+  const double shared = (cv::Rect2d(box) & region).area();
+  const double smaller = std::min(static_cast<double>(box.area()), region.area());
+  return smaller > 0 && shared >= 0.5 * smaller;
+}
 
 Matcher::Matcher(std::shared_ptr<const Model> model) : model_(std::move(model)) {
   if (!model_) throw std::invalid_argument("no model");
@@ -730,6 +750,13 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
       counts.addCounts(v.counts);
     }
   }
+  if (!opt.regions.empty())
+    all.erase(std::remove_if(all.begin(), all.end(),
+                             [&](const Match& mt) {
+                               return std::none_of(opt.regions.begin(), opt.regions.end(),
+                                                   [&](const cv::Rect2d& r) { return inRegion(mt.box, r); });
+                             }),
+              all.end());
   sortMatches(all);
   if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
     all.resize(opt.max_detections);

@@ -205,17 +205,54 @@ std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const st
                                      const Model& model) {
   std::vector<Match> out;
   for (const Match& m : matches) {
-    const cv::Point2d c(m.box.x + m.box.width / 2.0, m.box.y + m.box.height / 2.0);
     const std::string& name = model.objects.at(m.object_id).name;
     const bool keep = std::any_of(rankings.begin(), rankings.end(), [&](const RegionRanking& r) {
-      const bool inside = r.wholeFrame() || (c.x >= r.box.x && c.y >= r.box.y && c.x < r.box.x + r.box.width &&
-                                             c.y < r.box.y + r.box.height);
-      return inside && std::any_of(r.objects.begin(), r.objects.end(),
-                                   [&](const ObjectScore& o) { return o.object == name; });
+      return (r.wholeFrame() || inRegion(m.box, r.box)) &&
+             std::any_of(r.objects.begin(), r.objects.end(), [&](const ObjectScore& o) { return o.object == name; });
     });
     if (keep) out.push_back(m);
   }
   return out;
+}
+
+std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
+                               const std::vector<RegionRanking>& rankings, MatchTimings* timings) {
+  const Model& model = matcher.model();
+  if (opt.search == SearchMode::All || rankings.empty()) return matcher.match(pyramid, opt, timings);
+  const bool whole = std::any_of(rankings.begin(), rankings.end(), [](const RegionRanking& r) { return r.wholeFrame(); });
+  MatchOptions o = opt;
+  if (opt.search == SearchMode::Ranked) {
+    o.objects = rankedObjectSet(rankings, model, opt.objects);
+    if (o.objects.empty()) {  // the rankings list none of the wanted objects: nothing to match
+      if (timings) *timings = MatchTimings();
+      return {};
+    }
+    if (!whole)
+      for (const RegionRanking& r : rankings) o.regions.push_back(r.box);
+    return keepRankedMatches(matcher.match(pyramid, o, timings), rankings, model);
+  }
+  // First match.
+  if (whole) {
+    o.objects = rankedObjectOrder(rankings, model, opt.objects);
+    return matcher.match(pyramid, o, timings);
+  }
+  std::vector<Match> all;
+  MatchTimings total;
+  for (const RegionRanking& r : rankings) {
+    o.objects = rankedObjectOrder({r}, model, opt.objects);
+    o.regions = {r.box};
+    MatchTimings t;
+    for (const Match& m : matcher.match(pyramid, o, &t))
+      if (std::none_of(all.begin(), all.end(), [&](const Match& a) {
+            return a.template_id == m.template_id && a.x == m.x && a.y == m.y;
+          }))
+        all.push_back(m);
+    total.addCounts(t);
+    total.matching_ms += t.matching_ms;
+  }
+  std::stable_sort(all.begin(), all.end(), [](const Match& a, const Match& b) { return a.score > b.score; });
+  if (timings) *timings = total;
+  return all;
 }
 
 struct Ranker::Impl {

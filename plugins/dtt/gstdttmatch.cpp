@@ -497,19 +497,8 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     }
     const std::vector<dtt::RegionRanking> rankings =
         opt.search == dtt::SearchMode::All ? std::vector<dtt::RegionRanking>() : bufferRankings(buf);
-    bool match_none = false;
-    if (opt.search == dtt::SearchMode::FirstMatch) {
-      std::vector<int> order = dtt::rankedObjectOrder(rankings, *l.model, opt.objects);
-      if (!order.empty()) opt.objects = std::move(order);
-    } else if (opt.search == dtt::SearchMode::Ranked && !rankings.empty()) {
-      opt.objects = dtt::rankedObjectSet(rankings, *l.model, opt.objects);
-      match_none = opt.objects.empty();  // the rankings list none of the model's objects
-    }
     dtt::MatchTimings timings;
-    std::vector<dtt::Match> matches;
-    if (!match_none) matches = l.matcher->match(*pyramid, opt, &timings);
-    if (opt.search == dtt::SearchMode::Ranked && !rankings.empty())
-      matches = dtt::keepRankedMatches(matches, rankings, *l.model);
+    std::vector<dtt::Match> matches = dtt::matchRanked(*l.matcher, *pyramid, opt, rankings, &timings);
     impl->objects_matched += static_cast<guint64>(timings.objects_tried);
     if (refine.mode != dtt::RefineMode::None && !matches.empty()) {
       // Refinement reads the frame's own pixels (the pyramid keeps only quantized maps).
@@ -585,8 +574,8 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                         "all: every object's detections; first-match: try the objects one after the other and stop "
                         "at the first that has a detection above the threshold, in the order of the buffer's "
                         "ranking meta (dtt/gst/ranking_meta.h, dttrank) when it has one, else of the objects "
-                        "property; ranked: in each ranked region only the objects its ranking lists (all objects "
-                        "when the buffer has no ranking)",
+                        "property; with rankings of regions, each region on its own; ranked: in each ranked "
+                        "region only the objects its ranking lists (all objects when the buffer has no ranking)",
                         searchModeType(), static_cast<gint>(dtt::SearchMode::All), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_CALIBRATED,
       g_param_spec_boolean("calibrated", "Calibrated",

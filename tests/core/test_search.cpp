@@ -1,6 +1,7 @@
 // First-match search (MatchOptions::search): objects tried one after the other in the given
 // order, stopping at the first with a match above the threshold.
 #include "dtt/matcher.hpp"
+#include "dtt/rank.hpp"
 
 #include "synthetic.hpp"
 
@@ -8,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <memory>
+#include <set>
 
 namespace {
 
@@ -101,6 +103,74 @@ TEST(FirstMatch, BothPresentGivesOnlyTheFirst) {
   o.objects.clear();
   EXPECT_TRUE(matcher.match(*empty, o, &t).empty());
   EXPECT_EQ(t.objects_tried, 2);
+}
+
+// MatchOptions::regions: only matches in a region, and exactly those of the whole frame there
+// (the coarsest-level pruning loses none).
+TEST(Regions, OnlyMatchesInTheRegionsAndAllOfThem) {
+  const auto model = twoObjects();
+  const dtt::Matcher matcher(model);
+  auto pyr = dtt::buildPyramid(scene(true, true), model->params);
+  dtt::MatchOptions o;
+  o.threshold = 80;
+  const auto all = matcher.match(*pyr, o);
+  ASSERT_FALSE(all.empty());
+  const cv::Rect2d around_ring(220, 70, 100, 100), nowhere(0, 0, 30, 30);
+  for (const std::vector<cv::Rect2d>& regions : std::vector<std::vector<cv::Rect2d>>{{around_ring}, {nowhere},
+                                                                                      {nowhere, around_ring}}) {
+    o.regions = regions;
+    const auto in = matcher.match(*pyr, o);
+    std::vector<dtt::Match> want;
+    for (const auto& m : all)
+      if (std::any_of(regions.begin(), regions.end(), [&](const cv::Rect2d& r) { return dtt::inRegion(m.box, r); }))
+        want.push_back(m);
+    ASSERT_EQ(in.size(), want.size()) << regions.size() << " regions";
+    EXPECT_EQ(want.empty(), regions.size() == 1 && regions[0] == nowhere);
+    for (size_t i = 0; i < in.size(); ++i) {
+      EXPECT_EQ(in[i].template_id, want[i].template_id);
+      EXPECT_EQ(in[i].x, want[i].x);
+      EXPECT_EQ(in[i].y, want[i].y);
+    }
+    for (const auto& n : names(*model, in)) EXPECT_EQ(n, "ring");
+  }
+  EXPECT_TRUE(dtt::inRegion(cv::Rect(0, 0, 10, 10), cv::Rect2d(5, 0, 100, 100)));   // half of the box
+  EXPECT_FALSE(dtt::inRegion(cv::Rect(0, 0, 10, 10), cv::Rect2d(6, 0, 100, 100)));  // less than half
+  EXPECT_TRUE(dtt::inRegion(cv::Rect(0, 0, 100, 100), cv::Rect2d(10, 10, 20, 20)));  // holds the region
+}
+
+// Rankings of regions: first-match runs region by region, each in its own order; ranked
+// search keeps each object to the regions that list it.
+TEST(Regions, FirstMatchAndRankedFollowEachRegionsRanking) {
+  const auto model = twoObjects();
+  const dtt::Matcher matcher(model);
+  auto pyr = dtt::buildPyramid(scene(true, true), model->params);
+  using R = dtt::RegionRanking;
+  const cv::Rect2d around_arrow(40, 60, 130, 120), around_ring(220, 70, 100, 100);
+  dtt::MatchOptions o;
+  o.threshold = 85;
+  o.search = dtt::SearchMode::FirstMatch;
+  // The arrow's region ranks the ring first: nothing there, so the arrow is tried next.
+  const std::vector<R> rankings = {R{around_arrow, {{"ring", 0.6f}, {"arrow", 0.4f}}}, R{around_ring, {{"ring", 0.9f}}}};
+  dtt::MatchTimings t;
+  const auto found = dtt::matchRanked(matcher, *pyr, o, rankings, &t);
+  std::set<std::string> got;
+  for (const auto& n : names(*model, found)) got.insert(n);
+  EXPECT_EQ(got, (std::set<std::string>{"arrow", "ring"}));
+  EXPECT_EQ(t.objects_tried, 3) << "ring and arrow in the first region, the ring in the second";
+  // A whole-frame ranking: one search over the frame, in its order.
+  const auto whole = dtt::matchRanked(matcher, *pyr, o, {R{cv::Rect2d(), {{"ring", 1.0f}}}}, &t);
+  EXPECT_EQ(t.objects_tried, 1);
+  for (const auto& n : names(*model, whole)) EXPECT_EQ(n, "ring");
+  // Ranked: the arrow only where a region lists it.
+  o.search = dtt::SearchMode::Ranked;
+  const auto ranked = dtt::matchRanked(matcher, *pyr, o, {R{around_ring, {{"arrow", 0.5f}}}}, &t);
+  EXPECT_TRUE(ranked.empty()) << "no arrow around the ring";
+  const auto ranked2 = dtt::matchRanked(matcher, *pyr, o, {R{around_arrow, {{"arrow", 0.5f}}}}, &t);
+  ASSERT_FALSE(ranked2.empty());
+  for (const auto& n : names(*model, ranked2)) EXPECT_EQ(n, "arrow");
+  // No ranking: the searches as they were.
+  o.search = dtt::SearchMode::FirstMatch;
+  EXPECT_EQ(dtt::matchRanked(matcher, *pyr, o, {}).size(), matcher.match(*pyr, o).size());
 }
 
 }  // namespace

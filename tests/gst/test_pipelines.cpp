@@ -356,7 +356,7 @@ TEST(Pipeline, FirstMatchFollowsTheRankingMeta) {
     gst_element_set_state(pipe, GST_STATE_PLAYING);
     GstBuffer* buf = frameBuffer(makeFrame(kSize, {{40, 60}, {180, 120}}, 77, {0, 1}), GST_VIDEO_FORMAT_BGR);
     std::vector<gdouble> scores(c.ranking.size(), 0.5);
-    const GstVideoRectangle region = {0, 0, 100, 100};
+    const GstVideoRectangle region = {170, 110, 100, 100};  // around the cross
     ASSERT_TRUE(dtt_buffer_add_ranking(buf, c.whole ? nullptr : &region, c.ranking.data(), scores.data(),
                                        static_cast<guint>(c.ranking.size())));
     GST_BUFFER_PTS(buf) = 0;

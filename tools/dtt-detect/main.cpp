@@ -207,21 +207,15 @@ int main(int argc, char** argv) {
       int objects_matched = 0;
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
-        MatchOptions o = opt;
         if (ranker) {
           rankings = {RegionRanking{cv::Rect2d(), ranker->rank(img, cv::Rect2d(), ranked_names)}};
           trimRanking(rankings[0].objects, top_k, min_score);
-          if (o.search == SearchMode::FirstMatch) o.objects = rankedObjectOrder(rankings, *model, opt.objects);
-          if (o.search == SearchMode::Ranked) o.objects = rankedObjectSet(rankings, *model, opt.objects);
         }
         const auto tr0 = std::chrono::steady_clock::now();
         PyramidTimings pt;
         auto pyr = builder.build(img, &pt);
         MatchTimings mt;
-        std::vector<Match> raw;
-        // Ranked search with a ranking that keeps none of the model's objects matches nothing.
-        if (!(o.search == SearchMode::Ranked && o.objects.empty())) raw = matcher.match(*pyr, o, &mt);
-        if (o.search == SearchMode::Ranked) raw = keepRankedMatches(raw, rankings, *model);
+        std::vector<Match> raw = matchRanked(matcher, *pyr, opt, rankings, &mt);
         objects_matched = mt.objects_tried;
         const auto t1 = std::chrono::steady_clock::now();
         raw = refineMatches(img, *model, raw, refine);

@@ -48,9 +48,17 @@ struct MatchOptions {
   int threads = defaults::kThreads;  // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all); FirstMatch tries them in this order
   SearchMode search = SearchMode::All;
+  // Regions of the frame (level-0 pixels; empty = the whole frame): only matches that lie in one
+  // (inRegion) are searched for and kept. Candidates outside every region are dropped on the
+  // coarsest level, so the finer levels cost in proportion to the regions.
+  std::vector<cv::Rect2d> regions;
 
   float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }
 };
+
+// A match's box lies in a region when at least half of the smaller of the two is shared: a
+// region from a detector or the object's visible part need not hold the whole object's box.
+bool inRegion(const cv::Rect& box, const cv::Rect2d& region);
 
 struct MatchTimings {
   double matching_ms = 0;

@@ -5,6 +5,7 @@
 // objects of scale * cos(embedding, prototype). An object added later needs only a prototype.
 #pragma once
 
+#include "dtt/matcher.hpp"
 #include "dtt/model.hpp"
 
 #include <opencv2/core.hpp>
@@ -71,10 +72,21 @@ std::vector<int> rankedObjectOrder(const std::vector<RegionRanking>& rankings, c
 // Ranked search: the objects some ranking lists (model ids, wanted only), to be matched.
 std::vector<int> rankedObjectSet(const std::vector<RegionRanking>& rankings, const Model& model,
                                  const std::vector<int>& wanted);
-// Ranked search: keeps the matches whose object a ranking lists for a region that holds the
-// match's box centre (a whole-frame ranking holds every centre).
+// Ranked search: keeps the matches whose object a ranking lists for a region the match lies in
+// (inRegion, dtt/matcher.hpp; a whole-frame ranking holds every match).
 std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const std::vector<RegionRanking>& rankings,
                                      const Model& model);
+
+// Matching as `opt.search` says, following the rankings (the one place dttmatch, dtt-detect and
+// the benchmark share):
+// - All, or no ranking: the matcher as it is (FirstMatch then in `opt.objects` order);
+// - FirstMatch with a whole-frame ranking: its order over the whole frame; with region rankings
+//   only: each region on its own, its objects in its order, stopping in that region at the first
+//   with a match there (the matches of all regions together, duplicates once);
+// - Ranked: the listed objects, each only in the regions that list it.
+// `timings` sums the calls (objects_tried counts every object tried in every region).
+std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
+                               const std::vector<RegionRanking>& rankings, MatchTimings* timings = nullptr);
 
 class Ranker {
  public:
