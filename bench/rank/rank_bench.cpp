@@ -50,8 +50,10 @@ void help() {
       "Average rank of the true object on crops around every ground-truth instance of the LM-O\n"
       "frames (the network's own context), the network's cost, and with --model (the 8 LM-O\n"
       "objects, e.g. bench/rank/run.sh trains it) search all against first-match, unranked and\n"
-      "ranked, on windows around each well-visible instance: ms, objects and templates matched,\n"
-      "recall and F1 against the threshold. Prints a JSON summary on stdout.\n\n"
+      "ranked, on windows around each well-visible instance (alone and pasted into VGA frames),\n"
+      "ranking the whole image or the instance's box as an upstream ROI, and on the LM-O frames\n"
+      "with every such instance as a ROI: ms, objects and templates matched, recall, precision\n"
+      "and F1 against the threshold. Prints a JSON summary on stdout.\n\n"
       "  --net NET             ranker descriptor (models/rank/lmo-rank.json)\n"
       "  --model MODEL         the LM-O objects' templates (names ape, can, ...)\n"
       "  --data DIR            data folder (default $DTT_DATA, else ../shared/data)\n"
@@ -78,6 +80,7 @@ struct SearchImage {
   cv::Mat image;
   cv::Rect window;    // where the window lies in `image` (the region ranked)
   cv::Point to_lmo;   // image coordinates + to_lmo = LM-O frame coordinates
+  cv::Rect target;    // the instance's box (bbox_visib) in `image`: the region an upstream ROI gives
 };
 
 struct Run {
@@ -224,9 +227,16 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s: %zu windows (instances with visib_fract >= 0.5), model %zu templates, %zu objects\n",
                    kTool, windows.size(), model->templates.size(), model->objects.size());
       NmsOptions nms_opt;
-      enum Mode { kAll, kFirstUnranked, kFirstRanked, kRankedTop2, kModes };
-      const char* mode_names[kModes] = {"all", "first-match unranked", "first-match ranked", "ranked top-2"};
-      // A random but fixed object order per window for unranked first-match (the paper's baseline).
+      // Ranking the whole image (no regions), or the instance's box as an upstream ROI would give
+      // it (the network's own crop, searches in that region: dtt/rank.hpp matchRanked).
+      enum Mode { kAll, kAllRegion, kFirstUnranked, kFirstRankedWhole, kFirstRankedRegion, kRankedTop2Region, kModes };
+      const char* mode_names[kModes] = {"all",
+                                        "all, ROI",
+                                        "first-match unranked, ROI",
+                                        "first-match ranked, whole",
+                                        "first-match ranked, ROI",
+                                        "ranked top-2, ROI"};
+      // A random but fixed object order per image for unranked first-match (the paper's baseline).
       std::mt19937 rng(7);
       auto search = [&](const SearchImage& si, Mode mode, float thr, int nthreads) {
         Run run;
@@ -236,36 +246,38 @@ int main(int argc, char** argv) {
         opt.threads = nthreads;
         opt.color_check = 0.8f;
         std::vector<RegionRanking> r;
-        if (mode == kFirstRanked || mode == kRankedTop2) {
+        if (mode == kFirstRankedWhole) {
           r = {RegionRanking{cv::Rect2d(), ranker.rank(si.image(si.window), cv::Rect2d())}};
-          if (mode == kRankedTop2) {
-            trimRanking(r[0].objects, 2, 0);
-            opt.search = SearchMode::Ranked;
-            opt.objects = rankedObjectSet(r, *model, {});
-          } else {
-            opt.search = SearchMode::FirstMatch;
-            opt.objects = rankedObjectOrder(r, *model, {});
-          }
+        } else if (mode == kFirstRankedRegion || mode == kRankedTop2Region) {
+          r = {RegionRanking{cv::Rect2d(si.target), ranker.rank(si.image, cv::Rect2d(si.target))}};
+          if (mode == kRankedTop2Region) trimRanking(r[0].objects, 2, 0);
         } else if (mode == kFirstUnranked) {
-          opt.search = SearchMode::FirstMatch;
-          for (int i = 0; i < static_cast<int>(model->objects.size()); ++i) opt.objects.push_back(i);
-          std::shuffle(opt.objects.begin(), opt.objects.end(), rng);
+          RegionRanking u{cv::Rect2d(si.target), {}};
+          for (const ObjectInfo& o : model->objects) u.objects.push_back({o.name, 0});
+          std::shuffle(u.objects.begin(), u.objects.end(), rng);
+          for (size_t k = 0; k < u.objects.size(); ++k) u.objects[k].score = 1.0f - 0.1f * static_cast<float>(k);
+          r = {u};
         }
+        opt.search = mode == kAll || mode == kAllRegion ? SearchMode::All
+                     : mode == kRankedTop2Region         ? SearchMode::Ranked
+                                                         : SearchMode::FirstMatch;
+        if (mode == kAllRegion) opt.regions = {cv::Rect2d(si.target)};
         builder.setColorMaps(true);
         auto pyr = builder.build(si.image);
         MatchTimings mt;
-        std::vector<Match> raw;
-        if (!(mode == kRankedTop2 && opt.objects.empty())) raw = matcher.match(*pyr, opt, &mt);
+        const std::vector<Match> raw = matchRanked(matcher, *pyr, opt, r, &mt);
         run.dets = nms(raw, nms_opt, model.get());
         run.ms = msSince(t0);
         run.objects = mt.objects_tried;
-        if (mode == kAll || mode == kRankedTop2) {
-          for (int i = 0; i < static_cast<int>(model->objects.size()); ++i)
-            if (mode == kAll || std::count(opt.objects.begin(), opt.objects.end(), i))
-              run.templates += per_object_templates[i];
+        if (mode == kAll || mode == kAllRegion) {
+          run.templates = model->templates.size();
+        } else if (mode == kRankedTop2Region) {
+          for (int i : rankedObjectSet(r, *model, {})) run.templates += per_object_templates[i];
+          run.objects = static_cast<int>(rankedObjectSet(r, *model, {}).size());
         } else {
-          for (int i = 0; i < mt.objects_tried && i < static_cast<int>(opt.objects.size()); ++i)
-            run.templates += per_object_templates[opt.objects[i]];
+          const std::vector<int> order = rankedObjectOrder(r, *model, {});
+          for (int i = 0; i < mt.objects_tried && i < static_cast<int>(order.size()); ++i)
+            run.templates += per_object_templates[order[i]];
         }
         for (Match& m : run.dets) m.box += si.to_lmo;
         return run;
@@ -297,7 +309,7 @@ int main(int argc, char** argv) {
       sets[0].first = "windows";
       for (const Window& w : windows)
         sets[0].second.push_back({images[w.frame->path](w.rect).clone(), cv::Rect(cv::Point(), w.rect.size()),
-                                  w.rect.tl()});
+                                  w.rect.tl(), w.frame->gt[w.target].box - w.rect.tl()});
       if (!canvas.empty()) {
         std::vector<std::string> photos;
         for (const auto& e : fs::directory_iterator(bg_dir)) {
@@ -323,7 +335,8 @@ int main(int argc, char** argv) {
           const cv::Point at(static_cast<int>(place() % (canvas.width - ws.width + 1)),
                              static_cast<int>(place() % (canvas.height - ws.height + 1)));
           images[w.frame->path](cv::Rect(w.rect.tl(), ws)).copyTo(frame(cv::Rect(at, ws)));
-          sets.back().second.push_back({frame, cv::Rect(at, ws), w.rect.tl() - at});
+          sets.back().second.push_back({frame, cv::Rect(at, ws), w.rect.tl() - at,
+                                        (w.frame->gt[w.target].box - w.rect.tl() + at) & cv::Rect(at, ws)});
         }
       }
       nlohmann::json speed = nlohmann::json::array();
@@ -350,7 +363,7 @@ int main(int argc, char** argv) {
                              {"recall", recall}, {"precision", precision},
                              {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
             std::fprintf(stderr,
-                         "%s: %s, %d thread%s, %-21s median %7.2f ms, mean %7.2f ms, objects %.2f, templates %7.0f, "
+                         "%s: %s, %d thread%s, %-26s median %7.2f ms, mean %7.2f ms, objects %.2f, templates %7.0f, "
                          "recall %.3f, precision %.3f\n",
                          kTool, set_name.c_str(), nthreads, nthreads == 1 ? " " : "s", mode_names[m],
                          bench::median(ms[m]), mean(ms[m]), objects[m] / n, templates[m] / n, recall, precision);
@@ -371,12 +384,103 @@ int main(int argc, char** argv) {
             const double f1 = recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0;
             curves.push_back({{"mode", mode_names[m]}, {"threshold", thr}, {"recall", recall},
                               {"precision", precision}, {"f1", f1}, {"objects_matched", objects[m] / n}});
-            std::fprintf(stderr, "%s: threshold %.0f %-21s recall %.3f precision %.3f F1 %.3f objects %.2f\n", kTool,
+            std::fprintf(stderr, "%s: threshold %.0f %-26s recall %.3f precision %.3f F1 %.3f objects %.2f\n", kTool,
                          thr, mode_names[m], recall, precision, f1, objects[m] / n);
           }
         }
       }
       summary["search"] = speed;
+
+      // 3. The real LM-O frames, all eight objects in them, with the instances at least half
+      // visible as regions (bbox_visib: what a detector or tracker upstream would hand dttrank).
+      // Every region is ranked (the network's crop, as in 1.) and searched on its own.
+      enum RMode { rAll, rAllInRegions, rFirstUnranked, rFirstRanked, rRankedTop2, rModes };
+      const char* rnames[rModes] = {"all", "all, ROIs", "first-match unranked, ROIs", "first-match ranked, ROIs",
+                                    "ranked top-2, ROIs"};
+      nlohmann::json regions_json = nlohmann::json::array();
+      for (int nthreads : {1, threads}) {
+        std::vector<std::vector<double>> ms(rModes);
+        std::vector<double> objects(rModes, 0);
+        std::vector<int> tp(rModes, 0), fp(rModes, 0);
+        int targets = 0, frames_used = 0;
+        std::mt19937 order_rng(13);
+        for (const bench::Frame& f : frames) {
+          if (f.image_id == exclude) continue;
+          std::vector<size_t> targets_here;
+          for (size_t g = 0; g < f.gt.size(); ++g)
+            if (f.gt[g].visib_fract >= 0.5 && model->findObject(bench::lmoName(f.gt[g].obj_id)) >= 0)
+              targets_here.push_back(g);
+          if (targets_here.empty()) continue;
+          if (max_windows > 0 && frames_used >= std::max(1, max_windows / 6)) break;
+          ++frames_used;
+          targets += static_cast<int>(targets_here.size());
+          const cv::Mat img = images.count(f.path) ? images[f.path] : cv::imread(f.path, cv::IMREAD_COLOR);
+          for (int m = 0; m < rModes; ++m) {
+            const auto t0 = Clock::now();
+            MatchOptions opt;
+            opt.threshold = threshold;
+            opt.threads = nthreads;
+            opt.color_check = 0.8f;
+            std::vector<RegionRanking> rankings;
+            std::vector<cv::Rect2d> boxes;
+            for (size_t g : targets_here) boxes.push_back(cv::Rect2d(f.gt[g].box));
+            if (m == rFirstRanked || m == rRankedTop2) {
+              const auto ranked = ranker.rank(img, boxes);
+              for (size_t i = 0; i < boxes.size(); ++i) rankings.push_back({boxes[i], ranked[i]});
+              if (m == rRankedTop2)
+                for (auto& r : rankings) trimRanking(r.objects, 2, 0);
+              opt.search = m == rRankedTop2 ? SearchMode::Ranked : SearchMode::FirstMatch;
+            } else if (m == rFirstUnranked) {
+              // Each region's objects in a random order: rankings with tied scores keep it.
+              for (const cv::Rect2d& b : boxes) {
+                RegionRanking r{b, {}};
+                for (const ObjectInfo& o : model->objects) r.objects.push_back({o.name, 0.5f});
+                std::shuffle(r.objects.begin(), r.objects.end(), order_rng);
+                for (size_t k = 0; k < r.objects.size(); ++k) r.objects[k].score = 1.0f - 0.1f * k;
+                rankings.push_back(r);
+              }
+              opt.search = SearchMode::FirstMatch;
+            } else if (m == rAllInRegions) {
+              opt.regions = boxes;
+            }
+            builder.setColorMaps(true);
+            auto pyr = builder.build(img);
+            MatchTimings mt;
+            const std::vector<Match> raw = matchRanked(matcher, *pyr, opt, rankings, &mt);
+            const std::vector<Match> dets = nms(raw, nms_opt, model.get());
+            ms[m].push_back(msSince(t0));
+            const int tried = m == rAll || m == rAllInRegions || m == rRankedTop2
+                                  ? static_cast<int>(m == rRankedTop2 ? 2 * boxes.size() : model->objects.size())
+                                  : mt.objects_tried;
+            objects[m] += tried;
+            // The targets found (their object, IoU >= 0.5); false positives as above.
+            for (size_t g : targets_here)
+              tp[m] += std::any_of(dets.begin(), dets.end(), [&](const Match& d) {
+                return model->objects[d.object_id].name == bench::lmoName(f.gt[g].obj_id) &&
+                       boxIou(d.box, f.gt[g].box) >= 0.5;
+              });
+            for (const Match& d : dets)
+              fp[m] += std::none_of(f.gt.begin(), f.gt.end(), [&](const bench::GtInstance& g) {
+                return model->objects[d.object_id].name == bench::lmoName(g.obj_id) && boxIou(d.box, g.box) >= 0.5;
+              });
+          }
+        }
+        for (int m = 0; m < rModes; ++m) {
+          const double recall = tp[m] / double(std::max(1, targets));
+          const double precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
+          regions_json.push_back({{"mode", rnames[m]}, {"threads", nthreads}, {"frames", frames_used},
+                                  {"targets", targets}, {"median_ms", bench::median(ms[m])}, {"mean_ms", mean(ms[m])},
+                                  {"objects_matched_per_frame", objects[m] / std::max(1, frames_used)},
+                                  {"recall", recall}, {"precision", precision},
+                                  {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
+          std::fprintf(stderr,
+                       "%s: LM-O frames with regions, %d thread%s, %-26s median %7.2f ms, mean %7.2f ms, objects %.2f "
+                       "a frame, recall %.3f, precision %.3f (%d frames, %d targets)\n",
+                       kTool, nthreads, nthreads == 1 ? " " : "s", rnames[m], bench::median(ms[m]), mean(ms[m]),
+                       objects[m] / std::max(1, frames_used), recall, precision, frames_used, targets);
+        }
+      }
+      summary["lmo_frames_with_regions"] = regions_json;
       summary["f1_curves"] = curves;
       summary["windows"] = windows.size();
     }
