@@ -12,6 +12,13 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$py" -c 'import torch, onnx, cv2' || { echo "rank_train_tiny: $py lacks torch, onnx or cv2 (Debian python3-torch python3-onnx python3-opencv)" >&2; exit 1; }
 m=$data/lmo/models
+# The cut-out renderer refuses bad input with a usage error (2) or a failure naming the file (1).
+set +e
+"$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/x" --mesh nomesh 2>/dev/null; [ $? = 2 ] || { echo "rank_train_tiny: --mesh without NAME= accepted" >&2; exit 1; }
+"$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/x" --mesh a=$m/obj_000001.ply --distance 900:100 2>/dev/null; [ $? = 2 ] || { echo "rank_train_tiny: a reversed --distance accepted" >&2; exit 1; }
+"$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/x" --mesh a=/nonexistent.ply 2>"$work/err"; [ $? = 1 ] || { echo "rank_train_tiny: a missing mesh accepted" >&2; exit 1; }
+grep -q /nonexistent.ply "$work/err" || { echo "rank_train_tiny: the error does not name the mesh" >&2; exit 1; }
+set -e
 "$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/cut" --views 4 --seed 3 \
   --mesh ape="$m/obj_000001.ply" --mesh duck="$m/obj_000009.ply" --mesh cat="$m/obj_000006.ply" 2>/dev/null
 test "$(cat "$work/cut/objects.txt" | tr '\n' ' ')" = "ape duck cat "
