@@ -8,6 +8,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <mutex>
 #include <sstream>
 
@@ -58,7 +59,9 @@ RankerDescription RankerDescription::parse(const std::string& text, const std::s
   } catch (const json::exception& e) {
     fail(path, std::string("not a JSON ranker descriptor (") + e.what() + ")");
   }
-  if (!j.is_object() || j.value("format", std::string()) != "dtt-ranker")
+  // json::value() throws when the key holds another type: look before taking it.
+  if (!j.is_object() || !j.contains("format") || !j["format"].is_string() ||
+      j["format"].get<std::string>() != "dtt-ranker")
     fail(path, "not a ranker descriptor (\"format\" must be \"dtt-ranker\"; give the .json next to the .onnx)");
   if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
     fail(path, "unsupported ranker descriptor version (this build reads version 1)");
@@ -72,7 +75,9 @@ RankerDescription RankerDescription::parse(const std::string& text, const std::s
   if (!j.contains("input") || !j["input"].is_object()) fail(path, "\"input\" must be an object");
   const json& in_j = j["input"];
   d.input_size = static_cast<int>(number(in_j, "size", path, 8, 1024));
-  const std::string ch = in_j.value("channels", std::string("rgb"));
+  if (in_j.contains("channels") && !in_j["channels"].is_string())
+    fail(path, "\"input.channels\" must be \"rgb\" or \"bgr\"");
+  const std::string ch = in_j.contains("channels") ? in_j["channels"].get<std::string>() : "rgb";
   if (ch != "rgb" && ch != "bgr") fail(path, "\"input.channels\" must be \"rgb\" or \"bgr\"");
   d.rgb = ch == "rgb";
   d.mean = triple(in_j, "mean", path, false);
@@ -95,8 +100,11 @@ RankerDescription RankerDescription::parse(const std::string& text, const std::s
       fail(path, "object \"" + name + "\": \"prototype\" must hold " + std::to_string(d.embedding) + " numbers");
     float* row = d.prototypes.ptr<float>(static_cast<int>(i));
     for (int k = 0; k < d.embedding; ++k) {
-      if (!o["prototype"][k].is_number()) fail(path, "object \"" + name + "\": the prototype holds a non-number");
-      row[k] = o["prototype"][k].get<float>();
+      const json& v = o["prototype"][k];
+      // A double beyond float's range would overflow the conversion (undefined behaviour).
+      if (!v.is_number() || !(std::abs(v.get<double>()) <= std::numeric_limits<float>::max()))
+        fail(path, "object \"" + name + "\": the prototype holds a non-number or a number out of range");
+      row[k] = static_cast<float>(v.get<double>());
     }
     const double n = cv::norm(d.prototypes.row(static_cast<int>(i)));
     if (!(n > 1e-12) || !std::isfinite(n)) fail(path, "object \"" + name + "\": the prototype is zero or not finite");

@@ -173,6 +173,10 @@ TEST(Ranker, BadDescriptorsGiveErrorsNamingTheFile) {
        },
        "gives embeddings of"},
       {"nonet.json", [](nlohmann::json& j) { j["network"] = "/nonexistent/net.onnx"; }, "is missing"},
+      // Found by fuzz-rank-descriptor: other types where strings are due, doubles beyond float.
+      {"format.json", [](nlohmann::json& j) { j["format"] = 5; }, "not a ranker descriptor"},
+      {"channels.json", [](nlohmann::json& j) { j["input"]["channels"] = 3; }, "\"input.channels\" must be"},
+      {"range.json", [](nlohmann::json& j) { j["objects"][0]["prototype"][0] = 1e300; }, "out of range"},
   };
   for (const Case& c : cases) {
     const std::string p = editedDescriptor(c.name, c.edit);
