@@ -35,7 +35,8 @@ names = sorted(r["object"] for r in line["ranking"])
 assert names == ["ape", "cat", "duck"], names
 assert abs(sum(r["score"] for r in line["ranking"]) - 1) < 1e-4
 '
-# An object added later gets a prototype from its cut-outs, without retraining, and ranks.
+# The prototype command adds an object to a descriptor from its cut-outs, and dtt-rank lists it
+# (whether such a prototype ranks well is measured in BENCHMARKS.md: not yet, for unseen objects).
 "$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/new" --views 4 --seed 5 --mesh glue="$m/obj_000011.ply" 2>/dev/null
 "$py" "$root/tools/dtt-rank-train/train_rank.py" prototype --descriptor "$work/tiny.json" --name glue \
   --cutouts "$work/new/glue" --samples 16
