@@ -238,13 +238,26 @@ int main(int argc, char** argv) {
                                         "ranked top-2, ROI"};
       // A random but fixed object order per image for unranked first-match (the paper's baseline).
       std::mt19937 rng(7);
-      auto search = [&](const SearchImage& si, Mode mode, float thr, int nthreads) {
-        Run run;
-        const auto t0 = Clock::now();
+      // Every search: the LM-O benchmark's settings (colour check 0.8).
+      auto options = [](float thr, int nthreads) {
         MatchOptions opt;
         opt.threshold = thr;
         opt.threads = nthreads;
         opt.color_check = 0.8f;
+        return opt;
+      };
+      // A region's objects in a random order (tied scores would keep the model's order).
+      auto shuffled = [&](const cv::Rect2d& box, std::mt19937& g) {
+        RegionRanking u{box, {}};
+        for (const ObjectInfo& o : model->objects) u.objects.push_back({o.name, 0});
+        std::shuffle(u.objects.begin(), u.objects.end(), g);
+        for (size_t k = 0; k < u.objects.size(); ++k) u.objects[k].score = 1.0f - 0.1f * static_cast<float>(k);
+        return u;
+      };
+      auto search = [&](const SearchImage& si, Mode mode, float thr, int nthreads) {
+        Run run;
+        const auto t0 = Clock::now();
+        MatchOptions opt = options(thr, nthreads);
         std::vector<RegionRanking> r;
         if (mode == kFirstRankedWhole) {
           r = {RegionRanking{cv::Rect2d(), ranker.rank(si.image(si.window), cv::Rect2d())}};
@@ -252,11 +265,7 @@ int main(int argc, char** argv) {
           r = {RegionRanking{cv::Rect2d(si.target), ranker.rank(si.image, cv::Rect2d(si.target))}};
           if (mode == kRankedTop2Region) trimRanking(r[0].objects, 2, 0);
         } else if (mode == kFirstUnranked) {
-          RegionRanking u{cv::Rect2d(si.target), {}};
-          for (const ObjectInfo& o : model->objects) u.objects.push_back({o.name, 0});
-          std::shuffle(u.objects.begin(), u.objects.end(), rng);
-          for (size_t k = 0; k < u.objects.size(); ++k) u.objects[k].score = 1.0f - 0.1f * static_cast<float>(k);
-          r = {u};
+          r = {shuffled(cv::Rect2d(si.target), rng)};
         }
         opt.search = mode == kAll || mode == kAllRegion ? SearchMode::All
                      : mode == kRankedTop2Region         ? SearchMode::Ranked
@@ -417,10 +426,7 @@ int main(int argc, char** argv) {
           const cv::Mat img = images.count(f.path) ? images[f.path] : cv::imread(f.path, cv::IMREAD_COLOR);
           for (int m = 0; m < rModes; ++m) {
             const auto t0 = Clock::now();
-            MatchOptions opt;
-            opt.threshold = threshold;
-            opt.threads = nthreads;
-            opt.color_check = 0.8f;
+            MatchOptions opt = options(threshold, nthreads);
             std::vector<RegionRanking> rankings;
             std::vector<cv::Rect2d> boxes;
             for (size_t g : targets_here) boxes.push_back(cv::Rect2d(f.gt[g].box));
@@ -431,14 +437,7 @@ int main(int argc, char** argv) {
                 for (auto& r : rankings) trimRanking(r.objects, 2, 0);
               opt.search = m == rRankedTop2 ? SearchMode::Ranked : SearchMode::FirstMatch;
             } else if (m == rFirstUnranked) {
-              // Each region's objects in a random order: rankings with tied scores keep it.
-              for (const cv::Rect2d& b : boxes) {
-                RegionRanking r{b, {}};
-                for (const ObjectInfo& o : model->objects) r.objects.push_back({o.name, 0.5f});
-                std::shuffle(r.objects.begin(), r.objects.end(), order_rng);
-                for (size_t k = 0; k < r.objects.size(); ++k) r.objects[k].score = 1.0f - 0.1f * k;
-                rankings.push_back(r);
-              }
+              for (const cv::Rect2d& b : boxes) rankings.push_back(shuffled(b, order_rng));
               opt.search = SearchMode::FirstMatch;
             } else if (m == rAllInRegions) {
               opt.regions = boxes;
