@@ -33,6 +33,10 @@ subdir('tools')
 if gst_dep.found() and gstvideo_dep.found()
   subdir('plugins')
 endif
+# The Python module (pybind11); optional so that the engine builds without Python headers.
+if import('fs').exists('python/meson.build')
+  subdir('python')
+endif
 if gtest_dep.found()
   subdir('tests')
 endif

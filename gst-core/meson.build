@@ -56,6 +56,57 @@ foreach m : ['eval', 'render']
     subdir(m)
   endif
 endforeach
+
+# The installed engine: one versioned shared library of the static parts above. A version script
+# exports the dtt namespace only (OpenCV's and the standard library's inline code and liblinear
+# stay inside), and -Bsymbolic-functions keeps the engine's calls to itself
+# direct. Tests, benchmarks and fuzz targets link the static parts; the plugin, the tools and
+# the Python module link this.
+dtt_api_version = '1.0'
+dtt_soversion = '0'
+gst_dtt_map = files('gst-dtt.map')
+gst_dtt_whole = [dttcore_lib, dtteval_lib, dttcamera_lib]
+gst_dtt_inc = [core_inc, eval_inc, render_inc]
+gst_dtt_private_deps = core_deps
+if is_variable('dttrender_lib')
+  gst_dtt_whole += dttrender_lib
+  gst_dtt_private_deps += [assimp_dep, osmesa_dep]
+endif
+# Outside /usr (e.g. /usr/local or a user prefix) installed programs find the libraries by rpath.
+dtt_install_rpath = get_option('prefix') == '/usr' ? '' : get_option('prefix') / get_option('libdir')
+gst_dtt_lib = shared_library('gst-dtt-' + dtt_api_version,
+  link_whole : gst_dtt_whole,
+  dependencies : gst_dtt_private_deps,
+  link_args : ['-Wl,--version-script=' + meson.current_source_dir() / 'gst-dtt.map', '-Wl,-Bsymbolic-functions'],
+  link_depends : gst_dtt_map,
+  version : meson.project_version(),
+  soversion : dtt_soversion,
+  install : true)
+# What a program (or a meson project with gst-dtt as a subproject) needs: the public headers
+# include OpenCV's and nlohmann-json's.
+gst_dtt_dep = declare_dependency(link_with : gst_dtt_lib, include_directories : gst_dtt_inc,
+  dependencies : [opencv_dep, json_dep], version : meson.project_version())
+meson.override_dependency('gst-dtt-' + dtt_api_version, gst_dtt_dep)
+
+dtt_header_dir = 'gst-dtt-' + dtt_api_version / 'dtt'
+# dtt/simd.hpp is the kernels' internal interface, not installed.
+install_headers(files('include/dtt/atomic_file.hpp', 'include/dtt/cascade.hpp', 'include/dtt/color.hpp',
+    'include/dtt/defaults.hpp', 'include/dtt/detection_json.hpp', 'include/dtt/draw.hpp',
+    'include/dtt/gradient.hpp', 'include/dtt/matcher.hpp', 'include/dtt/model.hpp', 'include/dtt/nms.hpp',
+    'include/dtt/online.hpp', 'include/dtt/params.hpp', 'include/dtt/pyramid.hpp', 'include/dtt/rank.hpp',
+    'include/dtt/refine.hpp', 'include/dtt/regions.hpp', 'include/dtt/shape.hpp', 'include/dtt/train.hpp',
+    'include/dtt/types.hpp'),
+  subdir : dtt_header_dir)
+install_subdir('include/dtt/learn', install_dir : get_option('includedir') / dtt_header_dir)
+
+pkg = import('pkgconfig')
+pkg.generate(gst_dtt_lib,
+  name : 'gst-dtt-' + dtt_api_version,
+  filebase : 'gst-dtt-' + dtt_api_version,
+  description : 'gst-dtt engine: gradient-orientation template matching (LINE-2D, DTT), training, evaluation',
+  subdirs : 'gst-dtt-' + dtt_api_version,
+  requires : ['opencv4', 'nlohmann_json'])
+
 if gst_dep.found() and gstvideo_dep.found() and import('fs').exists('meta/meson.build')
   subdir('meta')
 endif

@@ -15,6 +15,8 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev llvm-14
   python3-torch python3-onnx python3-opencv python3-numpy
+  pybind11-dev python3-dev python3-gst-1.0 python3-gi gir1.2-gstreamer-1.0 gir1.2-gst-plugins-base-1.0
+  debhelper lintian fakeroot
 )
 
 if [ "${DTT_SKIP_APT:-0}" != 1 ]; then
@@ -28,7 +30,7 @@ fi
 if [ -f "$BUILD_DIR/build.ninja" ]; then
   meson setup --reconfigure "$BUILD_DIR" >/dev/null
 else
-  meson setup "$BUILD_DIR" -Dgstreamer=enabled -Dtests=enabled
+  meson setup "$BUILD_DIR" -Dgstreamer=enabled -Dtests=enabled -Dpython=enabled
 fi
 echo "setup: building in $BUILD_DIR"
 ninja -C "$BUILD_DIR"

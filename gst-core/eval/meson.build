@@ -8,3 +8,4 @@ dtteval_lib = static_library('dtteval',
   pic : true)
 dtteval_dep = declare_dependency(link_with : dtteval_lib, include_directories : eval_inc,
   dependencies : [dttcore_dep, opencv_dep, json_dep])
+install_headers('include/dtt/eval.hpp', 'include/dtt/composites.hpp', subdir : 'gst-dtt-1.0' / 'dtt')

@@ -36,7 +36,7 @@ endforeach
 
 # The embedding example (examples/app) and the demo the README starts with.
 dtt_example_app = executable('dtt-example-app', '../../examples/app/dtt_app.cpp',
-  dependencies : [dttmeta_dep, gst_dep, gstapp_dep])
+  dependencies : [gst_dtt_meta_dep, gst_dep, gstapp_dep])
 if 'dtt-train' in tool_targets
   test('gst-demo-and-app', find_program('demo_and_app.sh'),
     args : [meson.project_source_root(), meson.project_build_root(), dtt_example_app],
