@@ -78,6 +78,15 @@ gboolean storeDetection(GstMeta* meta, gpointer user_data) {
 
 extern "C" {
 
+gint dtt_buffer_next_roi_id(GstBuffer* buffer) {
+  g_return_val_if_fail(buffer != nullptr, 1);
+  gint next_id = 1;
+  gpointer state = nullptr;
+  while (GstMeta* m = gst_buffer_iterate_meta_filtered(buffer, &state, GST_VIDEO_REGION_OF_INTEREST_META_API_TYPE))
+    next_id = std::max(next_id, reinterpret_cast<GstVideoRegionOfInterestMeta*>(m)->id + 1);
+  return next_id;
+}
+
 void dtt_detection_from_roi(GstVideoRegionOfInterestMeta* roi, DttDetection* out) {
   DttDetection d{};
   d.meta = roi;
@@ -89,6 +98,7 @@ void dtt_detection_from_roi(GstVideoRegionOfInterestMeta* roi, DttDetection* out
   d.y = static_cast<gint>(roi->y);
   d.width = static_cast<gint>(roi->w);
   d.height = static_cast<gint>(roi->h);
+  d.id = roi->id;
   // The params are few (two of ours, maybe others'): find them by name quark.
   const Quarks& q = quarks();
   GstStructure *det = nullptr, *s = nullptr;
@@ -146,9 +156,13 @@ GstVideoRegionOfInterestMeta* dtt_buffer_add_detection(GstBuffer* buffer, const 
   const gint fw = static_cast<gint>(frame_width), fh = static_cast<gint>(frame_height);
   const gint x0 = std::clamp(d->x, 0, fw), y0 = std::clamp(d->y, 0, fh);
   const gint x1 = std::clamp(d->x + d->width, 0, fw), y1 = std::clamp(d->y + d->height, 0, fh);
+  // GStreamer gives every ROI id 0; without unique ids gst_buffer_get_video_region_of_interest_meta_id()
+  // only ever finds a frame's first detection.
+  const gint next_id = dtt_buffer_next_roi_id(buffer);
   GstVideoRegionOfInterestMeta* roi = gst_buffer_add_video_region_of_interest_meta(
       buffer, d->object, static_cast<guint>(x0), static_cast<guint>(y0), static_cast<guint>(x1 - x0),
       static_cast<guint>(y1 - y0));
+  roi->id = next_id;
   const double nx = fw > 0 ? 1.0 / fw : 0.0, ny = fh > 0 ? 1.0 / fh : 0.0;
   const Quarks& q = quarks();
   gst_video_region_of_interest_meta_add_param(

@@ -54,11 +54,16 @@ DttDetection fromMatch(const Model& model, const Match& m, const Pose* pose) {
 void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Match>& matches, guint width,
                    guint height, const std::vector<size_t>* keep, bool contour) {
   const size_t n = keep ? keep->size() : matches.size();
+  // Ids by index in `matches`: a detection that NMS keeps has the same id whether dttnms got the
+  // raw matches or removed the ROIs of attached ones.
+  const gint first_id = dtt_buffer_next_roi_id(buffer);
   for (size_t k = 0; k < n; ++k) {
-    const Match& m = matches[keep ? (*keep)[k] : k];
+    const size_t index = keep ? (*keep)[k] : k;
+    const Match& m = matches[index];
     const Pose pose = estimatePose(model, m);
     const DttDetection d = fromMatch(model, m, &pose);
     GstVideoRegionOfInterestMeta* roi = dtt_buffer_add_detection(buffer, &d, width, height);
+    if (roi) roi->id = first_id + static_cast<gint>(index);
     if (contour && roi) {
       std::vector<float> xy;
       for (const cv::Point2f& p : matchContour(model, m)) {

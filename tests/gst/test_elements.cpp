@@ -15,6 +15,7 @@
 #include <algorithm>
 
 #include <fstream>
+#include <map>
 
 using namespace dtt::test;
 
@@ -396,6 +397,65 @@ TEST(Nms, RawMatchHandoffGivesTheDetectionsOfTheRoiPath) {
   }
   ASSERT_GE(results[0].size(), 2u) << "both arrows";
   EXPECT_EQ(results[0], results[1]);
+}
+
+// Every ROI that dttmatch attaches has its own id within the buffer, so that
+// gst_buffer_get_video_region_of_interest_meta_id() finds each detection (not only the first);
+// dttnms keeps the ids of what it keeps, the same on both of its paths.
+TEST(Nms, RoiIdsAreUniqueLookedUpByIdAndKeptThroughNms) {
+  const cv::Mat frame = makeFrame(kSize, {kAt, {200, 120}}, 11);
+  // id -> record, for: dttmatch alone, then dttnms after a raw handoff and after ROI metas.
+  std::map<gint, std::string> by_id[3];
+  const char* tails[3] = {"", "! dttnms iou-threshold=0.3", "! identity ! dttnms iou-threshold=0.3"};
+  for (int run = 0; run < 3; ++run) {
+    GstHarness* h = gst_harness_new_parse(("dttmatch model=" + modelPath() + " threshold=45 " + tails[run]).c_str());
+    gst_harness_set_src_caps_str(h, rawCaps(GST_VIDEO_FORMAT_BGR, 320, 240).c_str());
+    gst_harness_push(h, frameBuffer(frame, GST_VIDEO_FORMAT_BGR));
+    GstBuffer* out = gst_harness_pull(h);
+    const std::vector<DttDetection> dets = dtt::gst::dttDetections(out);
+    for (const DttDetection& d : dets) {
+      EXPECT_GE(d.id, 1);
+      EXPECT_TRUE(by_id[run].emplace(d.id, dtt::toJson(dtt::gst::toRecord(d)).dump()).second) << "id " << d.id << " twice";
+      GstVideoRegionOfInterestMeta* found = gst_buffer_get_video_region_of_interest_meta_id(out, d.id);
+      ASSERT_NE(found, nullptr) << "id " << d.id;
+      EXPECT_EQ(found, d.meta);
+    }
+    if (run == 0) {
+      ASSERT_GE(dets.size(), 3u) << "overlapping matches for NMS to remove";
+      EXPECT_EQ(by_id[0].begin()->first, 1);
+      EXPECT_EQ(by_id[0].rbegin()->first, static_cast<gint>(dets.size())) << "ids 1..n";
+    }
+    gst_buffer_unref(out);
+    gst_harness_teardown(h);
+  }
+  ASSERT_GE(by_id[1].size(), 2u);
+  ASSERT_LT(by_id[1].size(), by_id[0].size());
+  EXPECT_EQ(by_id[1], by_id[2]) << "same ids for the same detections on both dttnms paths";
+  for (const auto& [id, record] : by_id[1]) {
+    ASSERT_TRUE(by_id[0].count(id)) << "id " << id << " was not dttmatch's";
+    EXPECT_EQ(by_id[0][id], record) << "id " << id << " names another detection than before NMS";
+  }
+}
+
+// ROIs already on the buffer (from another element) keep theirs; ours come after the largest.
+TEST(Meta, RoiIdsFollowTheBuffersOtherRois) {
+  GstBuffer* buf = gst_buffer_new();
+  GstVideoRegionOfInterestMeta* other = gst_buffer_add_video_region_of_interest_meta(buf, "face", 1, 2, 3, 4);
+  other->id = 7;
+  DttDetection d{};
+  d.object = "part";
+  d.width = d.height = 10;
+  d.id = 3;  // ignored
+  GstVideoRegionOfInterestMeta* a = dtt_buffer_add_detection(buf, &d, 100, 100);
+  GstVideoRegionOfInterestMeta* b = dtt_buffer_add_detection(buf, &d, 100, 100);
+  ASSERT_NE(a, nullptr);
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(other->id, 7);
+  EXPECT_EQ(a->id, 8);
+  EXPECT_EQ(b->id, 9);
+  EXPECT_EQ(gst_buffer_get_video_region_of_interest_meta_id(buf, 9), b);
+  EXPECT_EQ(dtt_buffer_next_roi_id(buf), 10);
+  gst_buffer_unref(buf);
 }
 
 TEST(Nms, RemovesSuppressedMetasPerMode) {

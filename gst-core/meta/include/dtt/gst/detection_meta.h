@@ -39,6 +39,9 @@ typedef struct {
   gdouble placement_x, placement_y;
   gboolean refined;         /* the pose comes from refinement (dttmatch refine=fast|full) */
   gdouble fit;              /* refinement: fraction of the part's edge points found, 0..1 */
+  gint id;                  /* the ROI meta's id: unique among the buffer's ROIs when
+                             * dtt_buffer_add_detection attached it, so that
+                             * gst_buffer_get_video_region_of_interest_meta_id() finds it */
 } DttDetection;
 
 /* Fills `out` from one ROI meta. ROIs without a "dtt" structure are read from their box and the
@@ -48,8 +51,14 @@ void dtt_detection_from_roi (GstVideoRegionOfInterestMeta *roi, DttDetection *ou
 /* Number of ROI metas on `buffer`; the first `max` are written to `out` (which may be NULL). */
 guint dtt_buffer_get_detections (GstBuffer *buffer, DttDetection *out, guint max);
 
+/* One more than the largest id among the ROI metas of `buffer` (1 when it has none). */
+gint dtt_buffer_next_roi_id (GstBuffer *buffer);
+
 /* Attaches `d` as a ROI meta on a writable buffer, for a frame of frame_width x frame_height.
- * The ROI box is clipped to the frame; the "dtt" structure keeps the unclipped one. */
+ * The ROI box is clipped to the frame; the "dtt" structure keeps the unclipped one. The meta's id
+ * is one more than the largest id among the buffer's ROI metas (so 1, 2, ... on a buffer that had
+ * none), which keeps ids unique within the buffer; elements that drop ROIs (dttnms) leave the
+ * others' ids as they are. d->id is ignored. */
 GstVideoRegionOfInterestMeta *dtt_buffer_add_detection (GstBuffer *buffer, const DttDetection *d,
                                                         guint frame_width, guint frame_height);
 

@@ -22,7 +22,8 @@ DttDetection fromMatch(const Model& model, const Match& match, const Pose* pose)
 
 // Attaches the detections of `matches` (those at the indices `keep`, in that order, when given)
 // with their poses (estimatePose) to a writable buffer, for a frame of width x height; with
-// `contour`, each carries its contour (matchContour).
+// `contour`, each carries its contour (matchContour). The ROI of matches[i] gets id
+// dtt_buffer_next_roi_id() + i, as it was before the call.
 void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Match>& matches, guint width,
                    guint height, const std::vector<size_t>* keep = nullptr, bool contour = false);
 
