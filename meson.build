@@ -3,7 +3,9 @@ project('gst-dtt', 'cpp', 'c',
   license : 'LGPL-2.1-or-later',
   meson_version : '>= 1.0.0',
   default_options : ['cpp_std=c++17', 'buildtype=release', 'optimization=3',
-                     'warning_level=2', 'b_ndebug=if-release'])
+                     'warning_level=2', 'b_ndebug=if-release',
+                     # .pc files relative to their folder: an install tree can move.
+                     'pkgconfig.relocatable=true'])
 
 cxx = meson.get_compiler('cpp')
 

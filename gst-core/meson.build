@@ -72,8 +72,18 @@ if is_variable('dttrender_lib')
   gst_dtt_whole += dttrender_lib
   gst_dtt_private_deps += [assimp_dep, osmesa_dep]
 endif
-# Outside /usr (e.g. /usr/local or a user prefix) installed programs find the libraries by rpath.
-dtt_install_rpath = get_option('prefix') == '/usr' ? '' : get_option('prefix') / get_option('libdir')
+# Outside /usr (e.g. /usr/local or a user prefix) installed programs find the libraries by rpath:
+# relative to themselves for the tools and the plugin, so that an install tree can move (and
+# the staged DESTDIR tree the install test uses works as it stands); the prefix's libdir for the
+# Python module, whose folder depends on the Python installation.
+dtt_libdir = get_option('libdir')
+dtt_system_prefix = get_option('prefix') == '/usr'
+dtt_install_rpath = dtt_system_prefix ? '' : get_option('prefix') / dtt_libdir
+dtt_tool_rpath = dtt_install_rpath
+if not dtt_system_prefix and get_option('bindir') == 'bin' and not dtt_libdir.startswith('/')
+  dtt_tool_rpath = '$ORIGIN/../' + dtt_libdir
+endif
+dtt_plugin_rpath = dtt_system_prefix ? '' : '$ORIGIN/..'
 gst_dtt_lib = shared_library('gst-dtt-' + dtt_api_version,
   link_whole : gst_dtt_whole,
   dependencies : gst_dtt_private_deps,

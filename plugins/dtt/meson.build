@@ -6,6 +6,6 @@ dtt_plugin = shared_module('gstdtt',
   cpp_args : ['-DDTT_VERSION="' + meson.project_version() + '"', '-DGST_USE_UNSTABLE_API'],
   dependencies : [gst_dtt_meta_dep, gst_dtt_dep, gst_dep, gstbase_dep, gstvideo_dep, opencv_dep],
   install : true,
-  install_rpath : dtt_install_rpath,
+  install_rpath : dtt_plugin_rpath,
   install_dir : get_option('libdir') / 'gstreamer-1.0')
 dtt_plugin_dir = meson.current_build_dir()

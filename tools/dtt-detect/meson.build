@@ -5,5 +5,5 @@ if is_variable('dttcamera_dep')
   detect_args += '-DDTT_HAVE_CAMERA_IO=1'
 endif
 dtt_detect = executable('dtt-detect', 'main.cpp', dependencies : detect_deps, cpp_args : detect_args, install : true,
-  install_rpath : dtt_install_rpath)
+  install_rpath : dtt_tool_rpath)
 tool_targets += {'dtt-detect' : dtt_detect}

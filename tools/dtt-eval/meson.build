@@ -5,5 +5,5 @@ if is_variable('dttrender_dep')
   eval_tool_args += '-DDTT_HAVE_MESHES'
 endif
 dtt_eval = executable('dtt-eval', 'main.cpp', dependencies : eval_tool_deps, cpp_args : eval_tool_args, install : true,
-  install_rpath : dtt_install_rpath)
+  install_rpath : dtt_tool_rpath)
 tool_targets += {'dtt-eval' : dtt_eval}

@@ -5,5 +5,5 @@ if is_variable('dttrender_dep')
   train_args += '-DDTT_HAVE_RENDER=1'
 endif
 dtt_train = executable('dtt-train', 'main.cpp', dependencies : train_deps, cpp_args : train_args, install : true,
-  install_rpath : dtt_install_rpath)
+  install_rpath : dtt_tool_rpath)
 tool_targets += {'dtt-train' : dtt_train}

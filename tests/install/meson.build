@@ -1,0 +1,9 @@
+# meson install into a temporary prefix, then examples/app built out of tree against it and run
+# with the installed plugin (install_test.sh). Needs the plugin and the tools.
+if not (is_variable('dtt_plugin') and tool_targets.has_key('dtt-train'))
+  subdir_done()
+endif
+test('install-prefix', find_program('install_test.sh'),
+  args : [meson.project_source_root(), meson.project_build_root()],
+  depends : [dtt_plugin, gst_dtt_lib, gst_dtt_meta_lib, tool_targets['dtt-train']],
+  timeout : 300, suite : 'install')
