@@ -7,3 +7,6 @@ test('install-prefix', find_program('install_test.sh'),
   args : [meson.project_source_root(), meson.project_build_root()],
   depends : [dtt_plugin, gst_dtt_lib, gst_dtt_meta_lib, tool_targets['dtt-train']],
   timeout : 300, suite : 'install')
+# gst-dtt as another meson project's subproject (configure, then compile against it).
+test('install-subproject', find_program('subproject_test.sh'), args : [meson.project_source_root()],
+  timeout : 300, suite : 'install')
