@@ -49,9 +49,10 @@ test('gst-teach-example', find_program('teach_example.sh'),
   args : [meson.project_source_root(), meson.project_build_root(), dtt_data_default],
   env : test_env, depends : [dtt_plugin], timeout : 120, suite : ['gst', 'demo'])
 
-# The gst-python example (examples/python/detect_probe.py) against dttjson on the demo clip.
+# The gst-python example (examples/python/detect_probe.py) against dttjson on the demo clip. In
+# the demo suite: Python cannot load the sanitizer builds' plugin.
 if 'dtt-train' in tool_targets
   test('gst-python-example', find_program('python_example.sh'),
     args : [meson.project_source_root(), meson.project_build_root()],
-    depends : [dtt_plugin, tool_targets['dtt-train']], suite : ['gst', 'python'], timeout : 120)
+    depends : [dtt_plugin, tool_targets['dtt-train']], suite : ['gst', 'demo', 'python'], timeout : 120)
 endif
