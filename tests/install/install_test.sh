@@ -113,4 +113,19 @@ recs = [json.loads(l) for l in open(sys.argv[1])]
 x, y = int(sys.argv[2]), int(sys.argv[3])
 assert any(r["object"] == "pin" and abs(r["box"][0] - x) <= 3 and abs(r["box"][1] - y) <= 3 for r in recs), recs
 PY
+# The README's "Use it from C++" snippet and its build line, as they stand, on frame 0.
+mkdir "$tmp/readme"
+python3 "$src/tests/docs/snippet.py" "$src/README.md" cpp >"$tmp/readme/detect.cpp"
+python3 "$src/tests/docs/snippet.py" "$src/README.md" cpp-build >"$tmp/readme/build.sh"
+cp "$tmp/pin.dtt" "$tmp/readme/pin.dtt"
+cp "$data/frames/00.jpg" "$tmp/readme/frame.jpg"
+(cd "$tmp/readme" && LD_LIBRARY_PATH="$lib" bash -euo pipefail build.sh >out.jsonl 2>err.log) ||
+  { cat "$tmp/readme/err.log"; fail "the README's C++ snippet does not build or run"; }
+python3 - "$tmp/readme/out.jsonl" $first <<'PY' || fail "the README's C++ snippet does not find the pin"
+import json, sys
+recs = [json.loads(l) for l in open(sys.argv[1])]
+x, y = int(sys.argv[2]), int(sys.argv[3])
+assert any(r["object"] == "pin" and abs(r["box"][0] - x) <= 3 and abs(r["box"][1] - y) <= 3 for r in recs), recs
+PY
+echo "install-test: the README's C++ snippet builds with pkg-config and finds the pin ($(wc -l <"$tmp/readme/out.jsonl") detections)"
 echo "install-test: the installed tools, plugin and libraries ran the demo's job (app: $(tail -n 1 "$tmp/app.out"))"
