@@ -1,0 +1,68 @@
+# The gstdtt Python module (pybind11): models, training from images and meshes, detection with
+# dtt-detect's records, and dtt-eval's scoring, on numpy arrays. Optional: -Dpython=disabled skips
+# it, auto builds it where Python's headers and pybind11 are found.
+if get_option('python').disabled()
+  subdir_done()
+endif
+py_mod = import('python')
+# The module needs numpy at run time (its arrays), and so do the tests: the first python3 on PATH
+# that has it, else the system's (Debian: python3-numpy), so that a python3 of a version manager
+# without numpy earlier on PATH does not win.
+py = py_mod.find_installation('python3', modules : ['numpy'], required : false)
+if not py.found()
+  py = py_mod.find_installation('/usr/bin/python3', modules : ['numpy'], required : get_option('python'))
+endif
+pybind11_dep = dependency('pybind11', version : '>= 2.6', required : get_option('python'))
+python_dep = py.found() ? py.dependency(required : get_option('python')) : dependency('', required : false)
+
+if py.found() and pybind11_dep.found() and python_dep.found()
+  gstdtt_args = ['-DDTT_VERSION="' + meson.project_version() + '"']
+  if is_variable('dttrender_dep')
+    # Training from meshes and dtt-eval's MSPD / ADD(-S) (mesh points) need the render library.
+    gstdtt_args += '-DDTT_HAVE_RENDER=1'
+  endif
+
+  # Where `meson install` puts the module. Meson takes Debian's deb_system scheme
+  # (lib/python3/dist-packages under the prefix): right for prefix /usr, but Debian's interpreter
+  # reads /usr/local/lib/python3.X/dist-packages, not /usr/local/lib/python3/dist-packages, so
+  # outside /usr the module goes to lib/python3.X/dist-packages there (what pip uses for
+  # /usr/local). -Dpython.platlibdir=DIR overrides both.
+  gstdtt_install_dir = py.get_install_dir()
+  if get_option('python.platlibdir') == '' and get_option('prefix') != '/usr'
+    debian_scheme = run_command(py, '-c',
+      'import sysconfig; print("deb_system" in sysconfig.get_scheme_names())', check : false)
+    if debian_scheme.returncode() == 0 and debian_scheme.stdout().strip() == 'True'
+      gstdtt_install_dir = get_option('prefix') / 'lib' / ('python' + py.language_version()) / 'dist-packages'
+    endif
+  endif
+
+  gstdtt_mod = py.extension_module('gstdtt',
+    'module.cpp', 'convert.cpp', 'model.cpp', 'evaluate.cpp',
+    dependencies : [gst_dtt_dep, json_dep, pybind11_dep, python_dep],
+    cpp_args : gstdtt_args,
+    gnu_symbol_visibility : 'hidden',
+    install : true,
+    install_dir : gstdtt_install_dir,
+    install_tag : 'python-runtime',
+    install_rpath : dtt_install_rpath)
+
+  # The module's tests: unittest on the module as built, with the real data ($DTT_DATA, default
+  # ../shared/data) and dtt-detect to compare against.
+  if get_option('tests').allowed()
+    gstdtt_test_env = environment()
+    gstdtt_test_env.set('DTT_DATA_DEFAULT', dtt_data_default)
+    gstdtt_test_env.prepend('PYTHONPATH', meson.current_build_dir())
+    gstdtt_test_depends = [gstdtt_mod]
+    if tool_targets.has_key('dtt-detect')
+      gstdtt_test_env.set('DTT_DETECT', tool_targets['dtt-detect'].full_path())
+      gstdtt_test_depends += tool_targets['dtt-detect']
+    endif
+    test('python-gstdtt', py,
+      args : ['-m', 'unittest', '-v', 'test_gstdtt'],
+      workdir : meson.project_source_root() / 'tests' / 'python',
+      env : gstdtt_test_env,
+      depends : gstdtt_test_depends,
+      suite : 'python',
+      timeout : 300)
+  endif
+endif
