@@ -36,6 +36,18 @@ if py.found() and pybind11_dep.found() and python_dep.found()
     endif
   endif
 
+  # Outside /usr the module finds the engine library relative to itself when both sit under the
+  # prefix (so that a staged or moved install tree works), else by the prefix's libdir.
+  gstdtt_rpath = dtt_install_rpath
+  prefix_slash = get_option('prefix') + '/'
+  if not dtt_system_prefix and not dtt_libdir.startswith('/') and gstdtt_install_dir.startswith(prefix_slash)
+    gstdtt_rpath = '$ORIGIN'
+    foreach part : gstdtt_install_dir.replace(prefix_slash, '').split('/')
+      gstdtt_rpath += '/..'
+    endforeach
+    gstdtt_rpath += '/' + dtt_libdir
+  endif
+
   gstdtt_mod = py.extension_module('gstdtt',
     'module.cpp', 'convert.cpp', 'model.cpp', 'evaluate.cpp',
     dependencies : [gst_dtt_dep, json_dep, pybind11_dep, python_dep],
@@ -44,7 +56,7 @@ if py.found() and pybind11_dep.found() and python_dep.found()
     install : true,
     install_dir : gstdtt_install_dir,
     install_tag : 'python-runtime',
-    install_rpath : dtt_install_rpath)
+    install_rpath : gstdtt_rpath)
 
   # The module's tests: unittest on the module as built, with the real data ($DTT_DATA, default
   # ../shared/data) and dtt-detect to compare against.

@@ -128,4 +128,21 @@ x, y = int(sys.argv[2]), int(sys.argv[3])
 assert any(r["object"] == "pin" and abs(r["box"][0] - x) <= 3 and abs(r["box"][1] - y) <= 3 for r in recs), recs
 PY
 echo "install-test: the README's C++ snippet builds with pkg-config and finds the pin ($(wc -l <"$tmp/readme/out.jsonl") detections)"
+# The Python module, from the staged site folder, running the README's Python snippet.
+site=$(find "$tmp/stage" -name 'gstdtt*.so' -printf '%h\n' | head -n 1)
+if meson introspect "$build" --installed | grep -q 'gstdtt\.cpython'; then
+  [ -n "$site" ] || fail "the build has the Python module but meson install did not install it"
+  case "$site" in "$root"/lib/python3*/dist-packages | "$root"/lib/python3*/site-packages) ;;
+    *) fail "the Python module went to $site, not a site folder under the prefix" ;; esac
+  mkdir "$tmp/py" && ln -s "$src/examples" "$tmp/py/examples"
+  python3 "$src/tests/docs/snippet.py" "$src/README.md" python >"$tmp/py/snippet.py"
+  (cd "$tmp/py" && PYTHONPATH="$site" /usr/bin/python3 snippet.py >out.txt 2>&1) ||
+    { cat "$tmp/py/out.txt"; fail "the README's Python snippet failed with the installed module"; }
+  grep -q "^pin " "$tmp/py/out.txt" || { cat "$tmp/py/out.txt"; fail "the README's Python snippet found no pin"; }
+  PYTHONPATH="$site" /usr/bin/python3 -c 'import gstdtt, sys; sys.exit(gstdtt.__file__.startswith(sys.argv[1]) is False)' "$site" ||
+    fail "python imported gstdtt from elsewhere than $site"
+  echo "install-test: the installed Python module runs the README's Python snippet ($(grep -c '^pin ' "$tmp/py/out.txt") pins)"
+else
+  echo "install-test: no Python module in this build (-Dpython=disabled or no pybind11)"
+fi
 echo "install-test: the installed tools, plugin and libraries ran the demo's job (app: $(tail -n 1 "$tmp/app.out"))"
