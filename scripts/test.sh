@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # README command 2: set up, then run the whole test suite (engine, tools, evaluation,
 # rendering, GStreamer elements and pipelines, real-data tests on ../shared/data, the one-minute
-# soak and the kill-during-save test), then the hardening checks (scripts/hardening.sh: ASan,
+# soak and the kill-during-save test, the install into a staged prefix, the Python module), the
+# README's install snippet (a real install into /usr/local, undone), then the hardening checks (scripts/hardening.sh: ASan,
 # UBSan and leak checks, fuzzing, ThreadSanitizer). DTT_HARDENING=0 stops after the main suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -11,6 +12,12 @@ echo "test: setup and build took $((SECONDS - t0)) s"
 t1=$SECONDS
 meson test -C "${BUILD_DIR:-build}" --num-processes "$(nproc)" --print-errorlogs
 echo "test: main suite took $((SECONDS - t1)) s"
+# The README's install snippet, for real into /usr/local (root), uninstalled again.
+t2=$SECONDS
+SUDO=""
+[ "$(id -u)" -eq 0 ] || SUDO="sudo"
+$SUDO bash tests/docs/readme_install.sh "${BUILD_DIR:-build}"
+echo "test: README install snippet took $((SECONDS - t2)) s"
 if [ "${DTT_HARDENING:-1}" != 0 ]; then
   bash scripts/hardening.sh
 fi
