@@ -2,8 +2,9 @@
 # README command 2: set up, then run the whole test suite (engine, tools, evaluation,
 # rendering, GStreamer elements and pipelines, real-data tests on ../shared/data, the one-minute
 # soak and the kill-during-save test, the install into a staged prefix, the Python module), the
-# README's install snippet (a real install into /usr/local, undone), then the hardening checks (scripts/hardening.sh: ASan,
-# UBSan and leak checks, fuzzing, ThreadSanitizer). DTT_HARDENING=0 stops after the main suite.
+# README's install snippet (a real install into /usr/local, undone), then the hardening checks
+# (scripts/hardening.sh: ASan, UBSan and leak checks, fuzzing, ThreadSanitizer).
+# DTT_HARDENING=0 stops after the main suite.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 t0=$SECONDS
