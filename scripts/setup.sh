@@ -16,7 +16,7 @@ PACKAGES=(
   clang libclang-rt-14-dev llvm-14
   python3-torch python3-onnx python3-opencv python3-numpy
   pybind11-dev python3-dev python3-gst-1.0 python3-gi gir1.2-gstreamer-1.0 gir1.2-gst-plugins-base-1.0
-  debhelper lintian fakeroot
+  debhelper dh-python help2man lintian fakeroot
 )
 
 if [ "${DTT_SKIP_APT:-0}" != 1 ]; then
