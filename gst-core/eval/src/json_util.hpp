@@ -7,6 +7,8 @@
 
 #include <string>
 
+// Internal to libgst-dtt-1.0: hidden, so the shared library does not export it.
+#pragma GCC visibility push(hidden)
 namespace dtt::eval::detail {
 
 std::string readFile(const std::string& path);
@@ -24,3 +26,4 @@ std::vector<double> numbers(const nlohmann::json& obj, const char* name, size_t 
 Pose poseFromRt(const std::vector<double>& R, const std::vector<double>& t);
 
 }  // namespace dtt::eval::detail
+#pragma GCC visibility pop

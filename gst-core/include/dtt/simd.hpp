@@ -4,6 +4,8 @@
 #include <cstddef>
 #include <cstdint>
 
+// Internal to libgst-dtt-1.0: hidden, so the shared library does not export it.
+#pragma GCC visibility push(hidden)
 namespace dtt::simd {
 
 // Entries sumRowsPadded reads and writes for n positions.
@@ -121,3 +123,4 @@ const char* name(Level level);
 uint8_t responseOf(int label, uint8_t mask);
 
 }  // namespace dtt::simd
+#pragma GCC visibility pop

@@ -7,6 +7,8 @@
 
 #include "dtt/simd.hpp"
 
+// Hidden from libgst-dtt-1.0's exports, as dtt/simd.hpp.
+#pragma GCC visibility push(hidden)
 namespace dtt::simd::detail {
 
 using dtt::simd::roundUp16;
@@ -65,3 +67,4 @@ struct ResponseLut {
 const ResponseLut& responseLut();
 
 }  // namespace dtt::simd::detail
+#pragma GCC visibility pop
