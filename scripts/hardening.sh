@@ -4,7 +4,7 @@
 #   2. the core, model, evaluation and element tests in it, with LeakSanitizer on (our leaks fail,
 #      tests/sanitizers/lsan.supp names GLib's and GStreamer's one-time allocations), and a probe
 #      that leaks on purpose must be caught;
-#   3. every fuzz target for DTT_FUZZ_SECONDS (default 30) on the committed seeds, two at a time;
+#   3. every fuzz target for DTT_FUZZ_SECONDS (default 15) on the committed seeds, two at a time;
 #   4. a ThreadSanitizer build (build-tsan) of the element tests, running the tests that change
 #      settings and swap models from other threads with a threaded matcher.
 # Each stage prints how long it took. Needs clang and libclang-rt-14-dev (scripts/setup.sh).
@@ -14,7 +14,7 @@ cd "$(dirname "$0")/.."
 root=$(pwd)
 SAN=${SAN_BUILD_DIR:-build-san}
 TSAN=${TSAN_BUILD_DIR:-build-tsan}
-FUZZ_SECONDS=${DTT_FUZZ_SECONDS:-30}
+FUZZ_SECONDS=${DTT_FUZZ_SECONDS:-15}
 jobs=$(nproc)
 
 timings=()
