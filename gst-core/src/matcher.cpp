@@ -94,6 +94,10 @@ using Span = simd::Span;  // grid row y and its columns x0..x1
 
 struct Scratch {
   std::vector<uint16_t> window;
+  // scoreWindow's feature rows and column block. Here rather than thread_local: in the shared
+  // library every thread_local access is a call to __tls_get_addr, once a candidate window.
+  std::vector<const uint8_t*> window_rows;
+  std::vector<uint16_t> window_block;
   std::vector<size_t> offsets;  // the pixel search's, per feature (windowOffsets)
   std::vector<const uint8_t*> base;
   std::vector<uint8_t> labels;  // the features' labels, for scoring from spread bitmasks
@@ -154,7 +158,8 @@ void windowOffsets(const LevelView& t, const LevelMaps& lev, std::vector<size_t>
 // reaches `wanted`, its position (centre of the tied maxima).
 int scoreWindow(const LevelView& t, const LevelMaps& lev, const std::vector<size_t>& off,
                 const std::vector<uint8_t>& labels, int cx, int cy, int r, int wanted, const simd::Kernels& k,
-                std::vector<uint16_t>& acc, int& bx, int& by) {
+                Scratch& s, int& bx, int& by) {
+  std::vector<uint16_t>& acc = s.window;
   const int x0 = std::max(0, cx - r), x1 = std::min(lev.size.width - t.width, cx + r);
   const int y0 = std::max(0, cy - r), y1 = std::min(lev.size.height - t.height, cy + r);
   if (x0 > x1 || y0 > y1) return -1;
@@ -162,8 +167,8 @@ int scoreWindow(const LevelView& t, const LevelMaps& lev, const std::vector<size
   acc.resize(static_cast<size_t>(ww) * hh);
   // Window sums straight from the bitmask (padded for it), 16 columns at a time: one byte a
   // pixel for all orientations stays in cache, where eight response maps would not.
-  thread_local std::vector<const uint8_t*> rows;
-  thread_local std::vector<uint16_t> block;
+  std::vector<const uint8_t*>& rows = s.window_rows;
+  std::vector<uint16_t>& block = s.window_block;
   const size_t nf = off.size();
   rows.resize(nf);
   block.resize(16 * static_cast<size_t>(hh));
@@ -429,7 +434,7 @@ void refine(const Template& tpl, const LevelView& t0, const LevelMaps& lev0, flo
     int bx = c.x, by = c.y;
     // The finest grid is T apart, so the best pixel is within T/2 of a grid position.
     const int raw = scoreWindow(t0, lev0, s.offsets, s.labels, c.x, c.y, std::max(1, lev0.T / 2), raw_threshold, k,
-                                s.window, bx, by);
+                                s, bx, by);
     if (raw < raw_threshold) continue;
     Match m;
     m.x = bx;
