@@ -5,12 +5,13 @@ if get_option('python').disabled()
   subdir_done()
 endif
 py_mod = import('python')
-# The module needs numpy at run time (its arrays), and so do the tests: the first python3 on PATH
-# that has it, else the system's (Debian: python3-numpy), so that a python3 of a version manager
-# without numpy earlier on PATH does not win.
-py = py_mod.find_installation('python3', modules : ['numpy'], required : false)
+# The module needs numpy at run time (its arrays), and so do the tests. The system's Python
+# (Debian: python3-numpy) comes first: the install folders, the Debian package, gst-python and the
+# scripts that check the installed module are all for it, not for a version manager's python3
+# earlier on PATH. Elsewhere, the first python3 on PATH that has numpy.
+py = py_mod.find_installation('/usr/bin/python3', modules : ['numpy'], required : false)
 if not py.found()
-  py = py_mod.find_installation('/usr/bin/python3', modules : ['numpy'], required : get_option('python'))
+  py = py_mod.find_installation('python3', modules : ['numpy'], required : get_option('python'))
 endif
 pybind11_dep = dependency('pybind11', version : '>= 2.6', required : get_option('python'))
 python_dep = py.found() ? py.dependency(required : get_option('python')) : dependency('', required : false)

@@ -195,7 +195,8 @@ fail() { echo "deb-test: FAIL: $*" >&2; exit 1; }
 echo "deb-test: no RUNPATH in the installed binaries"
 for f in /usr/lib/"$MA"/libgst-dtt-1.0.so.0 /usr/lib/"$MA"/libgst-dtt-meta-1.0.so.0 \
          /usr/lib/"$MA"/gstreamer-1.0/libgstdtt.so /usr/bin/dtt-*; do
-  ! readelf -d "$f" | grep -E 'RPATH|RUNPATH' || fail "$f has a RUNPATH/RPATH"
+  dyn=$(readelf -d "$f") || fail "$f: readelf cannot read it"
+  ! grep -E 'RPATH|RUNPATH' <<<"$dyn" || fail "$f has a RUNPATH/RPATH"
 done
 
 echo "deb-test: gst-inspect-1.0 dtt"
@@ -228,7 +229,8 @@ if ls "$WORK"/python3-gstdtt_*.deb >/dev/null 2>&1; then
   py=$(cd / && python3 -c 'import gstdtt; print(gstdtt.__file__)') || fail "import gstdtt"
   echo "deb-test:   $py"
   case "$py" in /usr/lib/python3/dist-packages/*) ;; *) fail "gstdtt imported from $py" ;; esac
-  ! readelf -d "$py" | grep -E 'RPATH|RUNPATH' || fail "$py has a RUNPATH/RPATH"
+  dyn=$(readelf -d "$py") || fail "$py: readelf cannot read it"
+  ! grep -E 'RPATH|RUNPATH' <<<"$dyn" || fail "$py has a RUNPATH/RPATH"
 else
   echo "deb-test: no python3-gstdtt package built (profile nopython); Python module not tested"
 fi

@@ -21,12 +21,16 @@ gi.require_version("Gst", "1.0")
 gi.require_version("GstVideo", "1.0")
 from gi.repository import GLib, Gst, GstVideo  # noqa: E402
 
-MAX_ROI_ID = 1 << 16
+# dttmatch numbers its ROIs 1, 2, ... (after dttnms, with gaps where it removed some): a frame
+# with more candidates than this would be a model far out of its depth.
+MAX_ROI_ID = 1 << 20
 
 
 def roi_metas(buf):
     """The buffer's ROI metas. PyGObject cannot iterate a buffer's metas (foreach_meta hands the
-    callback no meta), so this looks them up by id, which dttmatch keeps unique per buffer."""
+    callback no meta), so this looks them up by id, which dttmatch keeps unique per buffer, and
+    stops when it has them all. ROIs of other elements that share an id (GStreamer's default
+    is 0 for all) are found once."""
     want = buf.get_n_meta(GstVideo.VideoRegionOfInterestMeta.get_info().api)
     found = []
     roi_id = 0

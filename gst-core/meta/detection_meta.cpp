@@ -80,11 +80,11 @@ extern "C" {
 
 gint dtt_buffer_next_roi_id(GstBuffer* buffer) {
   g_return_val_if_fail(buffer != nullptr, 1);
-  gint next_id = 1;
+  gint64 next_id = 1;
   gpointer state = nullptr;
   while (GstMeta* m = gst_buffer_iterate_meta_filtered(buffer, &state, GST_VIDEO_REGION_OF_INTEREST_META_API_TYPE))
-    next_id = std::max(next_id, reinterpret_cast<GstVideoRegionOfInterestMeta*>(m)->id + 1);
-  return next_id;
+    next_id = std::max<gint64>(next_id, static_cast<gint64>(reinterpret_cast<GstVideoRegionOfInterestMeta*>(m)->id) + 1);
+  return static_cast<gint>(std::min<gint64>(next_id, G_MAXINT));  // another element's G_MAXINT: no overflow
 }
 
 void dtt_detection_from_roi(GstVideoRegionOfInterestMeta* roi, DttDetection* out) {
@@ -151,18 +151,23 @@ guint dtt_buffer_get_detections(GstBuffer* buffer, DttDetection* out, guint max)
 
 GstVideoRegionOfInterestMeta* dtt_buffer_add_detection(GstBuffer* buffer, const DttDetection* d,
                                                        guint frame_width, guint frame_height) {
-  g_return_val_if_fail(gst_buffer_is_writable(buffer), nullptr);
+  g_return_val_if_fail(buffer != nullptr, nullptr);
+  // GStreamer gives every ROI id 0; without unique ids gst_buffer_get_video_region_of_interest_meta_id()
+  // only ever finds a frame's first detection.
+  return dtt_buffer_add_detection_with_id(buffer, d, frame_width, frame_height, dtt_buffer_next_roi_id(buffer));
+}
+
+GstVideoRegionOfInterestMeta* dtt_buffer_add_detection_with_id(GstBuffer* buffer, const DttDetection* d,
+                                                               guint frame_width, guint frame_height, gint id) {
+  g_return_val_if_fail(buffer != nullptr && gst_buffer_is_writable(buffer), nullptr);
   g_return_val_if_fail(d != nullptr && d->object != nullptr, nullptr);
   const gint fw = static_cast<gint>(frame_width), fh = static_cast<gint>(frame_height);
   const gint x0 = std::clamp(d->x, 0, fw), y0 = std::clamp(d->y, 0, fh);
   const gint x1 = std::clamp(d->x + d->width, 0, fw), y1 = std::clamp(d->y + d->height, 0, fh);
-  // GStreamer gives every ROI id 0; without unique ids gst_buffer_get_video_region_of_interest_meta_id()
-  // only ever finds a frame's first detection.
-  const gint next_id = dtt_buffer_next_roi_id(buffer);
   GstVideoRegionOfInterestMeta* roi = gst_buffer_add_video_region_of_interest_meta(
       buffer, d->object, static_cast<guint>(x0), static_cast<guint>(y0), static_cast<guint>(x1 - x0),
       static_cast<guint>(y1 - y0));
-  roi->id = next_id;
+  roi->id = id;
   const double nx = fw > 0 ? 1.0 / fw : 0.0, ny = fh > 0 ? 1.0 / fh : 0.0;
   const Quarks& q = quarks();
   gst_video_region_of_interest_meta_add_param(

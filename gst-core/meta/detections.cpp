@@ -1,5 +1,8 @@
 #include "dtt/gst/detections.hpp"
 
+#include <algorithm>
+#include <cstdint>
+
 namespace dtt::gst {
 
 std::vector<DttDetection> detections(GstBuffer* buffer) {
@@ -62,8 +65,8 @@ void attachMatches(GstBuffer* buffer, const Model& model, const std::vector<Matc
     const Match& m = matches[index];
     const Pose pose = estimatePose(model, m);
     const DttDetection d = fromMatch(model, m, &pose);
-    GstVideoRegionOfInterestMeta* roi = dtt_buffer_add_detection(buffer, &d, width, height);
-    if (roi) roi->id = first_id + static_cast<gint>(index);
+    const gint id = static_cast<gint>(std::min<int64_t>(first_id + static_cast<int64_t>(index), G_MAXINT));
+    GstVideoRegionOfInterestMeta* roi = dtt_buffer_add_detection_with_id(buffer, &d, width, height, id);
     if (contour && roi) {
       std::vector<float> xy;
       for (const cv::Point2f& p : matchContour(model, m)) {

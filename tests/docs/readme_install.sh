@@ -25,7 +25,11 @@ PATH="/usr/bin:$PATH" GST_REGISTRY="$tmp/registry.bin" bash -euo pipefail "$tmp/
 grep -v "^Installing\|^Install\|^ninja\|^\s*$" "$tmp/out.txt" | tail -n 6
 version=$(sed -n "s/^ *version *: *'\([0-9.]*\)'.*/\1/p" meson.build | head -n 1)
 [ "$(grep -c "^$version$" "$tmp/out.txt")" = 2 ] || { echo "readme-install: pkg-config did not print $version twice" >&2; exit 1; }
-grep -q "Filename.*/usr/local/lib/x86_64-linux-gnu/gstreamer-1.0/libgstdtt.so" "$tmp/out.txt" ||
-  { echo "readme-install: gst-inspect-1.0 did not load the plugin from /usr/local" >&2; exit 1; }
+loaded=$(sed -n 's/^ *Filename *//p' "$tmp/out.txt" | head -n 1)
+libdir=$(meson introspect "$build" --buildoptions | python3 -c '
+import json, sys
+print(next(o["value"] for o in json.load(sys.stdin) if o["name"] == "libdir"))')
+[ -n "$loaded" ] && [ "$(realpath "$loaded")" = "$(realpath "/usr/local/$libdir/gstreamer-1.0/libgstdtt.so")" ] ||
+  { echo "readme-install: gst-inspect-1.0 loaded '$loaded', not the plugin installed in /usr/local/$libdir" >&2; exit 1; }
 grep -q "^gstdtt $version$" "$tmp/out.txt" || { echo "readme-install: the Python module did not import" >&2; exit 1; }
 echo "readme-install: the install snippet works as written; uninstalled again"

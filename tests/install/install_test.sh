@@ -43,8 +43,11 @@ exported=$(nm -DC --defined-only "$lib/libgst-dtt-1.0.so" | cut -d' ' -f3-)
 grep -q '^dtt::Matcher::match' <<<"$exported" || fail "libgst-dtt-1.0 does not export dtt::Matcher::match"
 stray=$(echo "$exported" | grep -v -E '^(dtt::|typeinfo (name )?for dtt::|vtable for dtt::|non-virtual thunk to dtt::)' || true)
 [ -z "$stray" ] || fail "libgst-dtt-1.0 exports symbols outside dtt: $(echo "$stray" | head -5)"
-internal=$(grep -E 'dtt::simd::|::detail::' <<<"$exported" || true)
-[ -z "$internal" ] || fail "libgst-dtt-1.0 exports internals (SIMD kernels, detail): $(echo "$internal" | head -5)"
+internal=$(grep -E 'dtt::simd::|::detail::|plotPrCurves|PlotCurve' <<<"$exported" || true)
+[ -z "$internal" ] || fail "libgst-dtt-1.0 exports internals (SIMD kernels, detail, plots): $(echo "$internal" | head -5)"
+# Standard-library template code over dtt types ("dtt::X* std::...(...)"): gst-dtt.map's local list.
+std_inst=$(grep -E '^[^(]* std::' <<<"$exported" || true)
+[ -z "$std_inst" ] || fail "libgst-dtt-1.0 exports standard-library instantiations (add their mangled names to gst-core/gst-dtt.map's local list): $(echo "$std_inst" | head -3)"
 meta_exported=$(nm -DC --defined-only "$lib/libgst-dtt-meta-1.0.so" | cut -d' ' -f3-)
 grep -q '^dtt_buffer_get_detections$' <<<"$meta_exported" || fail "libgst-dtt-meta-1.0 lacks dtt_buffer_get_detections"
 stray=$(echo "$meta_exported" | grep -v -E '^(dtt_|dtt::gst::)' || true)

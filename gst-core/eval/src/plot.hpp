@@ -8,6 +8,8 @@
 #include <string>
 #include <vector>
 
+// Internal to libgst-dtt-1.0: hidden, so the shared library does not export it.
+#pragma GCC visibility push(hidden)
 namespace dtt::eval {
 
 struct PlotCurve {
@@ -20,3 +22,4 @@ struct PlotCurve {
 cv::Mat plotPrCurves(const std::vector<PlotCurve>& curves, const std::string& title);
 
 }  // namespace dtt::eval
+#pragma GCC visibility pop

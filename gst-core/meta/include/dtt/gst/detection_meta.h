@@ -62,6 +62,11 @@ gint dtt_buffer_next_roi_id (GstBuffer *buffer);
 GstVideoRegionOfInterestMeta *dtt_buffer_add_detection (GstBuffer *buffer, const DttDetection *d,
                                                         guint frame_width, guint frame_height);
 
+/* The same with the meta's id given (the caller keeps ids unique within the buffer): what
+ * attaching many detections at once uses, to look at the buffer's metas only once. */
+GstVideoRegionOfInterestMeta *dtt_buffer_add_detection_with_id (GstBuffer *buffer, const DttDetection *d,
+                                                                guint frame_width, guint frame_height, gint id);
+
 /* Sets the detection's contour on its ROI (`roi`, as dtt_buffer_add_detection returned it): n
  * points as x0, y0, x1, y1, ... in pixels. */
 void dtt_detection_set_contour (GstVideoRegionOfInterestMeta *roi, const gfloat *xy, guint n);
