@@ -115,7 +115,9 @@ pkg.generate(gst_dtt_lib,
   filebase : 'gst-dtt-' + dtt_api_version,
   description : 'gst-dtt engine: gradient-orientation template matching (LINE-2D, DTT), training, evaluation',
   subdirs : 'gst-dtt-' + dtt_api_version,
-  requires : ['opencv4', 'nlohmann_json'])
+  requires : ['opencv4', 'nlohmann_json'],
+  # Where the plugin went, as gstreamer-1.0.pc names its own (GST_PLUGIN_PATH outside /usr).
+  variables : ['pluginsdir=${libdir}/gstreamer-1.0'])
 
 if gst_dep.found() and gstvideo_dep.found() and import('fs').exists('meta/meson.build')
   subdir('meta')

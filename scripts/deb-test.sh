@@ -16,13 +16,14 @@
 #                            no python/meson.build, so that python3-gstdtt is left out)
 #   DEB_TEST_INSTALL_DEPS=0  fail on missing build or test dependencies instead of installing
 #                            them (apt-get; they stay installed, as scripts/setup.sh leaves them)
+#   DEB_TEST_DDEBS=1         also build the -dbgsym packages (default: noddebs, no debug info)
 #
 # The source tree is never written to. The packages are purged at the end, with whatever
 # dependencies installing them brought in, even when a step fails: other tests load the plugin
 # from the build tree, and a system copy of it must not linger.
 set -euo pipefail
 
-usage() { sed -n '2,21p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
+usage() { sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//' >&2; exit 2; }
 MODE="head"
 case "${1:-}" in
   "") ;;
@@ -151,6 +152,9 @@ fi
 # --- build -----------------------------------------------------------------------------------
 step "dpkg-buildpackage -b"
 JOBS=$(nproc)
+# No -dbgsym packages (and so no debug information compiled, debian/rules): the test does not
+# use them, and they cost a third of the build. DEB_TEST_DDEBS=1 builds them.
+[ "${DEB_TEST_DDEBS:-0}" = 1 ] || export DEB_BUILD_OPTIONS="${DEB_BUILD_OPTIONS:+$DEB_BUILD_OPTIONS }noddebs"
 if ! (cd "$SRC" && dpkg-buildpackage -us -uc -b -j"$JOBS" "${PROFILE_ARGS[@]}") >"$WORK/build.log" 2>&1; then
   tail -n 60 "$WORK/build.log" >&2
   echo "deb-test: dpkg-buildpackage failed (whole log: DEB_TEST_OUT=DIR keeps build.log)" >&2
