@@ -60,12 +60,27 @@ class PyModel {
     if (model_ == m && !matcher_) matcher_ = made;
     return {m, made};
   }
-  // Held (without the GIL) for the whole of a training call, so that two trainings of one model
-  // do not lose each other's templates.
-  std::mutex train_mu;
+  // Adds object `name` to a copy of the model and runs train(copy, object_id) on it (call without
+  // the GIL); swaps the copy in when it kept templates, else throws std::invalid_argument with
+  // `none_learnt` and leaves the model as it was. Returns train's stats; `secs` its time.
+  template <typename Train>
+  auto trainCopy(const std::string& name, const std::string& source, const std::string& none_learnt, double& secs,
+                 Train train) {
+    // Held for the whole training, so that two trainings of one model keep each other's templates.
+    std::lock_guard<std::mutex> lock(train_mu_);
+    dtt::Model copy = *get();
+    const int object_id = copy.addObject(name, source);
+    const auto t0 = std::chrono::steady_clock::now();
+    auto stats = train(copy, object_id);
+    secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    if (stats.kept == 0) throw std::invalid_argument(none_learnt + "; the model is unchanged");
+    set(std::make_shared<const dtt::Model>(std::move(copy)));
+    return stats;
+  }
 
  private:
   mutable std::mutex mu_;
+  std::mutex train_mu_;
   std::shared_ptr<const dtt::Model> model_;
   std::shared_ptr<const dtt::Matcher> matcher_;
 };
@@ -203,16 +218,10 @@ py::dict trainImage(PyModel& self, const py::handle& image_obj, const py::handle
       if (auto_mask && !from_alpha) dtt::autoMask(img(roi)).copyTo(m(roi));
     }
     if (cv::countNonZero(m) == 0) throw std::invalid_argument("the object mask is empty");
-    std::lock_guard<std::mutex> lock(self.train_mu);
-    dtt::Model copy = *self.get();
-    const int object_id = copy.addObject(name, source);
-    const auto t0 = std::chrono::steady_clock::now();
-    st = dtt::trainFromImage(copy, object_id, image.mat, m, opt);
-    secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (st.kept == 0)
-      throw std::invalid_argument("no template could be learnt (too few strong gradients in the object); "
-                                  "the model is unchanged");
-    self.set(std::make_shared<const dtt::Model>(std::move(copy)));
+    st = self.trainCopy(name, source, "no template could be learnt (too few strong gradients in the object)", secs,
+                        [&](dtt::Model& copy, int object_id) {
+                          return dtt::trainFromImage(copy, object_id, image.mat, m, opt);
+                        });
   }
   py::dict d;
   d["generated"] = st.generated;
@@ -266,14 +275,10 @@ py::dict trainMesh(PyModel& self, const py::handle& mesh_obj, const py::handle& 
   {
     py::gil_scoped_release nogil;
     const dtt::Mesh mesh = dtt::loadMesh(mesh_path);
-    std::lock_guard<std::mutex> lock(self.train_mu);
-    dtt::Model copy = *self.get();
-    const int object_id = copy.addObject(name, mesh_path);
-    const auto t0 = std::chrono::steady_clock::now();
-    st = dtt::trainFromMesh(copy, object_id, mesh, camera, vs, fp);
-    secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-    if (st.kept == 0) throw std::invalid_argument("no template could be learnt from " + mesh_path + "; the model is unchanged");
-    self.set(std::make_shared<const dtt::Model>(std::move(copy)));
+    st = self.trainCopy(name, mesh_path, "no template could be learnt from " + mesh_path, secs,
+                        [&](dtt::Model& copy, int object_id) {
+                          return dtt::trainFromMesh(copy, object_id, mesh, camera, vs, fp);
+                        });
   }
   py::dict d;
   d["views"] = st.views;
