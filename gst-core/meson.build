@@ -51,7 +51,7 @@ dttcore_dep = declare_dependency(link_with : dttcore_lib, include_directories : 
   dependencies : core_deps)
 
 # Further engine modules live in their own folders with their own meson.build.
-foreach m : ['eval', 'render']
+foreach m : ['eval', 'render', 'publish']
   if import('fs').exists(m / 'meson.build')
     subdir(m)
   endif

@@ -212,10 +212,10 @@ if [ "$(readlink -f "$plugin")" != "$(readlink -f "/usr/lib/$MA/gstreamer-1.0/li
    ! dpkg -S "/usr/lib/$MA/gstreamer-1.0/libgstdtt.so" | grep -q '^gstreamer1.0-dtt:'; then
   fail "the plugin was loaded from $plugin, not from gstreamer1.0-dtt's /usr/lib/$MA/gstreamer-1.0"
 fi
-for e in dttgradient dttmatch dttnms dttoverlay dttjson dttdetect dttlearn dttrank; do
+for e in dttgradient dttmatch dttnms dttoverlay dttjson dttdetect dttlearn dttrank dttpublish; do
   grep -qE "^ *$e:" "$TEST/inspect.txt" || { cat "$TEST/inspect.txt" >&2; fail "element $e missing"; }
 done
-echo "deb-test:   8 elements: $(grep -oE '^ *dtt[a-z]+:' "$TEST/inspect.txt" | tr -d ' :' | tr '\n' ' ')"
+echo "deb-test:   9 elements: $(grep -oE '^ *dtt[a-z]+:' "$TEST/inspect.txt" | tr -d ' :' | tr '\n' ' ')"
 
 echo "deb-test: the tools' --help and manual pages"
 for t in dtt-train dtt-detect dtt-inspect dtt-eval dtt-rank dtt-render-cutouts; do

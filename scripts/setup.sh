@@ -17,6 +17,7 @@ PACKAGES=(
   python3-torch python3-onnx python3-opencv python3-numpy
   pybind11-dev python3-dev python3-gst-1.0 python3-gi gir1.2-gstreamer-1.0 gir1.2-gst-plugins-base-1.0
   debhelper dh-python help2man lintian fakeroot
+  libmosquitto-dev mosquitto mosquitto-clients librdkafka-dev
 )
 
 if [ "${DTT_SKIP_APT:-0}" != 1 ]; then

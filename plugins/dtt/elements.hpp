@@ -16,6 +16,7 @@ GST_ELEMENT_REGISTER_DECLARE(dttjson);
 GST_ELEMENT_REGISTER_DECLARE(dttdetect);
 GST_ELEMENT_REGISTER_DECLARE(dttlearn);
 GST_ELEMENT_REGISTER_DECLARE(dttrank);
+GST_ELEMENT_REGISTER_DECLARE(dttpublish);
 G_END_DECLS
 
 // Element types, for dttdetect's property proxies.

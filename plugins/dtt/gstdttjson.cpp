@@ -16,7 +16,7 @@
  */
 #include "elements.hpp"
 
-#include "dtt/gst/detections.hpp"
+#include "frame_record.hpp"
 
 #include <gst/base/gstbasetransform.h>
 #include <gst/video/video.h>
@@ -177,13 +177,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     const bool post = impl->post_messages;
     GST_OBJECT_UNLOCK(trans);
     const guint64 frame = impl->frame++;
-    nlohmann::json j;
-    j["frame"] = frame;
-    j["pts"] = GST_BUFFER_PTS_IS_VALID(buf) ? nlohmann::json(GST_BUFFER_PTS(buf)) : nlohmann::json(nullptr);
-    j["width"] = impl->have_info ? GST_VIDEO_INFO_WIDTH(&impl->info) : 0;
-    j["height"] = impl->have_info ? GST_VIDEO_INFO_HEIGHT(&impl->info) : 0;
-    j["objects"] = nlohmann::json::array();
-    for (const DttDetection& d : dtt::gst::dttDetections(buf)) j["objects"].push_back(dtt::toJson(dtt::gst::toRecord(d)));
+    const nlohmann::json j = dttFrameRecord(buf, frame, impl->have_info ? &impl->info : nullptr);
     const std::string line = j.dump();
     if (impl->out) {
       if (std::fprintf(impl->out, "%s\n", line.c_str()) < 0 || std::fflush(impl->out) != 0) {

@@ -22,6 +22,9 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok &= GST_ELEMENT_REGISTER(dttjson, plugin);
   ok &= GST_ELEMENT_REGISTER(dttlearn, plugin);
   ok &= GST_ELEMENT_REGISTER(dttrank, plugin);
+#ifdef DTT_HAVE_PUBLISH
+  ok &= GST_ELEMENT_REGISTER(dttpublish, plugin);
+#endif
   ok &= GST_ELEMENT_REGISTER(dttdetect, plugin);  // last: it copies the others' properties
   return ok;
 }

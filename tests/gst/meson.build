@@ -34,6 +34,16 @@ foreach t : [['gst-elements', 'test_elements.cpp', 120],
     depends : [dtt_plugin, tool_targets['dtt-train'], tool_targets['dtt-detect']])
 endforeach
 
+# dttpublish against a real mosquitto broker (and librdkafka's mock cluster).
+if is_variable('dttpublish_testing_dep')
+  exe = executable('test-gst-publish', 'test_publish.cpp', 'test_main.cpp', gst_tsan_src,
+    export_dynamic : gst_tsan_src.length() > 0,
+    cpp_args : test_data_args + ['-DDTT_TEST_BINARY="gst-publish"'],
+    link_with : gst_test_util,
+    dependencies : gst_test_deps + [dttpublish_testing_dep, dttpublish_dep])
+  test('gst-publish', exe, env : gst_test_env, timeout : 180, suite : 'gst', depends : [dtt_plugin])
+endif
+
 # The embedding example (examples/app) and the demo the README starts with.
 dtt_example_app = executable('dtt-example-app', '../../examples/app/dtt_app.cpp',
   dependencies : [gst_dtt_meta_dep, gst_dep, gstapp_dep])

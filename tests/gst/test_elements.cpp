@@ -76,7 +76,7 @@ const GstVideoFormat kAnalysisFormats[] = {GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FOR
 }  // namespace
 
 TEST(Plugin, ListsEveryElementWithDocsAndDashedProperties) {
-  for (const char* name : {"dttgradient", "dttmatch", "dttnms", "dttoverlay", "dttjson", "dttdetect"}) {
+  for (const char* name : {"dttgradient", "dttmatch", "dttnms", "dttoverlay", "dttjson", "dttdetect", "dttpublish"}) {
     GstElementFactory* f = gst_element_factory_find(name);
     ASSERT_NE(f, nullptr) << name;
     const char* desc = gst_element_factory_get_metadata(f, GST_ELEMENT_METADATA_DESCRIPTION);
