@@ -42,6 +42,11 @@ if is_variable('dttpublish_testing_dep')
     link_with : gst_test_util,
     dependencies : gst_test_deps + [dttpublish_testing_dep, dttpublish_dep])
   test('gst-publish', exe, env : gst_test_env, timeout : 180, suite : 'gst', depends : [dtt_plugin])
+  if 'dtt-train' in tool_targets
+    test('gst-multi-camera-example', find_program('multi_camera_example.sh'),
+      args : [meson.project_source_root(), meson.project_build_root()],
+      depends : [dtt_plugin, tool_targets['dtt-train']], timeout : 120, suite : ['gst', 'demo'])
+  endif
 endif
 
 # The embedding example (examples/app) and the demo the README starts with.

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <mosquitto.h>
 #include <netinet/in.h>
+#include <pwd.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
@@ -65,7 +66,8 @@ std::string mosquittoPath() {
   return "";
 }
 
-Broker::Broker(const std::string& dir, int port) : dir_(dir), port_(port ? port : freeLoopbackPort()) {}
+Broker::Broker(const std::string& dir, int port, std::string listener_options)
+    : dir_(dir), port_(port ? port : freeLoopbackPort()), options_(std::move(listener_options)) {}
 
 Broker::~Broker() { stop(); }
 
@@ -76,8 +78,13 @@ void Broker::start() {
   const std::string conf = dir_ + "/mosquitto.conf", log = dir_ + "/mosquitto.log";
   {
     std::ofstream f(conf);
-    f << "listener " << port_ << " 127.0.0.1\nallow_anonymous true\npersistence true\npersistence_location " << dir_
-      << "/\nmax_queued_messages 100000\nlog_dest stderr\n";
+    // As root, mosquitto changes to its own user unless told to stay: it could not write the
+    // persistence file here then.
+    const passwd* pw = ::getpwuid(::getuid());
+    if (pw) f << "user " << pw->pw_name << "\n";
+    f << "per_listener_settings true\nlistener " << port_ << " 127.0.0.1\n"
+      << (options_.empty() ? "allow_anonymous true\n" : options_ + "\n") << "persistence true\npersistence_location "
+      << dir_ << "/\nmax_queued_messages 100000\nlog_dest stderr\n";
     if (!f) throw std::runtime_error("cannot write " + conf);
   }
   pid_ = ::fork();
@@ -113,7 +120,8 @@ void Broker::stop() {
   pid_ = -1;
 }
 
-Subscriber::Subscriber(const std::string& address, const std::string& topic_filter, const std::string& client_id)
+Subscriber::Subscriber(const std::string& address, const std::string& topic_filter, const std::string& client_id,
+                       const std::string& ca_file, const std::string& username, const std::string& password)
     : filter_(topic_filter) {
   static LibInit init;
   const auto colon = address.rfind(':');
@@ -125,7 +133,11 @@ Subscriber::Subscriber(const std::string& address, const std::string& topic_filt
   mosquitto_subscribe_callback_set(mosq_, onSubscribe);
   mosquitto_message_callback_set(mosq_, onMessage);
   mosquitto_reconnect_delay_set(mosq_, 1, 2, false);
-  int rc = mosquitto_connect(mosq_, host.c_str(), port, 10);
+  int rc = MOSQ_ERR_SUCCESS;
+  if (!ca_file.empty()) rc = mosquitto_tls_set(mosq_, ca_file.c_str(), nullptr, nullptr, nullptr, nullptr);
+  if (rc == MOSQ_ERR_SUCCESS && !username.empty())
+    rc = mosquitto_username_pw_set(mosq_, username.c_str(), password.c_str());
+  if (rc == MOSQ_ERR_SUCCESS) rc = mosquitto_connect(mosq_, host.c_str(), port, 10);
   if (rc == MOSQ_ERR_SUCCESS) rc = mosquitto_loop_start(mosq_);
   if (rc != MOSQ_ERR_SUCCESS) {
     mosquitto_destroy(mosq_);

@@ -25,7 +25,9 @@ std::string mosquittoPath();
 // restart keeps the sessions and messages of clients with clean_session=false.
 class Broker {
  public:
-  explicit Broker(const std::string& dir, int port = 0);  // port 0: a free one
+  // port 0: a free one. `listener_options` go right after the listener line (TLS files,
+  // password_file, allow_anonymous false, ...).
+  explicit Broker(const std::string& dir, int port = 0, std::string listener_options = "");
   ~Broker();
   Broker(const Broker&) = delete;
   Broker& operator=(const Broker&) = delete;
@@ -36,11 +38,13 @@ class Broker {
   void stop();
   bool running() const { return pid_ > 0; }
   int port() const { return port_; }
+  pid_t pid() const { return pid_; }
   std::string address() const { return "127.0.0.1:" + std::to_string(port_); }
 
  private:
   std::string dir_;
   int port_ = 0;
+  std::string options_;
   pid_t pid_ = -1;
 };
 
@@ -51,9 +55,11 @@ struct Received {
 };
 
 // A QoS 1 subscriber with a persistent session (clean_session=false), reconnecting by itself.
+// With `ca_file` it connects with TLS; with `username`, with that user and password.
 class Subscriber {
  public:
-  Subscriber(const std::string& address, const std::string& topic_filter, const std::string& client_id);
+  Subscriber(const std::string& address, const std::string& topic_filter, const std::string& client_id,
+             const std::string& ca_file = "", const std::string& username = "", const std::string& password = "");
   ~Subscriber();
   Subscriber(const Subscriber&) = delete;
   Subscriber& operator=(const Subscriber&) = delete;
