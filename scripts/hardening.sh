@@ -119,7 +119,7 @@ fuzz() {
 build_tsan() {
   configure "$TSAN" -Db_sanitize=thread -Dfuzzing=disabled
   ninja -C "$TSAN" -j "$jobs" tests/gst/test-gst-pipelines tests/gst/test-gst-learn plugins/dtt/libgstdtt.so \
-    tests/sanitizers/tsan-probe
+    tests/sanitizers/tsan-probe tests/publish/test-publish
 }
 
 # The pipeline tests with threads: settings changed and models swapped from other threads while a
@@ -133,6 +133,9 @@ tsan_tests() {
     --gtest_filter='Pipeline.HotSwapWhilePlayingDropsNoFrames:Pipeline.SettingsAndSwapsFromOtherThreads:Pipeline.TeeWithTwoMatchersSharesOnePyramid'
   TSAN_OPTIONS=$opts "$TSAN/tests/gst/test-gst-learn" \
     --gtest_filter='Learn.LearningOffPassesFramesAndOverlayDrawsTheCount:WatchModel.*'
+  # The publisher's queue, its thread and the backend's callbacks, against a real broker (the
+  # element's own test is left out: GLib's thread pool and bus hand-offs are invisible to TSan).
+  TSAN_OPTIONS=$opts "$TSAN/tests/publish/test-publish"
   meson test -C "$TSAN" --no-rebuild --print-errorlogs --suite sanitizers
 }
 

@@ -195,7 +195,7 @@ TEST(Publisher, TlsWithPasswordConnectsAndAWrongPasswordIsRefused) {
       "-subj /CN=localhost && printf 'subjectAltName=IP:127.0.0.1,DNS:localhost\\n' > ext.cnf && "
       "openssl x509 -req -in server.csr -CA ca.crt -CAkey ca.key -CAcreateserial -out server.crt -days 2 "
       "-extfile ext.cnf && mosquitto_passwd -c -b passwd robot 'c0rrect-h0rse' && chmod 0644 server.key passwd";
-  ASSERT_EQ(std::system((ssl + " >openssl.log 2>&1").c_str()), 0) << "openssl or mosquitto_passwd failed: see " << d;
+  ASSERT_EQ(std::system(("(" + ssl + ") >'" + d + "/openssl.log' 2>&1").c_str()), 0) << "openssl or mosquitto_passwd failed: see " << d;
   Broker broker(d, 0,
                 "cafile " + d + "/ca.crt\ncertfile " + d + "/server.crt\nkeyfile " + d +
                     "/server.key\nallow_anonymous false\npassword_file " + d + "/passwd");

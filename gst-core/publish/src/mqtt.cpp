@@ -37,6 +37,14 @@ class Mqtt final : public Publisher {
  public:
   Mqtt(const Settings& s, ConnectionCallback cb) : Publisher(s, std::move(cb)) {
     static LibInit init;  // once per process; never cleaned up, as other users may share it
+    const bool tls = s.tls || !s.tls_ca_file.empty() || !s.tls_cert_file.empty() || !s.tls_key_file.empty();
+    if (tls) {  // before mosquitto_new, so that a throw leaves nothing behind
+      checkReadable("tls-ca-file", s.tls_ca_file);
+      checkReadable("tls-cert-file", s.tls_cert_file);
+      checkReadable("tls-key-file", s.tls_key_file);
+      if (s.tls_cert_file.empty() != s.tls_key_file.empty())
+        throw std::invalid_argument("tls-cert-file and tls-key-file go together (a client certificate needs its key)");
+    }
     const std::string id = s.client_id.empty() ? defaultClientId() : s.client_id;
     mosq_ = mosquitto_new(id.c_str(), true, this);
     if (!mosq_) throw std::runtime_error(std::string("mosquitto_new: ") + std::strerror(errno));
@@ -50,12 +58,7 @@ class Mqtt final : public Publisher {
       rc = mosquitto_username_pw_set(mosq_, s.username.c_str(), s.password.empty() ? nullptr : s.password.c_str());
       if (rc != MOSQ_ERR_SUCCESS) fail("username/password: " + mosqError(rc));
     }
-    if (s.tls || !s.tls_ca_file.empty() || !s.tls_cert_file.empty() || !s.tls_key_file.empty()) {
-      checkReadable("tls-ca-file", s.tls_ca_file);
-      checkReadable("tls-cert-file", s.tls_cert_file);
-      checkReadable("tls-key-file", s.tls_key_file);
-      if (s.tls_cert_file.empty() != s.tls_key_file.empty())
-        fail("tls-cert-file and tls-key-file go together (a client certificate needs its key)");
+    if (tls) {
       auto opt = [](const std::string& v) { return v.empty() ? nullptr : v.c_str(); };
       // Without a CA file the system's certificate folder verifies the broker.
       rc = mosquitto_tls_set(mosq_, opt(s.tls_ca_file), s.tls_ca_file.empty() ? "/etc/ssl/certs" : nullptr,
