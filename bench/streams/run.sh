@@ -6,6 +6,7 @@
 #   FRAMES   frames per stream (default 600)
 #   STREAMS  stream counts (default 1,2,4)
 #   REPEATS  runs per count, median reported (default 3)
+#   PIN=1    pin stream k to core k mod cores (taskset), one core a stream
 #   OUT_DIR  where the clip, the model and streams.json go (default out/streams)
 set -eu
 cd "$(dirname "$0")/../.."
@@ -24,4 +25,5 @@ gst-launch-1.0 -q multifilesrc location="$DATA/frames/%02d.jpg" loop=true num-bu
   caps="image/jpeg,framerate=30/1" ! jpegparse ! avimux ! filesink location="$OUT_DIR/clip.avi"
 echo "streams: $(nproc) cores, $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//')"
 exec python3 bench/streams/streams.py --clip "$OUT_DIR/clip.avi" --frames "$FRAMES" --model "$OUT_DIR/pin.dtt" \
-  --streams "${STREAMS:-1,2,4}" --repeats "${REPEATS:-3}" --json "$OUT_DIR/streams.json"
+  --streams "${STREAMS:-1,2,4}" --repeats "${REPEATS:-3}" --json "$OUT_DIR/streams.json" \
+  $([ "${PIN:-0}" = 1 ] && echo --pin)

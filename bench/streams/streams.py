@@ -46,7 +46,9 @@ class Counter(threading.Thread):
 
 
 def pipeline(args, k, port):
-    return ["gst-launch-1.0", "-q", "filesrc", f"location={args.clip}", "!", "decodebin", "!", "videoconvert", "!",
+    # --pin: stream k on core k mod cores, as a deployment with one core a stream would run it.
+    pin = ["taskset", "-c", str(k % os.cpu_count())] if args.pin else []
+    return pin + ["gst-launch-1.0", "-q", "filesrc", f"location={args.clip}", "!", "decodebin", "!", "videoconvert", "!",
             "video/x-raw,format=BGR", "!", "dttgradient", f"model={args.model}", "!", "dttmatch",
             f"model={args.model}", "threads=1", f"threshold={args.threshold}", "!", "dttnms", "!", "dttpublish",
             f"address=127.0.0.1:{port}", f"stream-id=s{k}", "qos=1", "!", "fakesink", "sync=false"]
@@ -94,9 +96,12 @@ def main():
     ap.add_argument("--threshold", type=float, default=75)
     ap.add_argument("--streams", default="1,2,4", help="comma-separated stream counts")
     ap.add_argument("--repeats", type=int, default=3, help="runs per stream count (the median is reported)")
+    ap.add_argument("--pin", action="store_true", help="pin stream k to core k mod cores (taskset)")
     ap.add_argument("--json", help="write the results here")
     args = ap.parse_args()
     mosquitto = shutil.which("mosquitto") or "/usr/sbin/mosquitto"
+    if args.pin and not shutil.which("taskset"):
+        sys.exit("streams: --pin needs taskset (Debian package util-linux)")
     if not os.access(mosquitto, os.X_OK) or not shutil.which("mosquitto_sub"):
         sys.exit("streams: needs mosquitto and mosquitto_sub (Debian packages mosquitto, mosquitto-clients)")
     port = free_port()
@@ -146,7 +151,7 @@ def main():
         counter.stop()
         if args.json:
             with open(args.json, "w") as f:
-                json.dump({"cores": os.cpu_count(), "frames": args.frames, "model": args.model,
+                json.dump({"cores": os.cpu_count(), "frames": args.frames, "model": args.model, "pinned": args.pin,
                            "results": results}, f, indent=1)
     finally:
         broker.send_signal(signal.SIGTERM)
