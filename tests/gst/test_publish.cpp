@@ -334,6 +334,23 @@ TEST(Publish, StopWhileBlockedOnAFullQueueReturns) {
 }
 
 #ifdef DTT_HAVE_KAFKA
+// Kafka with nothing listening: a warning naming the address, the stream runs to EOS, every
+// message dropped after flush-timeout, and the stop does not wait for the cluster.
+TEST(Publish, KafkaBackendWithNoClusterWarnsAndRunsOn) {
+  const int port = dtt::publish::testing::freeLoopbackPort();
+  GstElement* pipe = launch("videotestsrc num-buffers=5 ! dttpublish name=pub backend=kafka address=127.0.0.1:" +
+                            std::to_string(port) + " topic=dtt.%s flush-timeout=300 ! fakesink");
+  GstElement* pub = byName(pipe, "pub");
+  const PlayResult r = play(pipe, 30);
+  ASSERT_EQ(r.error, "");
+  ASSERT_FALSE(r.warnings.empty());
+  EXPECT_NE(r.warnings.front().find("127.0.0.1:" + std::to_string(port)), std::string::npos) << r.warnings.front();
+  EXPECT_EQ(stat(pub, "sent"), 0u);
+  EXPECT_EQ(stat(pub, "dropped"), 5u);
+  gst_object_unref(pub);
+  gst_object_unref(pipe);
+}
+
 // Kafka: Debian has no Kafka broker, so librdkafka's mock cluster (the Kafka protocol on a
 // loopback port, in this process) stands in; a librdkafka consumer reads the messages back.
 TEST(Publish, KafkaBackendDeliversEveryFrameInOrder) {

@@ -185,6 +185,33 @@ TEST(Publisher, CloseReleasesAPublishBlockedOnAFullQueue) {
   expectInvariant(c);
 }
 
+// A host that never answers (TEST-NET-1, RFC 5737): the publisher keeps trying without holding
+// up publish(), and close() ends the connect attempt instead of waiting it out.
+TEST(Publisher, CloseDoesNotWaitForAHostThatNeverAnswers) {
+  pub::Settings s;
+  s.host = "192.0.2.1";
+  s.port = 1883;
+  s.connect_timeout_ms = 30000;
+  std::mutex m;
+  std::vector<pub::ConnectionEvent> events;
+  auto p = pub::makePublisher("mqtt", s, [&](const pub::ConnectionEvent& e) {
+    std::lock_guard<std::mutex> lock(m);
+    events.push_back(e);
+  });
+  for (int i = 0; i < 10; ++i) p->publish({"t", "x"});
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  const auto t0 = std::chrono::steady_clock::now();
+  p->close();
+  const double close_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_LT(close_s, 3.0) << "close() waited for the connect attempt";
+  const pub::Counters c = p->counters();
+  EXPECT_EQ(c.sent, 0u);
+  EXPECT_EQ(c.dropped, 10u);
+  expectInvariant(c);
+  std::lock_guard<std::mutex> lock(m);
+  for (const auto& e : events) EXPECT_FALSE(e.connected);
+}
+
 // TLS with a CA of the test's own and a password file: the right password gets through, a
 // wrong one is told as the broker's refusal, and the password is in no event.
 TEST(Publisher, TlsWithPasswordConnectsAndAWrongPasswordIsRefused) {

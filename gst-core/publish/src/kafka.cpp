@@ -7,6 +7,7 @@
 #include <poll.h>
 
 #include <atomic>
+#include <chrono>
 #include <fstream>
 #include <stdexcept>
 
@@ -88,7 +89,11 @@ class Kafka final : public Publisher {
   bool connect(std::string& error) override {
     down_ = false;
     const struct rd_kafka_metadata* md = nullptr;
-    const rd_kafka_resp_err_t rc = rd_kafka_metadata(rk_, 0, nullptr, &md, settings().connect_timeout_ms);
+    // In slices, so that close() does not wait out a cluster that does not answer.
+    rd_kafka_resp_err_t rc = RD_KAFKA_RESP_ERR__TIMED_OUT;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(settings().connect_timeout_ms);
+    while (rc == RD_KAFKA_RESP_ERR__TIMED_OUT && !stopRequested() && std::chrono::steady_clock::now() < deadline)
+      rc = rd_kafka_metadata(rk_, 0, nullptr, &md, 200);
     if (rc != RD_KAFKA_RESP_ERR_NO_ERROR) {
       error = "cannot reach Kafka at " + where() + ": " + rd_kafka_err2str(rc);
       return false;

@@ -3,13 +3,16 @@
 #include "backends.hpp"
 
 #include <mosquitto.h>
+#include <netdb.h>
 #include <poll.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <atomic>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
+#include <functional>
 #include <stdexcept>
 
 namespace dtt::publish::detail {
@@ -27,6 +30,49 @@ void checkReadable(const std::string& what, const std::string& path) {
   if (path.empty()) return;
   std::ifstream f(path);
   if (!f) throw std::invalid_argument(what + " \"" + path + "\": cannot be read");
+}
+
+// A TCP connect to the broker with a deadline, in slices so that `stop` can end it: libmosquitto's
+// own connect blocks for as long as the kernel tries (minutes for a host that does not answer).
+// The name lookup itself blocks (getaddrinfo).
+bool reachable(const std::string& host, int port, int timeout_ms, const std::function<bool()>& stop,
+               std::string& error) {
+  addrinfo hints{};
+  hints.ai_socktype = SOCK_STREAM;
+  addrinfo* res = nullptr;
+  const int gai = ::getaddrinfo(host.c_str(), std::to_string(port).c_str(), &hints, &res);
+  if (gai != 0) {
+    error = std::string("cannot resolve the host: ") + ::gai_strerror(gai);
+    return false;
+  }
+  error = "no address";
+  bool ok = false;
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
+  for (addrinfo* a = res; a && !ok && !stop(); a = a->ai_next) {
+    const int fd = ::socket(a->ai_family, a->ai_socktype | SOCK_NONBLOCK | SOCK_CLOEXEC, a->ai_protocol);
+    if (fd < 0) continue;
+    int rc = ::connect(fd, a->ai_addr, a->ai_addrlen);
+    if (rc != 0 && errno == EINPROGRESS) {
+      rc = -1;
+      while (!stop() && std::chrono::steady_clock::now() < deadline) {
+        pollfd p{fd, POLLOUT, 0};
+        if (::poll(&p, 1, 50) > 0) {
+          int err = 0;
+          socklen_t len = sizeof err;
+          ::getsockopt(fd, SOL_SOCKET, SO_ERROR, &err, &len);
+          errno = err;
+          rc = err == 0 ? 0 : -1;
+          break;
+        }
+        errno = ETIMEDOUT;
+      }
+    }
+    if (rc == 0) ok = true;
+    else error = errno == ETIMEDOUT ? "no answer within " + std::to_string(timeout_ms) + " ms" : std::strerror(errno);
+    ::close(fd);
+  }
+  ::freeaddrinfo(res);
+  return ok;
 }
 
 struct LibInit {
@@ -86,6 +132,11 @@ class Mqtt final : public Publisher {
   bool connect(std::string& error) override {
     connack_ = -1;
     lost_ = false;
+    if (!reachable(settings().host, settings().port, settings().connect_timeout_ms, [this] { return stopRequested(); },
+                   error)) {
+      error = "cannot connect to " + where() + ": " + error;
+      return false;
+    }
     const int rc = first_ ? mosquitto_connect(mosq_, settings().host.c_str(), settings().port, settings().keepalive_s)
                           : mosquitto_reconnect(mosq_);
     if (rc != MOSQ_ERR_SUCCESS) {
@@ -94,17 +145,21 @@ class Mqtt final : public Publisher {
     }
     first_ = false;  // from now on reconnect, which keeps the unacknowledged messages to resend
     const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(settings().connect_timeout_ms);
-    while (connack_ < 0) {
+    while (connack_ < 0 && !stopRequested()) {
       const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
       if (left.count() <= 0) {
         error = "no answer from " + where() + " within " + std::to_string(settings().connect_timeout_ms) + " ms";
         return false;
       }
       std::string e;
-      if (!io(static_cast<int>(left.count()), false, e)) {
+      if (!io(static_cast<int>(std::min<long>(left.count(), 50)), false, e)) {
         error = "connection to " + where() + " closed before the broker answered" + (e.empty() ? "" : ": " + e);
         return false;
       }
+    }
+    if (connack_ < 0) {
+      error = "closed while connecting";
+      return false;
     }
     if (connack_ != 0) {
       error = "broker at " + where() + " refused the connection: " + mosquitto_connack_string(connack_);

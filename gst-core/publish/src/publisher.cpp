@@ -132,6 +132,11 @@ Counters Publisher::counters() const {
   return c;
 }
 
+bool Publisher::stopRequested() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return stopping_;
+}
+
 std::uint64_t Publisher::inFlight() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return in_flight_;

@@ -115,6 +115,8 @@ class Publisher {
   void acknowledged(std::uint64_t n);
   void refusedInFlight(std::uint64_t n);
   int wakeFd() const { return wake_fd_; }
+  // close() was called: a backend's long waits (connecting) end early.
+  bool stopRequested() const;
   void drainWake();
   std::uint64_t inFlight() const;
 
