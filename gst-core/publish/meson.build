@@ -1,10 +1,10 @@
 # Publishing detection records to a broker: MQTT (libmosquitto) always, Kafka (librdkafka) when
 # the library is there. Internal to the plugin, bench/fleet and the tests; not installed, so
 # the engine's shared library does not depend on either broker library.
-mosquitto_dep = dependency('libmosquitto', required : false)
-rdkafka_dep = dependency('rdkafka', required : false)
+mosquitto_dep = dependency('libmosquitto', required : get_option('mqtt'))
+rdkafka_dep = dependency('rdkafka', required : get_option('kafka'))
 if not mosquitto_dep.found()
-  message('dttpublish not built: libmosquitto-dev is missing')
+  message('dttpublish not built: no libmosquitto (libmosquitto-dev, or -Dmqtt=disabled)')
   subdir_done()
 endif
 publish_args = []

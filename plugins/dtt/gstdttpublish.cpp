@@ -233,17 +233,15 @@ std::string makeTopic(const std::string& pattern, const std::string& stream_id, 
   return t;
 }
 
-void onConnection(GstElement* element, const std::string& where, const Config& c,
+void onConnection(GstElement* element, const std::string& where, guint max_queue, bool block,
                   const dtt::publish::ConnectionEvent& e) {
   if (e.connected) {
     GST_ELEMENT_INFO(element, RESOURCE, WRITE, ("Connected to the broker at %s.", where.c_str()), (nullptr));
     return;
   }
-  const bool block = c.settings.drop_policy == dtt::publish::DropPolicy::Block;
   GST_ELEMENT_WARNING(element, RESOURCE, WRITE,
                       ("Broker at %s unavailable; detections wait in a queue of at most %u, then %s.", where.c_str(),
-                       static_cast<guint>(c.settings.max_queue),
-                       block ? "the stream waits (drop-policy=block)" : "the oldest are dropped"),
+                       max_queue, block ? "the stream waits (drop-policy=block)" : "the oldest are dropped"),
                       ("%s", e.reason.c_str()));
 }
 
@@ -265,9 +263,11 @@ gboolean start(GstBaseTransform* trans) {
       impl->topic = makeTopic(c.topic, impl->stream_id, c.backend);
       const std::string where = c.address;
       GstElement* element = GST_ELEMENT(trans);
+      const auto max_queue = static_cast<guint>(c.settings.max_queue);
+      const bool block = c.settings.drop_policy == dtt::publish::DropPolicy::Block;
       auto publisher = dtt::publish::makePublisher(
-          backend, c.settings, [element, where, c](const dtt::publish::ConnectionEvent& e) {
-            onConnection(element, where, c, e);
+          backend, c.settings, [element, where, max_queue, block](const dtt::publish::ConnectionEvent& e) {
+            onConnection(element, where, max_queue, block, e);
           });
       GST_INFO_OBJECT(trans, "publishing to %s %s, topic \"%s\", qos %d", backend, where.c_str(), impl->topic.c_str(),
                       c.settings.qos);
