@@ -43,11 +43,13 @@ GST_DEBUG_CATEGORY_STATIC(dtt_publish_debug);
 namespace {
 
 enum class Backend { Mqtt, Kafka };
+constexpr const char* kDefaultTopic = "dtt/%s/detections";
+constexpr const char* kDefaultKafkaTopic = "dtt.%s.detections";
 
 struct Config {  // the properties, under the object lock
   Backend backend = Backend::Mqtt;
   std::string address = "localhost:1883";
-  std::string topic = "dtt/%s/detections";
+  std::string topic = kDefaultTopic;
   std::string stream_id;  // empty: the element's name
   guint flush_timeout_ms = 5000;
   dtt::publish::Settings settings;
@@ -260,6 +262,8 @@ gboolean start(GstBaseTransform* trans) {
       const dtt::publish::Endpoint ep = dtt::publish::parseAddress(c.address, c.backend == Backend::Kafka ? 9092 : 1883);
       c.settings.host = ep.host;
       c.settings.port = ep.port;
+      // Kafka topics cannot hold '/': the default topic takes dots there.
+      if (c.backend == Backend::Kafka && c.topic == kDefaultTopic) c.topic = kDefaultKafkaTopic;
       impl->topic = makeTopic(c.topic, impl->stream_id, c.backend);
       const std::string where = c.address;
       GstElement* element = GST_ELEMENT(trans);
@@ -372,8 +376,8 @@ static void gst_dtt_publish_class_init(GstDttPublishClass* klass) {
                                             "localhost:1883", DTT_PARAM_READY));
   install(PROP_TOPIC, g_param_spec_string("topic", "Topic",
                                           "Topic to publish to; each %s becomes the stream-id (Kafka: letters, "
-                                          "digits, '.', '_', '-')",
-                                          "dtt/%s/detections", DTT_PARAM_READY));
+                                          "digits, '.', '_', '-'; the default is dtt.%s.detections there)",
+                                          kDefaultTopic, DTT_PARAM_READY));
   install(PROP_STREAM_ID, g_param_spec_string("stream-id", "Stream id",
                                               "Names the stream in the topic and in each message (empty: the "
                                               "element's name)",

@@ -339,7 +339,7 @@ TEST(Publish, StopWhileBlockedOnAFullQueueReturns) {
 TEST(Publish, KafkaBackendWithNoClusterWarnsAndRunsOn) {
   const int port = dtt::publish::testing::freeLoopbackPort();
   GstElement* pipe = launch("videotestsrc num-buffers=5 ! dttpublish name=pub backend=kafka address=127.0.0.1:" +
-                            std::to_string(port) + " topic=dtt.%s flush-timeout=300 ! fakesink");
+                            std::to_string(port) + " flush-timeout=300 ! fakesink");  // the default topic
   GstElement* pub = byName(pipe, "pub");
   const PlayResult r = play(pipe, 30);
   ASSERT_EQ(r.error, "");
