@@ -17,6 +17,7 @@ FRAMES=${FRAMES:-90}
 DATA=examples/data/pin
 case "$N" in ''|*[!0-9]*) echo "multi_camera: N must be a number, not '$N'" >&2; exit 2;; esac
 [ "$N" -ge 1 ] || { echo "multi_camera: N must be at least 1" >&2; exit 2; }
+case "$FRAMES" in ''|*[!0-9]*|0) echo "multi_camera: FRAMES must be a positive number, not '$FRAMES'" >&2; exit 2;; esac
 for cmd in gst-launch-1.0 mosquitto_sub python3; do
   command -v "$cmd" >/dev/null || { echo "multi_camera: $cmd not found (Debian: gstreamer1.0-tools, mosquitto-clients, python3)" >&2; exit 1; }
 done
@@ -39,8 +40,10 @@ if [ -z "${BROKER:-}" ]; then
   for _ in $(seq 50); do python3 -c "import socket; socket.create_connection(('127.0.0.1', $PORT), 0.1)" 2>/dev/null && break; sleep 0.1; done
   echo "multi_camera: started mosquitto on $BROKER"
 fi
-HOST=${BROKER%:*}
-PORT=${BROKER##*:}
+case "$BROKER" in
+  *:*) HOST=${BROKER%:*}; PORT=${BROKER##*:} ;;
+  *) HOST=$BROKER; PORT=1883 ;;
+esac
 
 "$BUILD_DIR/tools/dtt-train/dtt-train" --image "$DATA/train.png" --auto-mask --name pin --rotations 0:355:5 \
   --scales 0.8:1.2:0.1 --output "$OUT_DIR/pin.dtt" --overwrite 2>"$OUT_DIR/train.log" ||
