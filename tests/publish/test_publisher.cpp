@@ -7,11 +7,8 @@
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <sys/stat.h>
-
 #include <atomic>
 #include <cstdlib>
-#include <fstream>
 #include <thread>
 
 namespace pub = dtt::publish;

@@ -186,11 +186,7 @@ void Publisher::run() {
   const auto backoff_max = std::chrono::milliseconds(std::max(settings_.backoff_min_ms, settings_.backoff_max_ms));
   bool connected = false;
   std::string error;
-  for (;;) {
-    {
-      std::lock_guard<std::mutex> lock(mutex_);
-      if (stopping_) break;
-    }
+  while (!stopRequested()) {
     if (!connected) {
       error.clear();
       if (!connect(error)) {
