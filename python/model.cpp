@@ -306,6 +306,7 @@ struct DetectArgs {
   bool plain_scores = false;
   int top_k = 0;
   double min_score = 0;
+  float rank_confidence = dtt::defaults::kRankConfidence;
 };
 
 void checkRange(double v, double lo, double hi, const char* what) {
@@ -322,6 +323,7 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
   checkRange(a.nms, 0, 1, "nms");
   checkRange(a.min_fit, 0, 1, "min_fit");
   checkRange(a.min_score, 0, 1, "min_score");
+  checkRange(a.rank_confidence, 0, 1, "rank_confidence");
   if (a.max_detections < 0 || a.max_detections > 1000000) valueError("max_detections must be 0..1000000");
   if (a.threads < 1 || a.threads > 256) valueError("threads must be 1..256");
   if (a.top_k < 0 || a.top_k > 1000000) valueError("top_k must be 0..1000000");
@@ -330,6 +332,7 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
   opt.color_check = a.color_check;
   opt.threads = a.threads;
   opt.calibrated = !a.plain_scores;
+  opt.rank_confidence = a.rank_confidence;
   if (a.method != "auto" && a.method != "exhaustive") valueError("method must be 'auto' or 'exhaustive'");
   opt.method = a.method == "auto" ? dtt::MatchMethod::Auto : dtt::MatchMethod::Exhaustive;
   if (a.search != "all" && a.search != "first-match" && a.search != "ranked")
@@ -588,7 +591,8 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
           [](PyModel& self, const py::handle& image, float threshold, float nms, const std::string& nms_mode,
              const std::string& nms_overlap, const std::string& refine, float min_fit, bool contour, float color_check,
              int max_detections, const py::object& objects, const std::string& search, PyRanker* ranker, int top_k,
-             double min_score, int threads, const std::string& method, bool plain_scores, const py::object& camera) {
+             double min_score, float rank_confidence, int threads, const std::string& method, bool plain_scores,
+             const py::object& camera) {
             DetectArgs a;
             a.threshold = threshold;
             a.nms = nms;
@@ -602,6 +606,7 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
             a.search = search;
             a.top_k = top_k;
             a.min_score = min_score;
+            a.rank_confidence = rank_confidence;
             a.threads = threads;
             a.method = method;
             a.plain_scores = plain_scores;
@@ -612,12 +617,13 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
           py::arg("refine") = "none", py::arg("min_fit") = shown(dtt::RefineOptions().min_fit), py::arg("contour") = false,
           py::arg("color_check") = shown(dtt::defaults::kColorCheck), py::arg("max_detections") = dtt::defaults::kMaxDetections,
           py::arg("objects") = py::none(), py::arg("search") = "all", py::arg("ranker") = nullptr,
-          py::arg("top_k") = 0, py::arg("min_score") = 0.0, py::arg("threads") = dtt::defaults::kThreads,
+          py::arg("top_k") = 0, py::arg("min_score") = 0.0,
+          py::arg("rank_confidence") = shown(dtt::defaults::kRankConfidence), py::arg("threads") = dtt::defaults::kThreads,
           py::arg("method") = "auto", py::arg("plain_scores") = false, py::arg("camera") = py::none(), R"doc(
 detect(image, *, threshold=80.0, nms=0.4, nms_mode='per-object', nms_overlap='box',
        refine='none', min_fit=0.5, contour=False, color_check=0.0, max_detections=0,
-       objects=None, search='all', ranker=None, top_k=0, min_score=0.0, threads=1,
-       method='auto', plain_scores=False, camera=None) -> list of dict
+       objects=None, search='all', ranker=None, top_k=0, min_score=0.0, rank_confidence=0.7,
+       threads=1, method='auto', plain_scores=False, camera=None) -> list of dict
 
 Finds the model's objects in `image` (HxW grey or HxWx3 BGR uint8) exactly as dtt-detect does,
 with its options and defaults: the result is the "detections" list of dtt-detect's JSON line for
@@ -632,7 +638,8 @@ nms_mode: 'per-object', 'across-objects' or 'largest-wins'; nms_overlap: 'box', 
 those that fit under min_fit; contour: add each outline; color_check: minimum colour agreement
 0..1 (0 = off); max_detections: keep the best N (0 = all); objects: names to look for (list or
 comma string; None = all); search: 'all', 'first-match' or 'ranked' (needs ranker; top_k and
-min_score trim its ranking); threads: matching threads; method: 'auto' (the model's cascades)
+min_score trim its ranking; with 'first-match', a detection ends the search once the objects
+tried hold rank_confidence of the ranking's scores, 0 = at the first); threads: matching threads; method: 'auto' (the model's cascades)
 or 'exhaustive'; plain_scores: ignore calibrated scores; camera: intrinsics (path or dict) for
 the poses, default the model's.
 )doc")

@@ -33,6 +33,12 @@ const char* kTool = "dtt-bench-rank";
 
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
+std::string fmt(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 double mean(const std::vector<double>& v) {
   double s = 0;
   for (double x : v) s += x;
@@ -66,7 +72,11 @@ void help() {
       "                        size made of a background photo (default 640x480; 0 = windows only)\n"
       "  --backgrounds DIR     photos for those frames (default opencv-doc's)\n"
       "  --threads N           the all-threads pass (default 0 = the machine's)\n"
-      "  --out FILE            also write the JSON summary to FILE\n");
+      "  --confidence C        the rank confidence of the confident first-match search, 0..1\n"
+      "                        (default 0.7, the engine's; MatchOptions::rank_confidence)\n"
+      "  --out FILE            also write the JSON summary to FILE\n"
+      "  --dump FILE           per window, one JSON line: its ROI ranking and each object's own\n"
+      "                        search in the ROI (detections, best score, found), to study stop rules;\n                        no timings then\n");
 }
 
 struct Window {
@@ -97,7 +107,7 @@ int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   cli::Args args(argc, argv,
                  {"net", "model", "data", "exclude-image", "window", "thresholds", "threshold", "windows", "threads",
-                  "out", "canvas", "backgrounds"},
+                  "out", "canvas", "backgrounds", "dump", "confidence"},
                  {"help"});
   if (args.has("help")) {
     help();
@@ -109,6 +119,7 @@ int main(int argc, char** argv) {
   const double window_factor = args.number("window", 2.0, 1.0, 10.0);
   const float threshold = static_cast<float>(args.number("threshold", 85, 0, 100));
   const int max_windows = args.integer("windows", 0, 0, 1 << 30);
+  const float confidence = static_cast<float>(args.number("confidence", defaults::kRankConfidence, 0, 1));
   int threads = args.integer("threads", 0, 0, 256);
   if (threads == 0) threads = std::max(1, cv::getNumberOfCPUs());
   std::vector<float> thresholds = {75, 80, 85, 90, 95};
@@ -126,6 +137,11 @@ int main(int argc, char** argv) {
       return cli::usageError(kTool, "--canvas wants WxH (at least 64x64) or 0");
   }
   const std::string bg_dir = args.get("backgrounds", "/usr/share/doc/opencv-doc/examples/data");
+  std::ofstream dump;
+  if (args.has("dump")) {
+    dump.open(args.get("dump"));
+    if (!dump) return cli::usageError(kTool, "cannot write " + args.get("dump"));
+  }
   if (!args.ok()) return cli::usageError(kTool, args.error());
 
   try {
@@ -229,12 +245,23 @@ int main(int argc, char** argv) {
       NmsOptions nms_opt;
       // Ranking the whole image (no regions), or the instance's box as an upstream ROI would give
       // it (the network's own crop, searches in that region: dtt/rank.hpp matchRanked).
-      enum Mode { kAll, kAllRegion, kFirstUnranked, kFirstRankedWhole, kFirstRankedRegion, kRankedTop2Region, kModes };
+      enum Mode {
+        kAll,
+        kAllRegion,
+        kFirstUnranked,
+        kFirstRankedWhole,
+        kFirstRankedRegion,
+        kFirstConfidentRegion,
+        kRankedTop2Region,
+        kModes
+      };
+      const std::string confident = "first-match ranked, confidence " + fmt(confidence) + ", ROI";
       const char* mode_names[kModes] = {"all",
                                         "all, ROI",
                                         "first-match unranked, ROI",
                                         "first-match ranked, whole",
                                         "first-match ranked, ROI",
+                                        confident.c_str(),
                                         "ranked top-2, ROI"};
       // A random but fixed object order per image for unranked first-match (the paper's baseline).
       std::mt19937 rng(7);
@@ -244,6 +271,7 @@ int main(int argc, char** argv) {
         opt.threshold = thr;
         opt.threads = nthreads;
         opt.color_check = 0.8f;
+        opt.rank_confidence = 0;  // the paper's first-match; the confident mode sets its own
         return opt;
       };
       // A region's objects in a random order (tied scores would keep the model's order).
@@ -261,7 +289,7 @@ int main(int argc, char** argv) {
         std::vector<RegionRanking> r;
         if (mode == kFirstRankedWhole) {
           r = {RegionRanking{cv::Rect2d(), ranker.rank(si.image(si.window), cv::Rect2d())}};
-        } else if (mode == kFirstRankedRegion || mode == kRankedTop2Region) {
+        } else if (mode == kFirstRankedRegion || mode == kFirstConfidentRegion || mode == kRankedTop2Region) {
           r = {RegionRanking{cv::Rect2d(si.target), ranker.rank(si.image, cv::Rect2d(si.target))}};
           if (mode == kRankedTop2Region) trimRanking(r[0].objects, 2, 0);
         } else if (mode == kFirstUnranked) {
@@ -271,6 +299,7 @@ int main(int argc, char** argv) {
                      : mode == kRankedTop2Region         ? SearchMode::Ranked
                                                          : SearchMode::FirstMatch;
         if (mode == kAllRegion) opt.regions = {cv::Rect2d(si.target)};
+        if (mode == kFirstConfidentRegion) opt.rank_confidence = confidence;
         builder.setColorMaps(true);
         auto pyr = builder.build(si.image);
         MatchTimings mt;
@@ -352,6 +381,35 @@ int main(int argc, char** argv) {
       nlohmann::json curves = nlohmann::json::array();
       for (const auto& [set_name, items] : sets) {
         const double n = static_cast<double>(items.size());
+        if (dump.is_open())  // per window: its ranking and each object's own search in the ROI
+          for (size_t i = 0; i < items.size(); ++i) {
+            const SearchImage& si = items[i];
+            const bench::GtInstance& t = windows[i].frame->gt[windows[i].target];
+            nlohmann::json rec = {{"set", set_name}, {"window", i}, {"object", bench::lmoName(t.obj_id)},
+                                  {"ranking", nlohmann::json::array()}, {"searches", nlohmann::json::array()}};
+            for (const ObjectScore& o : ranker.rank(si.image, cv::Rect2d(si.target)))
+              rec["ranking"].push_back({{"object", o.object}, {"score", o.score}});
+            builder.setColorMaps(true);
+            auto pyr = builder.build(si.image);
+            for (int id = 0; id < static_cast<int>(model->objects.size()); ++id) {
+              MatchOptions opt = options(threshold, threads);
+              opt.objects = {id};
+              opt.regions = {cv::Rect2d(si.target)};
+              const std::vector<Match> dets = nms(matcher.match(*pyr, opt), nms_opt, model.get());
+              double best = 0, best_iou = 0;
+              bool tp = false;
+              for (const Match& m : dets) {
+                const double iou = boxIou(m.box, si.target);
+                if (m.score > best) best = m.score, best_iou = iou;
+                if (model->objects[id].name == bench::lmoName(t.obj_id) && boxIou(m.box + si.to_lmo, t.box) >= 0.5)
+                  tp = true;
+              }
+              rec["searches"].push_back({{"object", model->objects[id].name}, {"detections", dets.size()},
+                                         {"best", best}, {"best_roi_iou", best_iou}, {"found", tp}});
+            }
+            dump << rec.dump() << "\n";
+          }
+        if (dump.is_open()) continue;  // the records only, no timings
         for (int nthreads : {1, threads}) {
           std::vector<std::vector<double>> ms(kModes);
           std::vector<double> objects(kModes, 0), templates(kModes, 0);
@@ -403,9 +461,10 @@ int main(int argc, char** argv) {
       // 3. The real LM-O frames, all eight objects in them, with the instances at least half
       // visible as regions (bbox_visib: what a detector or tracker upstream would hand dttrank).
       // Every region is ranked (the network's crop, as in 1.) and searched on its own.
-      enum RMode { rAll, rAllInRegions, rFirstUnranked, rFirstRanked, rRankedTop2, rModes };
-      const char* rnames[rModes] = {"all", "all, ROIs", "first-match unranked, ROIs", "first-match ranked, ROIs",
-                                    "ranked top-2, ROIs"};
+      enum RMode { rAll, rAllInRegions, rFirstUnranked, rFirstRanked, rFirstConfident, rRankedTop2, rModes };
+      const std::string rconfident = "first-match ranked, confidence " + fmt(confidence) + ", ROIs";
+      const char* rnames[rModes] = {"all",         "all, ROIs", "first-match unranked, ROIs", "first-match ranked, ROIs",
+                                    rconfident.c_str(), "ranked top-2, ROIs"};
       nlohmann::json regions_json = nlohmann::json::array();
       for (int nthreads : {1, threads}) {
         std::vector<std::vector<double>> ms(rModes);
@@ -430,12 +489,13 @@ int main(int argc, char** argv) {
             std::vector<RegionRanking> rankings;
             std::vector<cv::Rect2d> boxes;
             for (size_t g : targets_here) boxes.push_back(cv::Rect2d(f.gt[g].box));
-            if (m == rFirstRanked || m == rRankedTop2) {
+            if (m == rFirstRanked || m == rFirstConfident || m == rRankedTop2) {
               const auto ranked = ranker.rank(img, boxes);
               for (size_t i = 0; i < boxes.size(); ++i) rankings.push_back({boxes[i], ranked[i]});
               if (m == rRankedTop2)
                 for (auto& r : rankings) trimRanking(r.objects, 2, 0);
               opt.search = m == rRankedTop2 ? SearchMode::Ranked : SearchMode::FirstMatch;
+              if (m == rFirstConfident) opt.rank_confidence = confidence;
             } else if (m == rFirstUnranked) {
               for (const cv::Rect2d& b : boxes) rankings.push_back(shuffled(b, order_rng));
               opt.search = SearchMode::FirstMatch;

@@ -5,12 +5,14 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <limits>
 #include <mutex>
 #include <sstream>
+#include <stdexcept>
 
 namespace dtt {
 namespace {
@@ -223,8 +225,50 @@ std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const st
   return out;
 }
 
+namespace {
+
+// First-match search under one ranking: its objects in its order (then the unlisted wanted ones),
+// stopping at a match once the objects tried hold opt.rank_confidence of the listed scores or
+// every listed object has been tried. `o` carries the regions; counts add to `total`.
+std::vector<Match> firstMatchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, MatchOptions o,
+                                    const RegionRanking& ranking, const std::vector<int>& wanted, MatchTimings& total) {
+  const Model& model = matcher.model();
+  std::vector<double> score(model.objects.size(), 0.0);
+  std::vector<bool> listed(model.objects.size(), false);
+  double sum = 0;
+  for (const ObjectScore& s : ranking.objects) {
+    const int id = model.findObject(s.object);
+    if (id < 0 || listed[id]) continue;
+    listed[id] = true;
+    score[id] = std::max(0.0, static_cast<double>(s.score));
+    sum += score[id];
+  }
+  const std::vector<int> order = rankedObjectOrder({ranking}, model, wanted);
+  size_t listed_left = 0;
+  for (int id : order) listed_left += listed[id];
+  o.search = SearchMode::All;
+  std::vector<Match> found;
+  double held = 0;
+  for (int id : order) {
+    o.objects = {id};
+    MatchTimings t;
+    const std::vector<Match> m = matcher.match(pyramid, o, &t);
+    total.addCounts(t);
+    found.insert(found.end(), m.begin(), m.end());
+    held += score[id];
+    if (listed[id]) --listed_left;
+    const bool sure = listed_left == 0 || sum <= 0 || held >= o.rank_confidence * sum;
+    if (!found.empty() && sure) break;
+  }
+  return found;
+}
+
+}  // namespace
+
 std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
                                const std::vector<RegionRanking>& rankings, MatchTimings* timings) {
+  if (!(opt.rank_confidence >= 0 && opt.rank_confidence <= 1))
+    throw std::invalid_argument("rank confidence must be 0..1");
   const Model& model = matcher.model();
   if (opt.search == SearchMode::All || rankings.empty()) return matcher.match(pyramid, opt, timings);
   const bool whole = std::any_of(rankings.begin(), rankings.end(), [](const RegionRanking& r) { return r.wholeFrame(); });
@@ -239,27 +283,29 @@ std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyr
       for (const RegionRanking& r : rankings) o.regions.push_back(r.box);
     return keepRankedMatches(matcher.match(pyramid, o, timings), rankings, model);
   }
-  // First match.
-  if (whole) {
-    o.objects = rankedObjectOrder(rankings, model, opt.objects);
-    return matcher.match(pyramid, o, timings);
-  }
+  // First match: the whole frame's ranking alone, else region by region.
+  const auto t0 = std::chrono::steady_clock::now();
   std::vector<Match> all;
   MatchTimings total;
-  for (const RegionRanking& r : rankings) {
-    o.objects = rankedObjectOrder({r}, model, opt.objects);
-    o.regions = {r.box};
-    MatchTimings t;
-    for (const Match& m : matcher.match(pyramid, o, &t))
-      if (std::none_of(all.begin(), all.end(), [&](const Match& a) {
-            return a.template_id == m.template_id && a.x == m.x && a.y == m.y;
-          }))
-        all.push_back(m);
-    total.addCounts(t);
-    total.matching_ms += t.matching_ms;
+  if (whole) {
+    all = firstMatchRanked(matcher, pyramid, o, *std::find_if(rankings.begin(), rankings.end(),
+                                                               [](const RegionRanking& r) { return r.wholeFrame(); }),
+                           opt.objects, total);
+  } else {
+    for (const RegionRanking& r : rankings) {
+      o.regions = {r.box};
+      for (const Match& m : firstMatchRanked(matcher, pyramid, o, r, opt.objects, total))
+        if (std::none_of(all.begin(), all.end(), [&](const Match& a) {
+              return a.template_id == m.template_id && a.x == m.x && a.y == m.y;
+            }))
+          all.push_back(m);
+    }
   }
   std::stable_sort(all.begin(), all.end(), [](const Match& a, const Match& b) { return a.score > b.score; });
-  if (timings) *timings = total;
+  if (timings) {
+    *timings = total;
+    timings->matching_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+  }
   return all;
 }
 

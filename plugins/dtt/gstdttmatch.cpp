@@ -97,6 +97,7 @@ struct DttMatchImpl {
   int threads = dtt::defaults::kThreads;
   dtt::MatchMethod method = dtt::MatchMethod::Auto;
   dtt::SearchMode search = dtt::SearchMode::All;
+  float rank_confidence = dtt::defaults::kRankConfidence;
   bool calibrated = true;
   dtt::RefineOptions refine;
   bool contour = false;
@@ -137,7 +138,7 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
   PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED, PROP_REFINE, PROP_MIN_FIT,
-  PROP_CONTOUR, PROP_SEARCH, PROP_OBJECTS_MATCHED, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
+  PROP_CONTOUR, PROP_SEARCH, PROP_RANK_CONFIDENCE, PROP_OBJECTS_MATCHED, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
 };
 
 namespace {
@@ -308,6 +309,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_THREADS: impl->threads = g_value_get_int(value); break;
       case PROP_METHOD: impl->method = static_cast<dtt::MatchMethod>(g_value_get_enum(value)); break;
       case PROP_SEARCH: impl->search = static_cast<dtt::SearchMode>(g_value_get_enum(value)); break;
+      case PROP_RANK_CONFIDENCE: impl->rank_confidence = g_value_get_float(value); break;
       case PROP_CALIBRATED: impl->calibrated = g_value_get_boolean(value); break;
       case PROP_REFINE: impl->refine.mode = static_cast<dtt::RefineMode>(g_value_get_enum(value)); break;
       case PROP_MIN_FIT: impl->refine.min_fit = g_value_get_float(value); break;
@@ -349,6 +351,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_THREADS: g_value_set_int(value, impl->threads); break;
     case PROP_METHOD: g_value_set_enum(value, static_cast<gint>(impl->method)); break;
     case PROP_SEARCH: g_value_set_enum(value, static_cast<gint>(impl->search)); break;
+    case PROP_RANK_CONFIDENCE: g_value_set_float(value, impl->rank_confidence); break;
     case PROP_CALIBRATED: g_value_set_boolean(value, impl->calibrated); break;
     case PROP_REFINE: g_value_set_enum(value, static_cast<gint>(impl->refine.mode)); break;
     case PROP_MIN_FIT: g_value_set_float(value, impl->refine.min_fit); break;
@@ -464,6 +467,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     opt.threads = impl->threads;
     opt.method = impl->method;
     opt.search = impl->search;
+    opt.rank_confidence = impl->rank_confidence;
     opt.calibrated = impl->calibrated;
     opt.objects = impl->object_ids;
     const dtt::RefineOptions refine = impl->refine;
@@ -577,6 +581,12 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                         "property; with rankings of regions, each region on its own; ranked: in each ranked "
                         "region only the objects its ranking lists (all objects when the buffer has no ranking)",
                         searchModeType(), static_cast<gint>(dtt::SearchMode::All), DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_RANK_CONFIDENCE,
+      g_param_spec_float("rank-confidence", "Rank confidence",
+                         "search=first-match after a ranking: a detection ends the search only once the objects "
+                         "tried hold this share of the ranking's scores (or every ranked object was tried); the "
+                         "detections of every object tried are kept. 0 = stop at the first object with a "
+                         "detection", 0.0f, 1.0f, dtt::defaults::kRankConfidence, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_CALIBRATED,
       g_param_spec_boolean("calibrated", "Calibrated",
                            "Use the model's calibrated scores (dtt-train --method dtt-opt or --upgrade) where it has "

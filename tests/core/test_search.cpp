@@ -8,6 +8,7 @@
 #include <gtest/gtest.h>
 #include <opencv2/imgproc.hpp>
 
+#include <limits>
 #include <memory>
 #include <set>
 
@@ -171,6 +172,54 @@ TEST(Regions, FirstMatchAndRankedFollowEachRegionsRanking) {
   // No ranking: the searches as they were.
   o.search = dtt::SearchMode::FirstMatch;
   EXPECT_EQ(dtt::matchRanked(matcher, *pyr, o, {}).size(), matcher.match(*pyr, o).size());
+}
+
+// MatchOptions::rank_confidence: a match ends first-match search only once the objects tried
+// hold that share of the ranking's scores; the matches of every object tried are kept.
+TEST(Regions, RankConfidenceGoesOnPastAnUnsureFirstObject) {
+  const auto model = twoObjects();
+  const dtt::Matcher matcher(model);
+  auto pyr = dtt::buildPyramid(scene(true, true), model->params);
+  using R = dtt::RegionRanking;
+  const cv::Rect2d both(20, 20, 320, 200);  // a region holding the arrow and the ring
+  dtt::MatchOptions o;
+  o.threshold = 85;
+  o.search = dtt::SearchMode::FirstMatch;
+  auto objectsFound = [&](const std::vector<R>& r, float confidence, int& tried) {
+    o.rank_confidence = confidence;
+    dtt::MatchTimings t;
+    std::set<std::string> got;
+    for (const auto& n : names(*model, dtt::matchRanked(matcher, *pyr, o, r, &t))) got.insert(n);
+    tried = t.objects_tried;
+    return got;
+  };
+  const std::set<std::string> arrow{"arrow"}, arrow_and_ring{"arrow", "ring"};
+  int tried = 0;
+  const std::vector<R> unsure = {R{both, {{"arrow", 0.6f}, {"ring", 0.4f}}}};
+  EXPECT_EQ(objectsFound(unsure, 0.0f, tried), arrow) << "the paper's rule: the first match ends it";
+  EXPECT_EQ(tried, 1);
+  EXPECT_EQ(objectsFound(unsure, 0.5f, tried), arrow) << "0.6 of the scores tried is enough for 0.5";
+  EXPECT_EQ(tried, 1);
+  EXPECT_EQ(objectsFound(unsure, 0.7f, tried), arrow_and_ring) << "0.6 is not enough for 0.7: the ring is tried too";
+  EXPECT_EQ(tried, 2);
+  EXPECT_EQ(objectsFound({R{both, {{"arrow", 0.8f}, {"ring", 0.2f}}}}, 0.7f, tried), arrow);
+  EXPECT_EQ(tried, 1);
+  // Shares of the listed scores: a ranking trimmed to one object is sure of it.
+  EXPECT_EQ(objectsFound({R{both, {{"arrow", 0.3f}}}}, 0.9f, tried), arrow);
+  EXPECT_EQ(tried, 1);
+  // The same over the whole frame.
+  EXPECT_EQ(objectsFound({R{cv::Rect2d(), {{"arrow", 0.6f}, {"ring", 0.4f}}}}, 0.7f, tried), arrow_and_ring);
+  EXPECT_EQ(tried, 2);
+  // Nothing passes: every object tried, as before.
+  auto empty = dtt::buildPyramid(scene(false, false), model->params);
+  o.rank_confidence = 0.7f;
+  dtt::MatchTimings t;
+  EXPECT_TRUE(dtt::matchRanked(matcher, *empty, o, unsure, &t).empty());
+  EXPECT_EQ(t.objects_tried, 2);
+  for (float bad : {-0.1f, 1.5f, std::numeric_limits<float>::quiet_NaN()}) {
+    o.rank_confidence = bad;
+    EXPECT_THROW(dtt::matchRanked(matcher, *pyr, o, unsure), std::invalid_argument) << bad;
+  }
 }
 
 }  // namespace

@@ -339,17 +339,23 @@ TEST(Pipeline, FirstMatchFollowsTheRankingMeta) {
   struct Case {
     std::vector<const gchar*> ranking;
     bool whole;
+    std::string confidence;  // rank-confidence ("" = the default, 0.7)
     std::string expect;
+    guint64 matched;
   };
-  const Case cases[] = {{{"cross", "arrow"}, true, "cross;"},
-                        {{"arrow", "cross"}, true, "arrow;"},
-                        {{"unicorn", "cross"}, true, "cross;"},
-                        {{"cross"}, false, "cross;"},
-                        {{}, true, "arrow;"}};
+  // Each object ranked 0.5: with rank-confidence 0 the first match ends the search; at the
+  // default 0.7 the first object's 0.5 is not enough, so the second is tried too.
+  const Case cases[] = {{{"cross", "arrow"}, true, "0", "cross;", 1},
+                        {{"arrow", "cross"}, true, "0", "arrow;", 1},
+                        {{"cross", "arrow"}, true, "", "arrow;cross;", 2},
+                        {{"unicorn", "cross"}, true, "", "cross;", 1},
+                        {{"cross"}, false, "", "cross;", 1},
+                        {{}, true, "", "arrow;", 1}};
   for (const Case& c : cases) {
     GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, kSize.width,
-                              kSize.height, kFps) + "\" ! dttdetect name=d threshold=85 search=first-match model=" +
-                              both + " ! appsink name=sink sync=false");
+                              kSize.height, kFps) + "\" ! dttdetect name=d threshold=85 search=first-match " +
+                              (c.confidence.empty() ? "" : "rank-confidence=" + c.confidence + " ") + "model=" + both +
+                              " ! appsink name=sink sync=false");
     GstElement* src = byName(pipe, "src");
     GstElement* sink = byName(pipe, "sink");
     GstElement* d = byName(pipe, "d");
@@ -373,7 +379,7 @@ TEST(Pipeline, FirstMatchFollowsTheRankingMeta) {
     GstElement* match = gst_bin_get_by_name(GST_BIN(d), "match");
     guint64 matched = 0;
     g_object_get(match, "objects-matched", &matched, nullptr);
-    EXPECT_EQ(matched, 1u) << "the first object tried had a detection";
+    EXPECT_EQ(matched, c.matched) << got;
     gst_object_unref(match);
     gst_element_set_state(pipe, GST_STATE_NULL);
     for (GstElement* e : {src, sink, d, pipe}) gst_object_unref(e);

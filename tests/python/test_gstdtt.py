@@ -153,7 +153,7 @@ class SyntheticPart(unittest.TestCase):
             self.model.detect(frame, objects="nothing")
         for kw in ({"threshold": 101}, {"nms": -0.1}, {"threads": 0}, {"search": "best"},
                    {"nms_mode": "x"}, {"nms_overlap": "x"}, {"refine": "x"}, {"method": "x"},
-                   {"search": "ranked"}):
+                   {"search": "ranked"}, {"rank_confidence": 1.5}, {"rank_confidence": -1}):
             with self.assertRaises(ValueError, msg=str(kw)):
                 self.model.detect(frame, **kw)
 
@@ -633,14 +633,15 @@ class RealData(unittest.TestCase):
         ranking = ranker.rank(frame, model.objects)
         self.assertEqual(sorted(r["object"] for r in ranking), ["ape", "can", "duck"])
         self.assertAlmostEqual(sum(r["score"] for r in ranking), 1.0, places=4)
-        for search in ("ranked", "first-match"):
+        for search, confidence in (("ranked", 0.7), ("first-match", 0.7), ("first-match", 0), ("first-match", 1)):
             out = subprocess.run([detect_tool, "--model", model_path, "--rank", net, "--search", search,
-                                  "--top-k", "2", "--threshold", "70", frame_path],
-                                 check=True, capture_output=True, text=True).stdout
+                                  "--top-k", "2", "--threshold", "70", "--rank-confidence", str(confidence),
+                                  frame_path], check=True, capture_output=True, text=True).stdout
             line = json.loads(out)
             self.assertEqual(line["ranking"], ranking[:2])
-            mine = model.detect(frame, ranker=ranker, search=search, top_k=2, threshold=70)
-            self.assertEqual(mine, line["detections"], search)
+            mine = model.detect(frame, ranker=ranker, search=search, top_k=2, threshold=70,
+                                rank_confidence=confidence)
+            self.assertEqual(mine, line["detections"], (search, confidence))
             self.assertTrue({d["object"] for d in mine} <= {r["object"] for r in ranking[:2]})
         with self.assertRaises(FileNotFoundError):
             gstdtt.Ranker(os.path.join(self.tmp.name, "none.json"))

@@ -62,6 +62,10 @@ void help() {
       "                        \"ranking\": [{\"object\", \"score\"}, ...], best first\n"
       "  --top-k K             objects the ranking keeps (default 0 = all)\n"
       "  --min-score S         objects the network scores under S (0..1) are left out (default 0)\n"
+      "  --rank-confidence C   --search first-match after --rank: a detection ends the search only\n"
+      "                        once the objects tried hold this share (0..1) of the ranking's scores;\n"
+      "                        the detections of every object tried are kept (default 0.7;\n"
+      "                        0 = stop at the first object with a detection)\n"
       "  --threads N           matching threads (default %d)\n"
       "  --method M            auto (default: the model's DTT-OPT cascades where it has them) or\n"
       "                        exhaustive (every template everywhere)\n"
@@ -107,7 +111,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
-                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score"},
+                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence"},
                  {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -134,6 +138,8 @@ int main(int argc, char** argv) {
     opt.search = m == "all" ? SearchMode::All : m == "ranked" ? SearchMode::Ranked : SearchMode::FirstMatch;
     if (opt.search == SearchMode::Ranked && !args.has("rank")) return cli::usageError(kTool, "--search ranked needs --rank NET");
   }
+  opt.rank_confidence =
+      static_cast<float>(args.number("rank-confidence", defaults::kRankConfidence, 0, 1));
   const int top_k = args.integer("top-k", 0, 0, 1000000);
   const double min_score = args.number("min-score", 0, 0, 1);
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))

@@ -17,5 +17,11 @@ constexpr float kNmsIou = 0.4f;
 // All detections that survive NMS (0 = no cap). A cap is applied after NMS.
 constexpr int kMaxDetections = 0;
 constexpr int kThreads = 1;
+// First-match after a ranking (MatchOptions::rank_confidence): a match ends the search once the
+// objects tried hold 70 % of the ranking's scores. 0 (the paper's rule: stop at the first match)
+// loses 2.5-4 points of recall against matching every object on the ranking benchmark, because
+// a false positive of a wrongly ranked object ends the search; 0.7 is the smallest tenth that
+// keeps it within 2 points on every set and model there (bench/rank, docs/RANKING.md).
+constexpr float kRankConfidence = 0.7f;
 
 }  // namespace dtt::defaults

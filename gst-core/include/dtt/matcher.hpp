@@ -18,10 +18,9 @@ enum class MatchMethod { Auto = 0, Exhaustive = 1 };
 // All: every wanted object at once (best-match search). FirstMatch: the objects one after the
 // other, in `MatchOptions::objects` order (the model's when empty), stopping at the first that
 // has a match above the threshold (Mercier et al. 2017's first-match search; with a ranking in
-// front, the likeliest object comes first).
-// All: every object's detections (best-match search). FirstMatch: the objects in `objects` order,
-// stopping at the first with a detection. Ranked: matched as All; the caller lists the objects a
-// ranking kept (dtt/rank.hpp rankedObjectSet) and keeps their matches inside their regions.
+// front, the likeliest object comes first; dtt/rank.hpp matchRanked). Ranked: matched as All;
+// the caller lists the objects a ranking kept (rankedObjectSet) and keeps their matches inside
+// their regions.
 enum class SearchMode { All = 0, FirstMatch = 1, Ranked = 2 };
 
 struct MatchOptions {
@@ -48,6 +47,12 @@ struct MatchOptions {
   int threads = defaults::kThreads;  // worker threads (1 = the single-threaded reference)
   std::vector<int> objects;       // object ids to try (empty = all); FirstMatch tries them in this order
   SearchMode search = SearchMode::All;
+  // FirstMatch after a ranking (dtt/rank.hpp matchRanked): a match stops the search only once
+  // the objects tried hold at least this share (0..1) of the ranking's scores, or every object it
+  // lists has been tried; the matches of every object tried are kept. 0 = stop at the first
+  // match (the paper's rule). A ranking that is unsure of its first object then also tries the
+  // next ones, where a false positive of the wrong object would otherwise end the search.
+  float rank_confidence = defaults::kRankConfidence;
   // Regions of the frame (level-0 pixels; empty = the whole frame): only matches that lie in one
   // (inRegion) are searched for and kept. Candidates outside every region are dropped on the
   // coarsest level, so the finer levels cost in proportion to the regions.

@@ -82,7 +82,9 @@ std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const st
 // - All, or no ranking: the matcher as it is (FirstMatch then in `opt.objects` order);
 // - FirstMatch with a whole-frame ranking: its order over the whole frame; with region rankings
 //   only: each region on its own, its objects in its order, stopping in that region at the first
-//   with a match there (the matches of all regions together, duplicates once);
+//   with a match there (the matches of all regions together, duplicates once); with
+//   opt.rank_confidence, at the first match once the objects tried hold that share of the
+//   ranking's scores;
 // - Ranked: the listed objects, each only in the regions that list it.
 // `timings` sums the calls (objects_tried counts every object tried in every region).
 std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
