@@ -424,16 +424,22 @@ int main(int argc, char** argv) {
             }
           for (int m = 0; m < kModes; ++m) {
             const double recall = tp[m] / n, precision = tp[m] + fp[m] ? tp[m] / double(tp[m] + fp[m]) : 0;
+            // Against `all` image by image (the modes ran in turns): the VM's drift cancels.
+            std::vector<double> ratio;
+            for (size_t i = 0; i < ms[m].size(); ++i) ratio.push_back(ms[kAll][i] / std::max(1e-6, ms[m][i]));
+            const double speedup = bench::median(ratio);
             speed.push_back({{"set", set_name}, {"mode", mode_names[m]}, {"threads", nthreads}, {"threshold", threshold},
                              {"median_ms", bench::median(ms[m])}, {"mean_ms", mean(ms[m])},
+                             {"speedup_vs_all", speedup},
                              {"objects_matched", objects[m] / n}, {"templates_matched", templates[m] / n},
                              {"recall", recall}, {"precision", precision},
                              {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
             std::fprintf(stderr,
-                         "%s: %s, %d thread%s, %-26s median %7.2f ms, mean %7.2f ms, objects %.2f, templates %7.0f, "
-                         "recall %.3f, precision %.3f\n",
+                         "%s: %s, %d thread%s, %-26s median %7.2f ms, mean %7.2f ms, x%.2f of all, objects %.2f, "
+                         "templates %7.0f, recall %.3f, precision %.3f\n",
                          kTool, set_name.c_str(), nthreads, nthreads == 1 ? " " : "s", mode_names[m],
-                         bench::median(ms[m]), mean(ms[m]), objects[m] / n, templates[m] / n, recall, precision);
+                         bench::median(ms[m]), mean(ms[m]), speedup, objects[m] / n, templates[m] / n, recall,
+                         precision);
           }
         }
         if (set_name != "windows") continue;  // the F1 curves on the windows only (the frames add clutter, not insight)

@@ -139,6 +139,44 @@ TEST(Regions, OnlyMatchesInTheRegionsAndAllOfThem) {
   EXPECT_TRUE(dtt::inRegion(cv::Rect(0, 0, 100, 100), cv::Rect2d(10, 10, 20, 20)));  // holds the region
 }
 
+// Many random regions, small, large and at the borders, on two- and three-level pyramids, give
+// exactly the whole frame's matches that lie in them (the coarsest-level pruning loses none).
+TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
+  for (const std::vector<int>& T : std::vector<std::vector<int>>{{5, 8}, {4, 8, 8}}) {
+    dtt::Params params;
+    params.T = T;
+    const auto model = std::make_shared<dtt::Model>(dtt::test::arrowModel(80, {0, 330, 30}, {1, 1, 1}, params));
+    const dtt::Matcher matcher(model);
+    cv::Mat img = dtt::test::clutter({480, 360}, 9);
+    for (int i = 0; i < 5; ++i) dtt::test::drawArrow(img, cv::Point2f(60.0f + 90.0f * i, 80.0f + 50.0f * (i % 4)), 60.0f * i, 1, 80);
+    auto pyr = dtt::buildPyramid(img, model->params);
+    dtt::MatchOptions o;
+    o.threshold = 55;  // the arrows and clutter matches all over the frame
+    const auto all = matcher.match(*pyr, o);
+    ASSERT_GT(all.size(), 20u);
+    cv::RNG rng(21);
+    for (int trial = 0; trial < 40; ++trial) {
+      o.regions.clear();
+      for (int n = rng.uniform(1, 3); n > 0; --n) {
+        const double w = rng.uniform(10, 300), h = rng.uniform(10, 250);
+        o.regions.emplace_back(rng.uniform(-40.0, 480.0 - w / 2), rng.uniform(-40.0, 360.0 - h / 2), w, h);
+      }
+      const auto in = matcher.match(*pyr, o);
+      std::vector<dtt::Match> want;
+      for (const auto& m : all)
+        if (std::any_of(o.regions.begin(), o.regions.end(), [&](const cv::Rect2d& r) { return dtt::inRegion(m.box, r); }))
+          want.push_back(m);
+      ASSERT_EQ(in.size(), want.size()) << "pyramid of " << T.size() << " levels, trial " << trial;
+      for (size_t i = 0; i < in.size(); ++i) {
+        EXPECT_EQ(in[i].template_id, want[i].template_id);
+        EXPECT_EQ(in[i].x, want[i].x);
+        EXPECT_EQ(in[i].y, want[i].y);
+        EXPECT_FLOAT_EQ(in[i].score, want[i].score);
+      }
+    }
+  }
+}
+
 // Rankings of regions: first-match runs region by region, each in its own order; ranked
 // search keeps each object to the regions that list it.
 TEST(Regions, FirstMatchAndRankedFollowEachRegionsRanking) {
