@@ -411,6 +411,7 @@ int main(int argc, char** argv) {
           }
         if (dump.is_open()) continue;  // the records only, no timings
         for (int nthreads : {1, threads}) {
+          cv::setNumThreads(nthreads);  // OpenCV's own threads too (the network, colour conversion, resizing)
           std::vector<std::vector<double>> ms(kModes);
           std::vector<double> objects(kModes, 0), templates(kModes, 0);
           std::vector<int> tp(kModes, 0), fp(kModes, 0);
@@ -473,6 +474,7 @@ int main(int argc, char** argv) {
                                     rconfident.c_str(), "ranked top-2, ROIs"};
       nlohmann::json regions_json = nlohmann::json::array();
       for (int nthreads : {1, threads}) {
+        cv::setNumThreads(nthreads);
         std::vector<std::vector<double>> ms(rModes);
         std::vector<double> objects(rModes, 0);
         std::vector<int> tp(rModes, 0), fp(rModes, 0);

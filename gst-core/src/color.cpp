@@ -15,19 +15,30 @@ namespace {
 constexpr int kMinSaturation = 64;
 constexpr int kMinValue = 40;
 
-// Class bits of every pixel of an 8-bit BGR image (OpenCV's full-range HSV: H in 0..255).
+// The hue sector's bit of each full-range hue (0..255).
+const cv::Mat& hueBits() {
+  static const cv::Mat lut = [] {
+    cv::Mat m(1, 256, CV_8U);
+    for (int h = 0; h < 256; ++h) m.at<uint8_t>(h) = static_cast<uint8_t>(1u << (h * kHueSectors >> 8));
+    return m;
+  }();
+  return lut;
+}
+
+// Class bits of every pixel of an 8-bit BGR image (OpenCV's full-range HSV: H in 0..255): the
+// hue's sector bit, or kAchromatic where saturation or value is too low. Plane by plane with
+// OpenCV's vectorised calls: the per-pixel loop over interleaved HSV cost 0.66 ms a VGA frame,
+// as much as the conversion itself.
 cv::Mat classes(const cv::Mat& bgr) {
   cv::Mat hsv;
   cv::cvtColor(bgr, hsv, cv::COLOR_BGR2HSV_FULL);
-  cv::Mat out(bgr.size(), CV_8U);
-  for (int y = 0; y < hsv.rows; ++y) {
-    const uint8_t* p = hsv.ptr<uint8_t>(y);
-    uint8_t* o = out.ptr<uint8_t>(y);
-    for (int x = 0; x < hsv.cols; ++x, p += 3) {
-      const bool gray = p[1] < kMinSaturation || p[2] < kMinValue;
-      o[x] = gray ? kAchromatic : static_cast<uint8_t>(1u << (p[0] * kHueSectors >> 8));
-    }
-  }
+  cv::Mat planes[3];
+  cv::split(hsv, planes);
+  cv::Mat out;
+  cv::LUT(planes[0], hueBits(), out);
+  cv::Mat gray;
+  cv::bitwise_or(planes[1] < kMinSaturation, planes[2] < kMinValue, gray);
+  out.setTo(kAchromatic, gray);
   return out;
 }
 

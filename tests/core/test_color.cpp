@@ -27,6 +27,30 @@ TEST(Color, ClassesFollowHueAndSeparateGrey) {
   EXPECT_EQ(dtt::colorClass({0, 10, 20}), dtt::kAchromatic);      // too dark for a hue
 }
 
+// The map's classes, pixel by pixel, follow the rule written out: OpenCV's full-range HSV, the
+// hue's sector (7 of 256 / 7 each), achromatic below saturation 64 or value 40. Random colours
+// hit every sector boundary and both grey limits.
+TEST(Color, MapClassesFollowTheRuleAtEveryPixel) {
+  cv::Mat img(97, 131, CV_8UC3);  // odd sizes: no row is a whole number of vector lanes
+  cv::RNG(5).fill(img, cv::RNG::UNIFORM, 0, 256);
+  cv::Mat hsv;
+  cv::cvtColor(img, hsv, cv::COLOR_BGR2HSV_FULL);
+  const cv::Mat map = dtt::colorMap(img, 1);  // a 1 x 1 window: the classes themselves
+  ASSERT_EQ(map.size(), img.size());
+  int grey = 0;
+  for (int y = 0; y < img.rows; ++y)
+    for (int x = 0; x < img.cols; ++x) {
+      const cv::Vec3b p = hsv.at<cv::Vec3b>(y, x);
+      const bool achromatic = p[1] < 64 || p[2] < 40;
+      grey += achromatic;
+      const uint8_t want = achromatic ? dtt::kAchromatic : static_cast<uint8_t>(1u << (p[0] * dtt::kHueSectors >> 8));
+      ASSERT_EQ(map.at<uint8_t>(y, x), want) << x << "," << y;
+      ASSERT_EQ(dtt::colorClass(img.at<cv::Vec3b>(y, x)), want);
+    }
+  EXPECT_GT(grey, 100);
+  EXPECT_LT(grey, img.rows * img.cols / 2);
+}
+
 TEST(Color, AcceptedClassesWrapRoundTheHueCircle) {
   const uint8_t red = 1u << 0, last = 1u << (dtt::kHueSectors - 1);
   EXPECT_EQ(dtt::acceptedClasses(red), red | (1u << 1) | last);
