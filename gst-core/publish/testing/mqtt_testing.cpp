@@ -151,8 +151,11 @@ Subscriber::Subscriber(const std::string& address, const std::string& topic_filt
 }
 
 Subscriber::~Subscriber() {
+  // Not a forced stop: that cancels the loop thread wherever it is, perhaps holding one of
+  // libmosquitto's mutexes (ThreadSanitizer: destroy of a locked mutex). After the disconnect the
+  // loop returns by itself, within a reconnect delay (2 s) when the broker is gone.
   mosquitto_disconnect(mosq_);
-  mosquitto_loop_stop(mosq_, true);
+  mosquitto_loop_stop(mosq_, false);
   mosquitto_destroy(mosq_);
 }
 
