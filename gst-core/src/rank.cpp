@@ -302,6 +302,8 @@ std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyr
     }
   }
   std::stable_sort(all.begin(), all.end(), [](const Match& a, const Match& b) { return a.score > b.score; });
+  if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
+    all.resize(static_cast<size_t>(opt.max_detections));  // over every object and region tried
   if (timings) {
     *timings = total;
     timings->matching_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

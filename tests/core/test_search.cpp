@@ -248,6 +248,11 @@ TEST(Regions, RankConfidenceGoesOnPastAnUnsureFirstObject) {
   // The same over the whole frame.
   EXPECT_EQ(objectsFound({R{cv::Rect2d(), {{"arrow", 0.6f}, {"ring", 0.4f}}}}, 0.7f, tried), arrow_and_ring);
   EXPECT_EQ(tried, 2);
+  // max_detections holds over every object tried.
+  o.rank_confidence = 0.7f;
+  o.max_detections = 1;
+  EXPECT_EQ(dtt::matchRanked(matcher, *pyr, o, unsure).size(), 1u);
+  o.max_detections = 0;
   // Nothing passes: every object tried, as before.
   auto empty = dtt::buildPyramid(scene(false, false), model->params);
   o.rank_confidence = 0.7f;
