@@ -10,6 +10,7 @@ simd_avx2 = static_library('dtt-simd-avx2', 'src/simd/kernels_avx2.cpp',
 core_sources = files(
   'src/gradient.cpp',
   'src/matcher.cpp',
+  'src/search_area.cpp',
   'src/model.cpp',
   'src/model_io.cpp',
   'src/nms.cpp',

@@ -301,7 +301,8 @@ int main(int argc, char** argv) {
         if (mode == kAllRegion) opt.regions = {cv::Rect2d(si.target)};
         if (mode == kFirstConfidentRegion) opt.rank_confidence = confidence;
         builder.setColorMaps(true);
-        auto pyr = builder.build(si.image);
+        // The maps of the part the search reads only (the whole frame without regions).
+        auto pyr = builder.build(si.image, nullptr, cv::Mat(), rankedSearchArea(matcher, si.image.size(), opt, r));
         MatchTimings mt;
         const std::vector<Match> raw = matchRanked(matcher, *pyr, opt, r, &mt);
         run.dets = nms(raw, nms_opt, model.get());

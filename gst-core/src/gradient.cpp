@@ -20,19 +20,32 @@ namespace {
 
 // Per-thread scratch buffers: reusing them avoids fresh page faults on every frame, which cost
 // more than the arithmetic on virtual machines.
+// Each matrix is a header over its own store, which only grows: every image size (pyramid
+// levels, parts of frames of any size) reuses the same memory.
 struct Scratch {
   cv::Mat blurred, mag2, bins, strong, voters, horiz;
   std::vector<cv::Mat> src_planes, dx_planes, dy_planes;
   std::vector<uint32_t> hsum;
+  struct Store {
+    std::unique_ptr<uint8_t[]> bytes;
+    size_t size = 0;
+  };
+  Store s_blurred, s_mag2, s_bins, s_strong, s_voters, s_horiz, s_src[3], s_dx[3], s_dy[3];
 };
-// One set per image size, since pyramid levels alternate sizes frame after frame.
-Scratch& scratch(cv::Size size) {
-  thread_local std::vector<std::pair<cv::Size, std::unique_ptr<Scratch>>> sets;
-  for (auto& s : sets)
-    if (s.first == size) return *s.second;
-  if (sets.size() >= 8) sets.erase(sets.begin());
-  sets.emplace_back(size, std::make_unique<Scratch>());
-  return *sets.back().second;
+Scratch& scratch(cv::Size) {
+  thread_local Scratch s;
+  return s;
+}
+// Points `m` at `store` as a `size` matrix of `type` (growing the store when it is too small), so
+// that OpenCV's create() on it allocates nothing.
+cv::Mat& fitIn(cv::Mat& m, Scratch::Store& store, cv::Size size, int type) {
+  const size_t need = static_cast<size_t>(size.area()) * CV_ELEM_SIZE(type) + 64;
+  if (store.size < need) {
+    store.bytes.reset(new uint8_t[need + need / 4]);  // a little more: sizes vary frame to frame
+    store.size = need + need / 4;
+  }
+  m = cv::Mat(size, type, store.bytes.get());
+  return m;
 }
 
 void sobel(const cv::Mat& src, cv::Mat& dx, cv::Mat& dy) {
@@ -45,7 +58,8 @@ cv::Mat prepare(const cv::Mat& image, int blur_ksize) {
   if (image.depth() != CV_8U || (image.channels() != 1 && image.channels() != 3))
     throw std::invalid_argument("image must be 8-bit GRAY or BGR");
   if (blur_ksize > 1) {
-    cv::Mat& blurred = scratch(image.size()).blurred;
+    Scratch& sc = scratch(image.size());
+    cv::Mat& blurred = fitIn(sc.blurred, sc.s_blurred, image.size(), image.type());
     const int k = blur_ksize | 1;
     cv::GaussianBlur(image, blurred, cv::Size(k, k), 0, 0, cv::BORDER_REPLICATE);
     return blurred;
@@ -66,6 +80,12 @@ Scratch& sobelPlanes(const cv::Mat& src) {
   const int cn = src.channels();
   sc.dx_planes.resize(cn);
   sc.dy_planes.resize(cn);
+  sc.src_planes.resize(cn);
+  for (int c = 0; c < cn; ++c) {
+    fitIn(sc.dx_planes[c], sc.s_dx[c], src.size(), CV_16S);
+    fitIn(sc.dy_planes[c], sc.s_dy[c], src.size(), CV_16S);
+    fitIn(sc.src_planes[c], sc.s_src[c], src.size(), CV_8U);
+  }
   if (cn == 1) {
     sobel(src, sc.dx_planes[0], sc.dy_planes[0]);
     return sc;
@@ -107,10 +127,13 @@ void binsAndFlags(const cv::Mat& src, double t2, cv::Mat& bins, cv::Mat& strong,
   Scratch& sc = scratch(src.size());
   const int cn = src.channels(), w = src.cols, h = src.rows;
   std::vector<cv::Mat>& planes = sc.src_planes;
-  if (cn == 1)
+  if (cn == 1) {
     planes.assign(1, src);
-  else
+  } else {
+    planes.resize(cn);
+    for (int c = 0; c < cn; ++c) fitIn(planes[c], sc.s_src[c], src.size(), CV_8U);
     cv::split(src, planes);
+  }
   bins.create(src.size(), CV_8U);
   strong.create(src.size(), CV_8U);
   voters.create(src.size(), CV_8U);
@@ -192,16 +215,16 @@ void quantize(const cv::Mat& magnitude, const cv::Mat& bins, float weak_threshol
 void quantizedOrientations(const cv::Mat& image, int blur_ksize, float weak_threshold,
                            int vote_min, cv::Mat& quantized, cv::Mat* magnitude) {
   Scratch& sc = scratch(image.size());
-  cv::Mat& bins = sc.bins;
-  cv::Mat& strong = sc.strong;
-  cv::Mat& voters = sc.voters;
+  cv::Mat& bins = fitIn(sc.bins, sc.s_bins, image.size(), CV_8U);
+  cv::Mat& strong = fitIn(sc.strong, sc.s_strong, image.size(), CV_8U);
+  cv::Mat& voters = fitIn(sc.voters, sc.s_voters, image.size(), CV_8U);
   const double t2 = static_cast<double>(weak_threshold) * weak_threshold;
   if (!magnitude) {
     binsAndFlags(prepare(image, blur_ksize), t2, bins, strong, voters);
     vote(bins, voters, strong, vote_min, quantized);
     return;
   }
-  cv::Mat& mag2 = sc.mag2;
+  cv::Mat& mag2 = fitIn(sc.mag2, sc.s_mag2, image.size(), CV_32S);
   binsAndMagnitude(prepare(image, blur_ksize), mag2, bins);
   cv::compare(mag2, t2, strong, cv::CMP_GT);
   cv::compare(mag2, 0, voters, cv::CMP_GT);
@@ -214,8 +237,8 @@ void spread(const cv::Mat& quantized, int T, cv::Mat& out) {
   CV_Assert(quantized.type() == CV_8U && T >= 1);
   const int w = quantized.cols, h = quantized.rows;
   const int lo = -(T / 2), hi = T - 1 - T / 2;  // window [x+lo, x+hi]
-  cv::Mat& horiz = scratch(quantized.size()).horiz;
-  horiz.create(quantized.size(), CV_8U);
+  Scratch& sc = scratch(quantized.size());
+  cv::Mat& horiz = fitIn(sc.horiz, sc.s_horiz, quantized.size(), CV_8U);
   horiz.setTo(0);
   for (int y = 0; y < h; ++y) {
     const uint8_t* s = quantized.ptr<uint8_t>(y);

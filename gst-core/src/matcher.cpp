@@ -663,8 +663,11 @@ float Matcher::scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, in
   return percentOf(sum, t.features.size());
 }
 
-std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions& opt,
+std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions& options,
                                   MatchTimings* timings) const {
+  // A pyramid of part of the frame: the regions in its pixels, the matches back in the frame's.
+  MatchOptions opt = options;
+  for (cv::Rect2d& r : opt.regions) r -= cv::Point2d(pyr.origin);
   const auto t0 = std::chrono::steady_clock::now();
   const Model& m = *model_;
   if (!pyr.params.sameMaps(m.params) || pyr.levels.size() != m.params.T.size())
@@ -677,7 +680,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   if (opt.color_check > 0 && (pyr.color_map.type() != CV_8U || pyr.color_map.size() != pyr.size()))
     throw std::invalid_argument("the colour check needs a pyramid built with its colour map from a colour frame");
 
-  if (opt.search == SearchMode::FirstMatch) return firstMatch(pyr, opt, timings, t0);
+  if (opt.search == SearchMode::FirstMatch) return firstMatch(pyr, options, timings, t0);
 
   const PackedTemplates& p = *packed_;
   auto wanted = [&](size_t i) {
@@ -765,7 +768,12 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   sortMatches(all);
   if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
     all.resize(opt.max_detections);
-  for (Match& m : all) placeMatch(*model_, m);  // rotated boxes and placements (dtt/shape.hpp)
+  for (Match& m : all) {
+    m.x += pyr.origin.x;
+    m.y += pyr.origin.y;
+    m.box += pyr.origin;
+    placeMatch(*model_, m);  // rotated boxes and placements (dtt/shape.hpp)
+  }
   if (timings) {
     *timings = counts;
     timings->objects_tried = static_cast<int>(opt.objects.empty() ? m.objects.size() : opt.objects.size());

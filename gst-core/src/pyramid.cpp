@@ -40,6 +40,26 @@ void planesOf(std::array<cv::Mat, kNumOrientations>& maps, int rows, int cols, s
 
 size_t planeBytes(size_t bytes) { return (bytes + kResponsePadding + 63) & ~static_cast<size_t>(63); }
 
+// `block` grown (zeroed, a quarter more: sizes vary frame to frame) when it holds fewer than
+// `bytes` bytes.
+void reserveBlock(cv::Mat& block, size_t bytes) {
+  if (!block.empty() && static_cast<size_t>(block.cols) >= bytes) return;
+  block = cv::Mat(1, static_cast<int>(bytes + bytes / 4), CV_8U, cv::Scalar(0));
+}
+// A continuous `rows` x `cols` CV_8U view of `block` at byte `offset`, with `pad` zeroed bytes
+// after it (the block holds them).
+cv::Mat viewOf(const cv::Mat& block, size_t offset, int rows, int cols, size_t pad) {
+  const size_t n = static_cast<size_t>(rows) * cols;
+  std::memset(block.data + offset + n, 0, pad);
+  return block.colRange(static_cast<int>(offset), static_cast<int>(offset + n)).reshape(1, rows);
+}
+// A `size` matrix of `type` over `store`, which only grows (the frame's part, pyrDown's levels).
+cv::Mat scratchOf(std::vector<uint8_t>& store, cv::Size size, int type) {
+  const size_t need = static_cast<size_t>(size.area()) * CV_ELEM_SIZE(type);
+  if (store.size() < need) store.resize(need + need / 4);
+  return cv::Mat(size, type, store.data());
+}
+
 }  // namespace
 
 void computeResponseMaps(const cv::Mat& spread_map, std::array<cv::Mat, kNumOrientations>& response) {
@@ -64,12 +84,9 @@ void linearize(const cv::Mat& spread_map, int T, LevelMaps& level, bool response
   // of 0 answers 0, so the padding stays zero). Eight times fewer bytes gathered than
   // gathering each orientation's responses.
   const size_t n = static_cast<size_t>(T) * T * stride;
+  reserveBlock(level.linear_spread_block, n + kResponsePadding);
   cv::Mat& ls = level.linear_spread;
-  if (ls.rows != T * T || ls.cols != stride || !ls.isContinuous() ||
-      static_cast<size_t>(ls.datalimit - ls.data) < n + kResponsePadding) {
-    cv::Mat block(1, static_cast<int>(n) + kResponsePadding, CV_8U, cv::Scalar(0));
-    ls = block.colRange(0, static_cast<int>(n)).reshape(1, T * T);
-  }
+  ls = viewOf(level.linear_spread_block, 0, T * T, stride, kResponsePadding);
   uint8_t* gathered = ls.data;
   for (int dy = 0; dy < T; ++dy)
     for (int dx = 0; dx < T; ++dx) {
@@ -92,7 +109,10 @@ void linearize(const cv::Mat& spread_map, int T, LevelMaps& level, bool response
     for (cv::Mat& m : level.linear) m.release();
     return;
   }
-  planesOf(level.linear, T * T, stride, planeBytes(n));
+  const size_t plane = planeBytes(n);
+  reserveBlock(level.linear_block, plane * kNumOrientations);
+  for (int o = 0; o < kNumOrientations; ++o)
+    level.linear[o] = viewOf(level.linear_block, o * plane, T * T, stride, plane - n);
   uint8_t* out[kNumOrientations];
   for (int o = 0; o < kNumOrientations; ++o) out[o] = level.linear[o].ptr<uint8_t>();
   simd::kernels().responses(gathered, n, out);
@@ -115,28 +135,27 @@ void fillPyramid(const cv::Mat& image, const Params& params, const cv::Mat& colo
   pyr.levels.resize(params.levels());
   PyramidTimings t;
   cv::Mat img = image;
+  thread_local std::vector<uint8_t> down_store[2];  // pyrDown's levels, alternately
   for (int l = 0; l < params.levels(); ++l) {
     if (l > 0) {
-      cv::Mat down;
-      cv::pyrDown(img, down);
+      cv::Mat down = scratchOf(down_store[l % 2], cv::Size((img.cols + 1) / 2, (img.rows + 1) / 2), img.type());
+      cv::pyrDown(img, down, down.size());
       img = down;
     }
     LevelMaps& lev = pyr.levels[l];
     lev.T = params.T[l];
     lev.size = img.size();
     auto t0 = std::chrono::steady_clock::now();
+    reserveBlock(lev.quantized_block, img.total());
+    lev.quantized = viewOf(lev.quantized_block, 0, img.rows, img.cols, 0);
     quantizedOrientations(img, params.blur_ksize, params.weak_threshold, params.vote_min,
                           lev.quantized);
     t.gradients_ms += msSince(t0);
     t0 = std::chrono::steady_clock::now();
     cv::Mat& spread_map = lev.spread;
     // Padded, so that window kernels read 16 bytes from any pixel (spread() keeps the buffer).
-    const size_t pixels = static_cast<size_t>(img.rows) * img.cols;
-    if (spread_map.rows != img.rows || spread_map.cols != img.cols || spread_map.type() != CV_8U ||
-        !spread_map.isContinuous() || static_cast<size_t>(spread_map.datalimit - spread_map.data) < pixels + kResponsePadding) {
-      cv::Mat block(1, static_cast<int>(pixels) + kResponsePadding, CV_8U, cv::Scalar(0));
-      spread_map = block.colRange(0, static_cast<int>(pixels)).reshape(1, img.rows);
-    }
+    reserveBlock(lev.spread_block, img.total() + kResponsePadding);
+    spread_map = viewOf(lev.spread_block, 0, img.rows, img.cols, kResponsePadding);
     spread(lev.quantized, lev.T, spread_map);
     for (cv::Mat& r : lev.response) r.release();  // the pixel search reads the bitmask too
     // Level 0 of a deeper pyramid is searched only in windows, from its spread bitmask (see
@@ -168,7 +187,7 @@ PyramidBuilder::PyramidBuilder(Params params) : params_(std::move(params)) {
 }
 
 std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image, PyramidTimings* timings,
-                                                            const cv::Mat& color) {
+                                                            const cv::Mat& color, const cv::Rect& area) {
   // use_count 1 means only this builder still holds a pyramid, so it can be refilled.
   constexpr size_t kPoolSize = 4;
   std::shared_ptr<FeaturePyramid> pyr;
@@ -179,7 +198,22 @@ std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image
     if (pool_.size() < kPoolSize) pool_.push_back(pyr);
   }
   const cv::Mat& source = !color.empty() ? color : color_maps_ && image.channels() == 3 ? image : cv::Mat();
-  fillPyramid(image, params_, source, *pyr, timings);
+  const cv::Rect part = area.empty() ? cv::Rect() : area & cv::Rect(cv::Point(), image.size());
+  if (part.empty() || part.size() == image.size()) {
+    fillPyramid(image, params_, source, *pyr, timings);
+    pyr->origin = cv::Point();
+  } else {
+    if (!source.empty() && source.size() != image.size())  // before cutting, as fillPyramid would
+      throw std::invalid_argument("the colour image must be 8-bit BGR of the image's size");
+    // A copy: OpenCV's Gaussian blur of a view into a larger image rounds differently from its
+    // blur of a continuous one (up to 7 grey levels), which would move matches off the whole
+    // frame's.
+    thread_local std::vector<uint8_t> store;
+    cv::Mat copy = scratchOf(store, part.size(), image.type());
+    image(part).copyTo(copy);
+    fillPyramid(copy, params_, source.empty() ? cv::Mat() : source(part), *pyr, timings);
+    pyr->origin = part.tl();
+  }
   return pyr;
 }
 

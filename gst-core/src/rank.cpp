@@ -311,6 +311,17 @@ std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyr
   return all;
 }
 
+cv::Rect rankedSearchArea(const Matcher& matcher, cv::Size frame, const MatchOptions& opt,
+                          const std::vector<RegionRanking>& rankings) {
+  std::vector<cv::Rect2d> regions = opt.regions;
+  const bool whole = std::any_of(rankings.begin(), rankings.end(), [](const RegionRanking& r) { return r.wholeFrame(); });
+  if (opt.search != SearchMode::All && !rankings.empty() && !whole) {
+    if (opt.search == SearchMode::FirstMatch) regions.clear();  // each region's box replaces them
+    for (const RegionRanking& r : rankings) regions.push_back(r.box);
+  }
+  return searchArea(matcher.model(), frame, regions, opt.method);
+}
+
 struct Ranker::Impl {
   std::mutex mutex;  // cv::dnn::Net::forward changes the net: one call at a time
   cv::dnn::Net net;

@@ -4,7 +4,9 @@
  *
  * A bin of dttrank ! dttgradient ! dttmatch ! dttnms for one-element pipelines; dttrank ranks the
  * objects only when `rank` names a ranking network (it passes frames through otherwise). The gradient takes its
- * pyramid parameters from the model, so the maps always fit it. Its settings and their defaults
+ * pyramid parameters from the model, so the maps always fit it. With a network and a ranked or first-match
+ * search the gradient passes frames through: dttmatch then builds the maps of the part of the frame that the
+ * ranked regions' search reads only. Its settings and their defaults
  * are dtt-detect's: the same model on the same frames gives the same detections.
  *
  * ## Example launch line
@@ -14,6 +16,8 @@
  */
 #include "elements.hpp"
 #include "video_mat.hpp"
+
+#include "dtt/matcher.hpp"
 
 #include <gst/base/gstbasetransform.h>
 #include <gst/video/video.h>
@@ -113,8 +117,15 @@ GstStateChangeReturn changeState(GstElement* element, GstStateChange transition)
     g_object_set(self->gradient, "model", waiting ? nullptr : model, nullptr);
     g_free(model);
     gchar* net = nullptr;
+    gint search = 0;
     g_object_get(self->rank, "network", &net, nullptr);
-    gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self->rank), net == nullptr || *net == '\0');
+    g_object_get(self->match, "search", &search, nullptr);
+    const bool ranking = net != nullptr && *net != '\0';
+    gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self->rank), !ranking);
+    // Ranked searches in regions: dttmatch builds the maps of the regions' search area only, for
+    // less than the whole frame's that the gradient would build.
+    gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self->gradient),
+                                       ranking && search != static_cast<gint>(dtt::SearchMode::All));
     g_free(net);
   }
   return GST_ELEMENT_CLASS(gst_dtt_detect_parent_class)->change_state(element, transition);

@@ -233,6 +233,7 @@ static void gst_dtt_gradient_class_init(GstDttGradientClass* klass) {
       "gst-dtt developers");
   trans->start = start;
   trans->transform_ip = transformIp;
+  trans->transform_ip_on_passthrough = FALSE;  // passthrough (dttdetect's choice): no maps
   GST_VIDEO_FILTER_CLASS(klass)->set_info = setInfo;
 }
 

@@ -478,14 +478,21 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     if (!l.matcher || (interval > 1 && frame % interval != 0)) return GST_FLOW_OK;
 
     const int w = GST_VIDEO_INFO_WIDTH(&filter->in_info), h = GST_VIDEO_INFO_HEIGHT(&filter->in_info);
+    // Rankings of regions: maps built here cover only the part of the frame the regions' search
+    // reads (dttgradient's, when there, cover the whole frame).
+    const std::vector<dtt::RegionRanking> rankings =
+        opt.search == dtt::SearchMode::All ? std::vector<dtt::RegionRanking>() : bufferRankings(buf);
+    const cv::Rect area = dtt::rankedSearchArea(*l.matcher, cv::Size(w, h), opt, rankings);
+    const bool part = area.size() != cv::Size(w, h);
     bool built = false;
-    auto pyramid = dttPyramidFor(buf, &filter->in_info, l.model->params, opt.color_check > 0, impl->builder, &built);
+    auto pyramid =
+        dttPyramidFor(buf, &filter->in_info, l.model->params, opt.color_check > 0, impl->builder, &built, area);
     if (!pyramid) {
       GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
       return GST_FLOW_ERROR;
     }
     ++(built ? impl->own_pyramids : impl->shared_pyramids);
-    if (built && !impl->warned_own_maps) {
+    if (built && !part && !impl->warned_own_maps) {
       impl->warned_own_maps = true;
       GST_WARNING_OBJECT(trans, "no dttgradient meta with the model's parameters (spreading %s): computing the maps "
                          "here", l.model->params.spreadingText().c_str());
@@ -499,8 +506,6 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
       }
       opt.color_check = 0;
     }
-    const std::vector<dtt::RegionRanking> rankings =
-        opt.search == dtt::SearchMode::All ? std::vector<dtt::RegionRanking>() : bufferRankings(buf);
     dtt::MatchTimings timings;
     std::vector<dtt::Match> matches = dtt::matchRanked(*l.matcher, *pyramid, opt, rankings, &timings);
     impl->objects_matched += static_cast<guint64>(timings.objects_tried);

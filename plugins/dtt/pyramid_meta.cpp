@@ -11,9 +11,12 @@ const DttSharedMeta<dtt::FeaturePyramid>& dttPyramidMeta() {
 
 std::shared_ptr<const dtt::FeaturePyramid> dttPyramidFor(GstBuffer* buffer, const GstVideoInfo* info,
                                                          const dtt::Params& params, bool color,
-                                                         std::unique_ptr<dtt::PyramidBuilder>& builder, bool* built) {
+                                                         std::unique_ptr<dtt::PyramidBuilder>& builder, bool* built,
+                                                         const cv::Rect& area) {
   const cv::Size size(GST_VIDEO_INFO_WIDTH(info), GST_VIDEO_INFO_HEIGHT(info));
-  auto fits = [&](const dtt::FeaturePyramid& p) { return p.size() == size && p.params.sameMaps(params); };
+  auto fits = [&](const dtt::FeaturePyramid& p) {
+    return p.origin == cv::Point() && p.size() == size && p.params.sameMaps(params);
+  };
   // A fitting one with a colour map when that is asked for, else any fitting one.
   std::shared_ptr<const dtt::FeaturePyramid> found =
       color ? dttPyramidMeta().find(buffer, [&](const dtt::FeaturePyramid& p) { return fits(p) && !p.color_map.empty(); })
@@ -31,5 +34,5 @@ std::shared_ptr<const dtt::FeaturePyramid> dttPyramidFor(GstBuffer* buffer, cons
     return with_color;
   }
   if (!builder || !builder->params().sameMaps(params)) builder = std::make_unique<dtt::PyramidBuilder>(params);
-  return builder->build(dttAnalysisImage(frame.frame()), nullptr, bgr);
+  return builder->build(dttAnalysisImage(frame.frame()), nullptr, bgr, area);
 }

@@ -140,7 +140,8 @@ TEST(Regions, OnlyMatchesInTheRegionsAndAllOfThem) {
 }
 
 // Many random regions, small, large and at the borders, on two- and three-level pyramids, give
-// exactly the whole frame's matches that lie in them (the coarsest-level pruning loses none).
+// exactly the whole frame's matches that lie in them (the coarsest-level pruning loses none),
+// also from a pyramid of only the regions' search area (frame coordinates, the same scores).
 TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
   for (const std::vector<int>& T : std::vector<std::vector<int>>{{5, 8}, {4, 8, 8}}) {
     dtt::Params params;
@@ -154,6 +155,7 @@ TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
     o.threshold = 55;  // the arrows and clutter matches all over the frame
     const auto all = matcher.match(*pyr, o);
     ASSERT_GT(all.size(), 20u);
+    dtt::PyramidBuilder builder(model->params);
     cv::RNG rng(21);
     for (int trial = 0; trial < 40; ++trial) {
       o.regions.clear();
@@ -173,8 +175,33 @@ TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
         EXPECT_EQ(in[i].y, want[i].y);
         EXPECT_FLOAT_EQ(in[i].score, want[i].score);
       }
+      const cv::Rect area = dtt::searchArea(*model, img.size(), o.regions);
+      ASSERT_FALSE(area.empty());
+      ASSERT_TRUE((area & cv::Rect(cv::Point(), img.size())) == area);
+      const auto part = builder.build(img, nullptr, cv::Mat(), area);
+      ASSERT_EQ(part->origin, area.tl());
+      ASSERT_EQ(part->size(), area.size());
+      const auto cut = matcher.match(*part, o);
+      ASSERT_EQ(cut.size(), want.size()) << "area " << area << ", pyramid of " << T.size() << " levels, trial " << trial;
+      for (size_t i = 0; i < cut.size(); ++i) {
+        EXPECT_EQ(cut[i].template_id, want[i].template_id);
+        EXPECT_EQ(cut[i].x, want[i].x);
+        EXPECT_EQ(cut[i].y, want[i].y);
+        EXPECT_EQ(cut[i].box, want[i].box);
+        EXPECT_FLOAT_EQ(cut[i].score, want[i].score);
+        EXPECT_FLOAT_EQ(cut[i].rbox.center.x, want[i].rbox.center.x);
+      }
     }
+    // A small region needs a small part: the templates' extent and the filters' reach around it.
+    const cv::Size big(960, 720);
+    const cv::Rect small = dtt::searchArea(*model, big, {cv::Rect2d(200, 150, 40, 40)});
+    EXPECT_LT(small.area() * 4, big.area()) << small;
+    EXPECT_TRUE(small.contains({200, 150}) && small.contains({239, 189})) << small;
   }
+  // No regions, or none a template can lie in: the whole frame.
+  const auto model = std::make_shared<dtt::Model>(dtt::test::arrowModel(80, {0}, {1}));
+  EXPECT_EQ(dtt::searchArea(*model, {320, 240}, {}), cv::Rect(0, 0, 320, 240));
+  EXPECT_EQ(dtt::searchArea(*model, {320, 240}, {cv::Rect2d(10, 10, 0, 0)}), cv::Rect(0, 0, 320, 240));
 }
 
 // Rankings of regions: first-match runs region by region, each in its own order; ranked

@@ -5,6 +5,8 @@
 #include "dtt/detection_json.hpp"
 #include "dtt/gst/detections.hpp"
 #include "dtt/gst/ranking_meta.h"
+#include "dtt/matcher.hpp"
+#include "dtt/model.hpp"
 
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
@@ -384,6 +386,55 @@ TEST(Pipeline, FirstMatchFollowsTheRankingMeta) {
     gst_element_set_state(pipe, GST_STATE_NULL);
     for (GstElement* e : {src, sink, d, pipe}) gst_object_unref(e);
   }
+}
+
+// Without dttgradient, dttmatch builds the maps of the ranked regions' search area only: the same
+// detections, in frame coordinates, as from dttgradient's whole-frame maps.
+TEST(Pipeline, RegionMapsGiveTheWholeFramesDetections) {
+  const std::string both = makeModel(scratchDir() + "/arrow-cross.dtt", {0, 1});
+  const cv::Size size(480, 360);  // room beside the regions' search area
+  const cv::Mat frame = makeFrame(size, {{40, 60}, {330, 230}}, 79, {0, 1});
+  auto run = [&](const std::string& search, bool gradient, const GstVideoRectangle& region, guint64* own) {
+    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, size.width,
+                              size.height, kFps) + "\" ! " + (gradient ? "dttgradient model=" + both + " ! " : "") +
+                              "dttmatch name=m threshold=70 search=" + search + " model=" + both +
+                              " ! appsink name=sink sync=false");
+    GstElement* src = byName(pipe, "src");
+    GstElement* sink = byName(pipe, "sink");
+    GstElement* m = byName(pipe, "m");
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    GstBuffer* buf = frameBuffer(frame, GST_VIDEO_FORMAT_BGR);
+    const gchar* names[] = {"cross", "arrow"};
+    const gdouble scores[] = {0.5, 0.5};
+    EXPECT_TRUE(dtt_buffer_add_ranking(buf, &region, names, scores, 2));
+    GST_BUFFER_PTS(buf) = 0;
+    EXPECT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+    std::vector<std::string> got;
+    if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+      for (const auto& d : dtt::gst::dttDetections(gst_sample_get_buffer(s)))
+        got.push_back(std::string(d.object) + " " + std::to_string(d.x) + "," + std::to_string(d.y) + " " +
+                      std::to_string(d.width) + "x" + std::to_string(d.height) + " " + std::to_string(d.score));
+      gst_sample_unref(s);
+    }
+    g_object_get(m, "pyramids-computed", own, nullptr);
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    for (GstElement* e : {src, sink, m, pipe}) gst_object_unref(e);
+    std::sort(got.begin(), got.end());
+    return got;
+  };
+  for (const std::string search : {"first-match", "ranked"})
+    for (const GstVideoRectangle region : {GstVideoRectangle{320, 220, 110, 100}, GstVideoRectangle{20, 40, 110, 100}}) {
+      guint64 own_full = 0, own_part = 0;
+      const auto full = run(search, true, region, &own_full);
+      const auto part = run(search, false, region, &own_part);
+      EXPECT_EQ(own_full, 0u) << "dttgradient's maps";
+      EXPECT_EQ(own_part, 1u) << "dttmatch's own";
+      ASSERT_FALSE(full.empty()) << search << " around " << region.x << "," << region.y;
+      EXPECT_EQ(part, full) << search << " around " << region.x << "," << region.y;
+    }
+  const cv::Rect area = dtt::searchArea(dtt::loadModel(both), size, {cv::Rect2d(320, 220, 110, 100)});
+  EXPECT_LT(area.area(), size.area()) << "the region needs only part of the frame";
 }
 
 // search=ranked: in each ranked region only the objects its ranking lists; no ranking = all.

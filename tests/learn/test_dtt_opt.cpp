@@ -237,6 +237,39 @@ TEST(Cascades, MatchLikeExhaustiveMatchingWhereWindowsPass) {
   }
 }
 
+// Cascades read other members at each window: a pyramid of the regions' search area only
+// still gives the whole frame's cascade matches in the regions.
+TEST(Cascades, ASearchAreaPyramidGivesTheWholeFramesMatchesInTheRegions) {
+  const auto model = std::make_shared<Model>(withCascades());
+  const Matcher matcher(model);
+  cv::Mat scene = test::clutter({480, 360}, 78);
+  test::drawArrow(scene, {200, 160}, 30, 1.0f, 80);
+  test::drawArrow(scene, {90, 80}, -120, 0.9f, 80);
+  test::drawArrow(scene, {380, 270}, 75, 1.1f, 80);
+  const auto whole = buildPyramid(scene, model->params);
+  PyramidBuilder builder(model->params);
+  MatchOptions o;
+  o.threshold = 65;
+  cv::RNG rng(5);
+  int compared = 0;
+  for (int trial = 0; trial < 30; ++trial) {
+    o.regions = {cv::Rect2d(rng.uniform(-20.0, 440.0), rng.uniform(-20.0, 320.0), rng.uniform(20, 160),
+                            rng.uniform(20, 160))};
+    const auto want = matcher.match(*whole, o);
+    const cv::Rect area = searchArea(*model, scene.size(), o.regions);
+    const auto got = matcher.match(*builder.build(scene, nullptr, cv::Mat(), area), o);
+    ASSERT_EQ(got.size(), want.size()) << "trial " << trial << ", area " << area;
+    for (size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].template_id, want[i].template_id);
+      EXPECT_EQ(got[i].x, want[i].x);
+      EXPECT_EQ(got[i].y, want[i].y);
+      EXPECT_EQ(got[i].score, want[i].score);
+    }
+    compared += static_cast<int>(want.size());
+  }
+  EXPECT_GT(compared, 30) << "the regions hold matches to compare";
+}
+
 using dtt::test::chunkAt;
 using dtt::test::fixCrc;
 using dtt::test::kHeader;

@@ -65,6 +65,16 @@ struct MatchOptions {
 // region from a detector or the object's visible part need not hold the whole object's box.
 bool inRegion(const cv::Rect& box, const cv::Rect2d& region);
 
+// The part of a frame of `frame` pixels that matching `model` in `regions` (level-0 pixels)
+// reads: every placement of a template whose box may lie in a region, grown by the pyramid's
+// filter borders and the candidates' drift from the coarsest level down (and for cascades, run
+// under MatchMethod::Auto, by what their other members read), its corner on every level's grid.
+// A pyramid of that part (PyramidBuilder::build's `area`) gives the same matches in the regions
+// as the whole frame's, at a cost in proportion to the part. The whole frame when `regions` is
+// empty or no template can lie in one.
+cv::Rect searchArea(const Model& model, cv::Size frame, const std::vector<cv::Rect2d>& regions,
+                    MatchMethod method = MatchMethod::Auto);
+
 struct MatchTimings {
   double matching_ms = 0;
   // Cascades: windows (coarsest-level cells) that entered each stage index and those it
@@ -99,7 +109,9 @@ class Matcher {
   std::shared_ptr<const Model> modelPtr() const { return model_; }
 
   // All matches above the threshold, best first. Matches never wrap round a border: a template
-  // is placed only where it fits inside the image. Throws std::invalid_argument when the
+  // is placed only where it fits inside the image. Regions and matches are in the frame's pixels,
+  // also for a pyramid of part of the frame (FeaturePyramid::origin), which must then hold the
+  // regions' searchArea. Throws std::invalid_argument when the
   // pyramid's parameters do not fit the model's, or when the colour check is on and the pyramid
   // has no colour map.
   std::vector<Match> match(const FeaturePyramid& pyramid, const MatchOptions& options,

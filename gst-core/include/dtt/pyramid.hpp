@@ -35,6 +35,9 @@ struct LevelMaps {
   cv::Mat linear_spread;
   int grid_w = 0;                         // ceil(width / T)
   int grid_h = 0;                         // ceil(height / T)
+  // The blocks `quantized`, `spread`, `linear_spread` and `linear` live in. A pyramid refilled
+  // for a frame of another size (a part of a frame) reuses them when they are large enough.
+  cv::Mat quantized_block, spread_block, linear_spread_block, linear_block;
 
   const uint8_t* linearRow(int label, int dx, int dy) const {
     return linear[label].ptr<uint8_t>(dy * T + dx);
@@ -49,6 +52,9 @@ struct FeaturePyramid {
   // Colour classes of the frame (dtt/color.hpp, colorMap) for the colour check; empty unless
   // asked for and the frame has colour.
   cv::Mat color_map;
+  // Where level 0's pixel (0, 0) lies in the frame: a pyramid of part of a frame (PyramidBuilder::
+  // build's `area`) is matched in the frame's coordinates.
+  cv::Point origin;
   cv::Size size() const { return levels.empty() ? cv::Size() : levels[0].size; }
 };
 
@@ -59,7 +65,7 @@ struct PyramidTimings {
 };
 
 // Builds the pyramid from an 8-bit GRAY or BGR image of any size (at least 1x1), with the colour
-// map too when `color_map` is set and the image is BGR. Throws std::invalid_argument on an empty
+// map too when `color_map` is set and the image is BGR, with its origin at (0, 0). Throws std::invalid_argument on an empty
 // image or unsupported type.
 std::shared_ptr<const FeaturePyramid> buildPyramid(const cv::Mat& image, const Params& params,
                                                    PyramidTimings* timings = nullptr, bool color_map = false);
@@ -77,9 +83,11 @@ class PyramidBuilder {
   bool colorMaps() const { return color_maps_; }
   // The colour map comes from `color` when given (8-bit BGR of the image's size: for frames whose
   // analysed image is not BGR, such as the luma plane of YUV), else from `image` itself when
-  // colour maps are on and it is BGR.
+  // colour maps are on and it is BGR. `area` (empty = the whole image) builds the pyramid of that
+  // part of the image only (cut to the image), with its origin there: matching in regions needs
+  // no more than their searchArea (dtt/matcher.hpp).
   std::shared_ptr<const FeaturePyramid> build(const cv::Mat& image, PyramidTimings* timings = nullptr,
-                                              const cv::Mat& color = cv::Mat());
+                                              const cv::Mat& color = cv::Mat(), const cv::Rect& area = cv::Rect());
 
  private:
   Params params_;

@@ -89,6 +89,11 @@ std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const st
 // `timings` sums the calls (objects_tried counts every object tried in every region).
 std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
                                const std::vector<RegionRanking>& rankings, MatchTimings* timings = nullptr);
+// The part of a frame of `frame` pixels that matchRanked with these options and rankings reads
+// (searchArea of the regions it searches): a pyramid of that part only (PyramidBuilder::build's
+// `area`) gives the same matches as the whole frame's, for less when the regions are small.
+cv::Rect rankedSearchArea(const Matcher& matcher, cv::Size frame, const MatchOptions& opt,
+                          const std::vector<RegionRanking>& rankings);
 
 class Ranker {
  public:
