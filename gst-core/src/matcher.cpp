@@ -650,6 +650,7 @@ Matcher::Matcher(std::shared_ptr<const Model> model) : model_(std::move(model)) 
   if (const std::string e = validateCascades(*model_); !e.empty()) throw std::invalid_argument("model: " + e);
   if (const std::string e = validateCalibration(*model_); !e.empty()) throw std::invalid_argument("model: " + e);
   packed_ = std::make_shared<const PackedTemplates>(*model_);
+  extents_ = std::make_shared<const SearchExtents>(searchExtents(*model_));
 }
 
 float Matcher::scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, int y) {

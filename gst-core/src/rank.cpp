@@ -319,7 +319,7 @@ cv::Rect rankedSearchArea(const Matcher& matcher, cv::Size frame, const MatchOpt
     if (opt.search == SearchMode::FirstMatch) regions.clear();  // each region's box replaces them
     for (const RegionRanking& r : rankings) regions.push_back(r.box);
   }
-  return searchArea(matcher.model(), frame, regions, opt.method);
+  return matcher.searchArea(frame, regions, opt.method);
 }
 
 struct Ranker::Impl {

@@ -71,8 +71,21 @@ bool inRegion(const cv::Rect& box, const cv::Rect2d& region);
 // under MatchMethod::Auto, by what their other members read), its corner on every level's grid.
 // A pyramid of that part (PyramidBuilder::build's `area`) gives the same matches in the regions
 // as the whole frame's, at a cost in proportion to the part. The whole frame when `regions` is
-// empty or no template can lie in one.
+// empty or no template can lie in one. Matcher::searchArea is the same from extents computed once.
 cv::Rect searchArea(const Model& model, cv::Size frame, const std::vector<cv::Rect2d>& regions,
+                    MatchMethod method = MatchMethod::Auto);
+// What searchArea reads of a model, compact: each template's box and footprint, and the reach
+// the pyramid's parameters and cascades add.
+struct SearchExtents {
+  struct Box {
+    float x, y, w, h;  // the object box relative to the template origin
+    float fw, fh;      // the footprint every level must fit, level-0 pixels
+  };
+  std::vector<Box> boxes;
+  int border = 0, drift = 0, align = 1, cascade_reach = 0;
+};
+SearchExtents searchExtents(const Model& model);
+cv::Rect searchArea(const SearchExtents& extents, cv::Size frame, const std::vector<cv::Rect2d>& regions,
                     MatchMethod method = MatchMethod::Auto);
 
 struct MatchTimings {
@@ -121,6 +134,12 @@ class Matcher {
   // colour check is on), then matches.
   std::vector<Match> detect(const cv::Mat& image, const MatchOptions& options) const;
 
+  // searchArea (above) for this model.
+  cv::Rect searchArea(cv::Size frame, const std::vector<cv::Rect2d>& regions,
+                      MatchMethod method = MatchMethod::Auto) const {
+    return dtt::searchArea(*extents_, frame, regions, method);
+  }
+
   // Score (percent) of template `t` at level `level` with its origin at (x, y); -1 when it does
   // not fit. Scalar reference used by tests and training.
   static float scoreAt(const TemplateLevel& t, const LevelMaps& level, int x, int y);
@@ -130,6 +149,7 @@ class Matcher {
                                 std::chrono::steady_clock::time_point t0) const;
   std::shared_ptr<const Model> model_;
   std::shared_ptr<const PackedTemplates> packed_;
+  std::shared_ptr<const SearchExtents> extents_;
 };
 
 }  // namespace dtt
