@@ -13,12 +13,13 @@ SearchExtents searchExtents(const Model& model) {
   const Params& p = model.params;
   const int L = p.levels();
   // What a pyramid of a part must add around the footprints for its maps to equal the whole
-  // frame's there: on each level the reach of its blur, Sobel, vote and spreading, and of
-  // pyrDown (a pixel or two); and how far a coarsest-level candidate may lie from the placement
-  // it ends in (as mayReachRegion), since it must fit in the part too.
+  // frame's there: on each level the reach of its blur, Sobel and vote (a pixel each), spreading
+  // (half its window) and pyrDown (up to two pixels); one pixel less already shows in the tests'
+  // maps. And how far a coarsest-level candidate may lie from the placement it ends in (as
+  // mayReachRegion), since it must fit in the part too.
   e.align = 1;
   for (int l = 0; l < L; ++l) {
-    e.border = std::max(e.border, (1 << l) * (p.T[l] + p.blur_ksize / 2 + 4));
+    e.border = std::max(e.border, (1 << l) * (p.T[l] / 2 + p.blur_ksize / 2 + 4));
     e.align = std::lcm(e.align, (1 << l) * p.T[l]);  // every level's grid keeps its phase
   }
   e.drift = (p.T[L - 1] + 1) << (L - 1);

@@ -204,6 +204,43 @@ TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
   EXPECT_EQ(dtt::searchArea(*model, {320, 240}, {cv::Rect2d(10, 10, 0, 0)}), cv::Rect(0, 0, 320, 240));
 }
 
+// The border searchArea adds: inside a part of the frame, that far from its cut edges, every
+// level's orientations and spread bitmasks equal the whole frame's.
+TEST(Regions, APartsMapsEqualTheWholeFramesAwayFromItsEdges) {
+  for (const std::vector<int>& T : std::vector<std::vector<int>>{{5, 8}, {4, 8, 8}, {5, 8, 8}}) {
+    dtt::Params params;
+    params.T = T;
+    const auto model = std::make_shared<dtt::Model>(dtt::test::arrowModel(80, {0}, {1}, params));
+    const dtt::SearchExtents e = dtt::searchExtents(*model);
+    cv::Mat img = dtt::test::clutter({640, 480}, 12);
+    const auto whole = dtt::buildPyramid(img, params);
+    dtt::PyramidBuilder builder(params);
+    cv::RNG rng(8);
+    for (int trial = 0; trial < 12; ++trial) {
+      const int x = rng.uniform(0, 400) / e.align * e.align, y = rng.uniform(0, 300) / e.align * e.align;
+      const cv::Rect area(x, y, rng.uniform(120, 640 - x), rng.uniform(120, 480 - y));
+      const auto part = builder.build(img, nullptr, cv::Mat(), area);
+      for (size_t l = 0; l < T.size(); ++l) {
+        const int s = 1 << l, b = (e.border + s - 1) / s;  // the border in this level's pixels
+        const dtt::LevelMaps& pl = part->levels[l];
+        const cv::Point at(x / s, y / s);
+        // The cut edges only: where the part meets the frame's edge, the maps match up to it.
+        const int x0 = x > 0 ? b : 0, y0 = y > 0 ? b : 0;
+        const int x1 = area.br().x < img.cols ? pl.size.width - b : pl.size.width;
+        const int y1 = area.br().y < img.rows ? pl.size.height - b : pl.size.height;
+        ASSERT_LT(x0, x1);
+        ASSERT_LT(y0, y1);
+        const cv::Rect inner(x0, y0, x1 - x0, y1 - y0);
+        const cv::Rect there = inner + at;
+        EXPECT_EQ(cv::countNonZero(pl.quantized(inner) != whole->levels[l].quantized(there)), 0)
+            << "level " << l << " of " << T.size() << ", area " << area;
+        EXPECT_EQ(cv::countNonZero(pl.spread(inner) != whole->levels[l].spread(there)), 0)
+            << "level " << l << " of " << T.size() << ", area " << area;
+      }
+    }
+  }
+}
+
 // Rankings of regions: first-match runs region by region, each in its own order; ranked
 // search keeps each object to the regions that list it.
 TEST(Regions, FirstMatchAndRankedFollowEachRegionsRanking) {
