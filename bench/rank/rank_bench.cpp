@@ -301,10 +301,9 @@ int main(int argc, char** argv) {
         if (mode == kAllRegion) opt.regions = {cv::Rect2d(si.target)};
         if (mode == kFirstConfidentRegion) opt.rank_confidence = confidence;
         builder.setColorMaps(true);
-        // The maps of the part the search reads only (the whole frame without regions).
-        auto pyr = builder.build(si.image, nullptr, cv::Mat(), rankedSearchArea(matcher, si.image.size(), opt, r));
+        // The maps of the part each search reads only (the whole frame without regions).
         MatchTimings mt;
-        const std::vector<Match> raw = matchRanked(matcher, *pyr, opt, r, &mt);
+        const std::vector<Match> raw = matchRanked(matcher, buildingSource(builder, si.image), si.image.size(), opt, r, &mt);
         run.dets = nms(raw, nms_opt, model.get());
         run.ms = msSince(t0);
         run.objects = mt.objects_tried;

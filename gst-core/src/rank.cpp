@@ -230,8 +230,9 @@ namespace {
 // First-match search under one ranking: its objects in its order (then the unlisted wanted ones),
 // stopping at a match once the objects tried hold opt.rank_confidence of the listed scores or
 // every listed object has been tried. `o` carries the regions; counts add to `total`.
-std::vector<Match> firstMatchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, MatchOptions o,
-                                    const RegionRanking& ranking, const std::vector<int>& wanted, MatchTimings& total) {
+std::vector<Match> firstMatchRanked(const Matcher& matcher, const PyramidSource& source, cv::Size frame,
+                                    MatchOptions o, const RegionRanking& ranking, const std::vector<int>& wanted,
+                                    MatchTimings& total) {
   const Model& model = matcher.model();
   std::vector<double> score(model.objects.size(), 0.0);
   std::vector<bool> listed(model.objects.size(), false);
@@ -252,7 +253,8 @@ std::vector<Match> firstMatchRanked(const Matcher& matcher, const FeaturePyramid
   for (int id : order) {
     o.objects = {id};
     MatchTimings t;
-    const std::vector<Match> m = matcher.match(pyramid, o, &t);
+    const std::vector<Match> m = matcher.match(*source(matcher.searchArea(frame, o.regions, o.method, o.objects)), o,
+                                               &t);  // the maps of this object's templates
     total.addCounts(t);
     found.insert(found.end(), m.begin(), m.end());
     held += score[id];
@@ -267,10 +269,21 @@ std::vector<Match> firstMatchRanked(const Matcher& matcher, const FeaturePyramid
 
 std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
                                const std::vector<RegionRanking>& rankings, MatchTimings* timings) {
+  // The pyramid covers whatever is asked (the whole frame, or the caller's searchArea).
+  const cv::Size frame = pyramid.size() + cv::Size(pyramid.origin.x, pyramid.origin.y);
+  const std::shared_ptr<const FeaturePyramid> held(&pyramid, [](const FeaturePyramid*) {});  // not owned
+  return matchRanked(matcher, [&](const cv::Rect&) { return held; }, frame, opt, rankings, timings);
+}
+
+std::vector<Match> matchRanked(const Matcher& matcher, const PyramidSource& source, cv::Size frame,
+                               const MatchOptions& opt, const std::vector<RegionRanking>& rankings,
+                               MatchTimings* timings) {
   if (!(opt.rank_confidence >= 0 && opt.rank_confidence <= 1))
     throw std::invalid_argument("rank confidence must be 0..1");
   const Model& model = matcher.model();
-  if (opt.search == SearchMode::All || rankings.empty()) return matcher.match(pyramid, opt, timings);
+  // The maps of the objects a search may match (all when none are named) in its regions.
+  auto mapsFor = [&](const MatchOptions& o) { return source(matcher.searchArea(frame, o.regions, o.method, o.objects)); };
+  if (opt.search == SearchMode::All || rankings.empty()) return matcher.match(*mapsFor(opt), opt, timings);
   const bool whole = std::any_of(rankings.begin(), rankings.end(), [](const RegionRanking& r) { return r.wholeFrame(); });
   MatchOptions o = opt;
   if (opt.search == SearchMode::Ranked) {
@@ -281,20 +294,20 @@ std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyr
     }
     if (!whole)
       for (const RegionRanking& r : rankings) o.regions.push_back(r.box);
-    return keepRankedMatches(matcher.match(pyramid, o, timings), rankings, model);
+    return keepRankedMatches(matcher.match(*mapsFor(o), o, timings), rankings, model);
   }
   // First match: the whole frame's ranking alone, else region by region.
   const auto t0 = std::chrono::steady_clock::now();
   std::vector<Match> all;
   MatchTimings total;
   if (whole) {
-    all = firstMatchRanked(matcher, pyramid, o, *std::find_if(rankings.begin(), rankings.end(),
+    all = firstMatchRanked(matcher, source, frame, o, *std::find_if(rankings.begin(), rankings.end(),
                                                                [](const RegionRanking& r) { return r.wholeFrame(); }),
                            opt.objects, total);
   } else {
     for (const RegionRanking& r : rankings) {
       o.regions = {r.box};
-      for (const Match& m : firstMatchRanked(matcher, pyramid, o, r, opt.objects, total))
+      for (const Match& m : firstMatchRanked(matcher, source, frame, o, r, opt.objects, total))
         if (std::none_of(all.begin(), all.end(), [&](const Match& a) {
               return a.template_id == m.template_id && a.x == m.x && a.y == m.y;
             }))
@@ -309,6 +322,26 @@ std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyr
     timings->matching_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
   }
   return all;
+}
+
+PyramidSource buildingSource(PyramidBuilder& builder, const cv::Mat& image, const cv::Mat& color,
+                             PyramidTimings* timings) {
+  auto last = std::make_shared<std::shared_ptr<const FeaturePyramid>>();
+  auto covered = std::make_shared<cv::Rect>();
+  if (timings) *timings = PyramidTimings();
+  return [&builder, image, color, timings, last, covered](const cv::Rect& area) {
+    if (*last && (area & *covered) == area) return *last;
+    const cv::Rect want = *last ? (area | *covered) : area;  // aligned corners stay aligned
+    PyramidTimings t;
+    *last = builder.build(image, &t, color, want);
+    *covered = want.empty() ? cv::Rect(cv::Point(), image.size()) : want & cv::Rect(cv::Point(), image.size());
+    if (timings) {
+      timings->gradients_ms += t.gradients_ms;
+      timings->response_ms += t.response_ms;
+      timings->color_ms += t.color_ms;
+    }
+    return *last;
+  };
 }
 
 cv::Rect rankedSearchArea(const Matcher& matcher, cv::Size frame, const MatchOptions& opt,

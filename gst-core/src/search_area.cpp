@@ -23,16 +23,25 @@ SearchExtents searchExtents(const Model& model) {
     e.align = std::lcm(e.align, (1 << l) * p.T[l]);  // every level's grid keeps its phase
   }
   e.drift = (p.T[L - 1] + 1) << (L - 1);
+  const int objects = static_cast<int>(model.objects.size());
+  std::vector<std::vector<SearchExtents::Box>> per_object(objects);
   for (const Template& t : model.templates) {
-    if (static_cast<int>(t.levels.size()) != L) continue;  // never matched on this pyramid
+    if (static_cast<int>(t.levels.size()) != L || t.object_id < 0 || t.object_id >= objects)
+      continue;  // never matched on this pyramid
     int fw = 0, fh = 0;  // the footprint in level-0 pixels: every level must fit
     for (int l = 0; l < L; ++l) {
       fw = std::max(fw, (t.levels[l].width + 1) << l);
       fh = std::max(fh, (t.levels[l].height + 1) << l);
     }
-    e.boxes.push_back({static_cast<float>(t.box.x), static_cast<float>(t.box.y), static_cast<float>(t.box.width),
-                       static_cast<float>(t.box.height), static_cast<float>(fw), static_cast<float>(fh)});
+    per_object[t.object_id].push_back({static_cast<float>(t.box.x), static_cast<float>(t.box.y),
+                                       static_cast<float>(t.box.width), static_cast<float>(t.box.height),
+                                       static_cast<float>(fw), static_cast<float>(fh)});
   }
+  for (const auto& boxes : per_object) {
+    e.object_begin.push_back(e.boxes.size());
+    e.boxes.insert(e.boxes.end(), boxes.begin(), boxes.end());
+  }
+  e.object_begin.push_back(e.boxes.size());
   // Cascades score every stage's template at each window around a member's placement: the
   // other members' footprints reach as far as the anchors spread and the largest footprint
   // (a bound; the tests' cascades need less).
@@ -52,26 +61,35 @@ SearchExtents searchExtents(const Model& model) {
 }
 
 cv::Rect searchArea(const SearchExtents& e, cv::Size frame, const std::vector<cv::Rect2d>& regions,
-                    MatchMethod method) {
+                    MatchMethod method, const std::vector<int>& objects) {
   const cv::Rect whole(cv::Point(), frame);
   if (regions.empty() || frame.width <= 0 || frame.height <= 0) return whole;
+  // The boxes of the objects asked for, as spans of `boxes`.
+  std::vector<std::pair<size_t, size_t>> spans;
+  const int known = static_cast<int>(e.object_begin.size()) - 1;
+  if (objects.empty()) spans.emplace_back(0, e.boxes.size());
+  for (int id : objects)
+    if (id >= 0 && id < known) spans.emplace_back(e.object_begin[id], e.object_begin[id + 1]);
   float x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
   for (const cv::Rect2d& rd : regions) {
     const float rx = static_cast<float>(rd.x), ry = static_cast<float>(rd.y);
     const float rw = static_cast<float>(rd.width), rh = static_cast<float>(rd.height), ra = rw * rh;
     if (!(rw > 0 && rh > 0)) continue;
-    for (const SearchExtents::Box& b : e.boxes) {
-      // inRegion: at least half the smaller of box and region shared, so on the x axis at least
-      // that much over the lesser of the two heights (and widths on the y axis). The origins
-      // then lie in [r + need - box length - box offset, r + region length - need - box offset].
-      const float need = 0.5f * std::min(b.w * b.h, ra);
-      if (!(need > 0)) continue;
-      const float nx = need / std::min(b.h, rh), ny = need / std::min(b.w, rw);
-      const float lx = rx + nx - b.w - b.x, hx = rx + rw - nx - b.x;
-      const float ly = ry + ny - b.h - b.y, hy = ry + rh - ny - b.y;
-      if (lx > hx || ly > hy) continue;
-      x0 = std::min(x0, lx), y0 = std::min(y0, ly);
-      x1 = std::max(x1, hx + b.fw), y1 = std::max(y1, hy + b.fh);
+    for (const auto& [begin, end] : spans) {
+      for (size_t i = begin; i < end; ++i) {
+        const SearchExtents::Box& b = e.boxes[i];
+        // inRegion: at least half the smaller of box and region shared, so on the x axis at least
+        // that much over the lesser of the two heights (and widths on the y axis). The origins
+        // then lie in [r + need - box length - box offset, r + region length - need - box offset].
+        const float need = 0.5f * std::min(b.w * b.h, ra);
+        if (!(need > 0)) continue;
+        const float nx = need / std::min(b.h, rh), ny = need / std::min(b.w, rw);
+        const float lx = rx + nx - b.w - b.x, hx = rx + rw - nx - b.x;
+        const float ly = ry + ny - b.h - b.y, hy = ry + rh - ny - b.y;
+        if (lx > hx || ly > hy) continue;
+        x0 = std::min(x0, lx), y0 = std::min(y0, ly);
+        x1 = std::max(x1, hx + b.fw), y1 = std::max(y1, hy + b.fh);
+      }
     }
   }
   if (!(x0 <= x1 && y0 <= y1)) return whole;  // no template can lie in a region: nothing to save
@@ -86,8 +104,9 @@ cv::Rect searchArea(const SearchExtents& e, cv::Size frame, const std::vector<cv
   return area.empty() ? whole : area;
 }
 
-cv::Rect searchArea(const Model& model, cv::Size frame, const std::vector<cv::Rect2d>& regions, MatchMethod method) {
-  return searchArea(searchExtents(model), frame, regions, method);
+cv::Rect searchArea(const Model& model, cv::Size frame, const std::vector<cv::Rect2d>& regions, MatchMethod method,
+                    const std::vector<int>& objects) {
+  return searchArea(searchExtents(model), frame, regions, method, objects);
 }
 
 }  // namespace dtt

@@ -478,26 +478,10 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     if (!l.matcher || (interval > 1 && frame % interval != 0)) return GST_FLOW_OK;
 
     const int w = GST_VIDEO_INFO_WIDTH(&filter->in_info), h = GST_VIDEO_INFO_HEIGHT(&filter->in_info);
-    // Rankings of regions: maps built here cover only the part of the frame the regions' search
-    // reads (dttgradient's, when there, cover the whole frame).
     const std::vector<dtt::RegionRanking> rankings =
         opt.search == dtt::SearchMode::All ? std::vector<dtt::RegionRanking>() : bufferRankings(buf);
-    const cv::Rect area = dtt::rankedSearchArea(*l.matcher, cv::Size(w, h), opt, rankings);
-    const bool part = area.size() != cv::Size(w, h);
-    bool built = false;
-    auto pyramid =
-        dttPyramidFor(buf, &filter->in_info, l.model->params, opt.color_check > 0, impl->builder, &built, area);
-    if (!pyramid) {
-      GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
-      return GST_FLOW_ERROR;
-    }
-    ++(built ? impl->own_pyramids : impl->shared_pyramids);
-    if (built && !part && !impl->warned_own_maps) {
-      impl->warned_own_maps = true;
-      GST_WARNING_OBJECT(trans, "no dttgradient meta with the model's parameters (spreading %s): computing the maps "
-                         "here", l.model->params.spreadingText().c_str());
-    }
-    if (opt.color_check > 0 && pyramid->color_map.empty()) {
+    const bool color = opt.color_check > 0;
+    auto noColor = [&]() {
       if (!impl->warned_no_color) {
         impl->warned_no_color = true;
         GST_ELEMENT_WARNING(trans, STREAM, FORMAT, ("color-check is set but %dx%d %s frames carry no usable colour: "
@@ -505,9 +489,35 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
                             gst_video_format_to_string(GST_VIDEO_INFO_FORMAT(&filter->in_info))), (nullptr));
       }
       opt.color_check = 0;
-    }
+    };
     dtt::MatchTimings timings;
-    std::vector<dtt::Match> matches = dtt::matchRanked(*l.matcher, *pyramid, opt, rankings, &timings);
+    std::vector<dtt::Match> matches;
+    if (auto attached = dttAttachedPyramid(buf, &filter->in_info, l.model->params, color)) {
+      ++impl->shared_pyramids;
+      if (color && attached->color_map.empty()) noColor();
+      matches = dtt::matchRanked(*l.matcher, *attached, opt, rankings, &timings);
+    } else {
+      // No dttgradient meta: the maps built here cover only what each search reads (the parts
+      // of the frame around ranked regions, or all of it).
+      ++impl->own_pyramids;
+      if (!impl->warned_own_maps &&
+          dtt::rankedSearchArea(*l.matcher, cv::Size(w, h), opt, rankings).size() == cv::Size(w, h)) {
+        impl->warned_own_maps = true;
+        GST_WARNING_OBJECT(trans, "no dttgradient meta with the model's parameters (spreading %s): computing the "
+                           "maps here", l.model->params.spreadingText().c_str());
+      }
+      DttMappedFrame mapped(&filter->in_info, buf, GST_MAP_READ);
+      if (!mapped.ok()) {
+        GST_ELEMENT_ERROR(trans, STREAM, FAILED, ("Could not map the frame for reading."), (nullptr));
+        return GST_FLOW_ERROR;
+      }
+      const cv::Mat bgr = color ? dttColorImage(mapped.frame()) : cv::Mat();
+      if (color && bgr.empty()) noColor();
+      if (!impl->builder || !impl->builder->params().sameMaps(l.model->params))
+        impl->builder = std::make_unique<dtt::PyramidBuilder>(l.model->params);
+      matches = dtt::matchRanked(*l.matcher, dtt::buildingSource(*impl->builder, dttAnalysisImage(mapped.frame()), bgr),
+                                 cv::Size(w, h), opt, rankings, &timings);
+    }
     impl->objects_matched += static_cast<guint64>(timings.objects_tried);
     if (refine.mode != dtt::RefineMode::None && !matches.empty()) {
       // Refinement reads the frame's own pixels (the pyramid keeps only quantized maps).

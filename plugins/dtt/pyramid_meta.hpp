@@ -16,10 +16,12 @@ const DttSharedMeta<dtt::FeaturePyramid>& dttPyramidMeta();
 // `color`, it carries the frame's colour map too, built in the same pass (or added to a shallow
 // copy of an attached pyramid that lacks one), except for formats without usable colour (GRAY8,
 // odd-sized I420/NV12), whose pyramid has none. `built` (optional) tells whether it was built
-// here. `area` (empty = the whole frame): a pyramid built here covers that part of the frame
-// only (dtt::searchArea); an attached one covers the whole frame. Null when the frame cannot be
-// mapped.
+// here. Null when the frame cannot be mapped.
 std::shared_ptr<const dtt::FeaturePyramid> dttPyramidFor(GstBuffer* buffer, const GstVideoInfo* info,
                                                          const dtt::Params& params, bool color,
                                                          std::unique_ptr<dtt::PyramidBuilder>& builder,
-                                                         bool* built = nullptr, const cv::Rect& area = cv::Rect());
+                                                         bool* built = nullptr);
+// The attached pyramid dttPyramidFor would take (the whole frame's, its colour map added as
+// there); null when none fits, for the caller to build the maps it needs itself.
+std::shared_ptr<const dtt::FeaturePyramid> dttAttachedPyramid(GstBuffer* buffer, const GstVideoInfo* info,
+                                                              const dtt::Params& params, bool color);

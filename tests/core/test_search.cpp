@@ -241,6 +241,64 @@ TEST(Regions, APartsMapsEqualTheWholeFramesAwayFromItsEdges) {
   }
 }
 
+// Maps asked for search by search (dtt::PyramidSource): the same matches as the whole frame's
+// pyramid, for every search mode, from parts of the frame; first-match asks for one object's
+// templates' area at a time.
+TEST(Regions, BuildingTheMapsEachSearchReadsGivesTheWholeFramesMatches) {
+  const auto model = twoObjects();
+  const dtt::Matcher matcher(model);
+  cv::Mat img = dtt::test::clutter({640, 480}, 6);
+  dtt::test::drawArrow(img, {120, 140}, 0, 1, 80);
+  drawRing(img, {470, 330});
+  drawRing(img, {150, 380});
+  const auto whole = dtt::buildPyramid(img, model->params);
+  dtt::PyramidBuilder builder(model->params);
+  using R = dtt::RegionRanking;
+  cv::RNG rng(4);
+  int parts = 0;
+  size_t compared = 0;
+  for (int trial = 0; trial < 24; ++trial) {
+    dtt::MatchOptions o;
+    o.threshold = 70;
+    o.search = trial % 3 == 0 ? dtt::SearchMode::All : trial % 3 == 1 ? dtt::SearchMode::FirstMatch : dtt::SearchMode::Ranked;
+    o.rank_confidence = trial % 2 ? 0.0f : 0.7f;
+    std::vector<R> rankings;
+    for (int n = rng.uniform(1, 3); n > 0; --n) {
+      // Around one of the three objects, off centre.
+      const cv::Point2d c = std::vector<cv::Point2d>{{120, 140}, {470, 330}, {150, 380}}[rng.uniform(0, 3)];
+      const double w = rng.uniform(40, 200), h = rng.uniform(40, 200);
+      const cv::Rect2d box(c.x + rng.uniform(-50.0, 50.0) - w / 2, c.y + rng.uniform(-50.0, 50.0) - h / 2, w, h);
+      rankings.push_back(rng.uniform(0, 2) ? R{box, {{"ring", 0.6f}, {"arrow", 0.4f}}} : R{box, {{"arrow", 0.9f}}});
+      if (o.search == dtt::SearchMode::All) o.regions.push_back(box);
+    }
+    std::vector<cv::Rect> asked;
+    const dtt::PyramidSource build = dtt::buildingSource(builder, img);
+    const dtt::PyramidSource source = [&](const cv::Rect& area) {
+      asked.push_back(area);
+      return build(area);
+    };
+    const auto want = dtt::matchRanked(matcher, *whole, o, rankings);
+    const auto got = dtt::matchRanked(matcher, source, img.size(), o, rankings);
+    ASSERT_EQ(got.size(), want.size()) << "trial " << trial;
+    for (size_t i = 0; i < got.size(); ++i) {
+      EXPECT_EQ(got[i].template_id, want[i].template_id) << "trial " << trial;
+      EXPECT_EQ(got[i].x, want[i].x);
+      EXPECT_EQ(got[i].y, want[i].y);
+      EXPECT_EQ(got[i].box, want[i].box);
+      EXPECT_FLOAT_EQ(got[i].score, want[i].score);
+    }
+    ASSERT_FALSE(asked.empty());
+    for (const cv::Rect& a : asked) parts += a.area() < img.size().area();
+    if (o.search == dtt::SearchMode::FirstMatch) {
+      for (const cv::Rect& a : asked)  // one object's templates each time: within all objects' area
+        EXPECT_EQ(a & dtt::rankedSearchArea(matcher, img.size(), o, rankings), a);
+    }
+    compared += want.size();
+  }
+  EXPECT_GT(parts, 10) << "most searches read only part of the frame";
+  EXPECT_GT(compared, 10u) << "the regions hold matches to compare";
+}
+
 // Rankings of regions: first-match runs region by region, each in its own order; ranked
 // search keeps each object to the regions that list it.
 TEST(Regions, FirstMatchAndRankedFollowEachRegionsRanking) {

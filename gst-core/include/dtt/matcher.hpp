@@ -71,22 +71,24 @@ bool inRegion(const cv::Rect& box, const cv::Rect2d& region);
 // under MatchMethod::Auto, by what their other members read), its corner on every level's grid.
 // A pyramid of that part (PyramidBuilder::build's `area`) gives the same matches in the regions
 // as the whole frame's, at a cost in proportion to the part. The whole frame when `regions` is
-// empty or no template can lie in one. Matcher::searchArea is the same from extents computed once.
+// empty or no template can lie in one. `objects` (model ids; empty = all): only their templates.
+// Matcher::searchArea is the same from extents computed once.
 cv::Rect searchArea(const Model& model, cv::Size frame, const std::vector<cv::Rect2d>& regions,
-                    MatchMethod method = MatchMethod::Auto);
-// What searchArea reads of a model, compact: each template's box and footprint, and the reach
-// the pyramid's parameters and cascades add.
+                    MatchMethod method = MatchMethod::Auto, const std::vector<int>& objects = {});
+// What searchArea reads of a model, compact: each template's box and footprint, object by
+// object, and the reach the pyramid's parameters and cascades add.
 struct SearchExtents {
   struct Box {
     float x, y, w, h;  // the object box relative to the template origin
     float fw, fh;      // the footprint every level must fit, level-0 pixels
   };
   std::vector<Box> boxes;
+  std::vector<size_t> object_begin;  // object i's boxes are [object_begin[i], object_begin[i + 1])
   int border = 0, drift = 0, align = 1, cascade_reach = 0;
 };
 SearchExtents searchExtents(const Model& model);
 cv::Rect searchArea(const SearchExtents& extents, cv::Size frame, const std::vector<cv::Rect2d>& regions,
-                    MatchMethod method = MatchMethod::Auto);
+                    MatchMethod method = MatchMethod::Auto, const std::vector<int>& objects = {});
 
 struct MatchTimings {
   double matching_ms = 0;
@@ -135,9 +137,9 @@ class Matcher {
   std::vector<Match> detect(const cv::Mat& image, const MatchOptions& options) const;
 
   // searchArea (above) for this model.
-  cv::Rect searchArea(cv::Size frame, const std::vector<cv::Rect2d>& regions,
-                      MatchMethod method = MatchMethod::Auto) const {
-    return dtt::searchArea(*extents_, frame, regions, method);
+  cv::Rect searchArea(cv::Size frame, const std::vector<cv::Rect2d>& regions, MatchMethod method = MatchMethod::Auto,
+                      const std::vector<int>& objects = {}) const {
+    return dtt::searchArea(*extents_, frame, regions, method, objects);
   }
 
   // Score (percent) of template `t` at level `level` with its origin at (x, y); -1 when it does

@@ -10,6 +10,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -89,9 +90,24 @@ std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const st
 // `timings` sums the calls (objects_tried counts every object tried in every region).
 std::vector<Match> matchRanked(const Matcher& matcher, const FeaturePyramid& pyramid, const MatchOptions& opt,
                                const std::vector<RegionRanking>& rankings, MatchTimings* timings = nullptr);
+
+// Where matchRanked takes its maps from: a pyramid of the frame that covers at least `area`
+// (frame pixels; searchArea of what is matched next).
+using PyramidSource = std::function<std::shared_ptr<const FeaturePyramid>(const cv::Rect& area)>;
+// The same, asking `source` for the maps of each search: one object at a time in first-match
+// (its own templates' searchArea in the region, smaller for a small object than all templates'),
+// all it matches otherwise. The same matches as with the whole frame's pyramid.
+std::vector<Match> matchRanked(const Matcher& matcher, const PyramidSource& source, cv::Size frame,
+                               const MatchOptions& opt, const std::vector<RegionRanking>& rankings,
+                               MatchTimings* timings = nullptr);
+// A PyramidSource that builds with `builder` from `image` (and `color`: PyramidBuilder::build),
+// keeping its last pyramid while that covers the areas asked for, else building the union of
+// the two. `timings` (optional) sums the builds.
+PyramidSource buildingSource(PyramidBuilder& builder, const cv::Mat& image, const cv::Mat& color = cv::Mat(),
+                             PyramidTimings* timings = nullptr);
 // The part of a frame of `frame` pixels that matchRanked with these options and rankings reads
-// (searchArea of the regions it searches): a pyramid of that part only (PyramidBuilder::build's
-// `area`) gives the same matches as the whole frame's, for less when the regions are small.
+// (searchArea of the regions it searches, all objects): a pyramid of that part only
+// (PyramidBuilder::build's `area`) gives the same matches as the whole frame's.
 cv::Rect rankedSearchArea(const Matcher& matcher, cv::Size frame, const MatchOptions& opt,
                           const std::vector<RegionRanking>& rankings);
 
