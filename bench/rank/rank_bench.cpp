@@ -511,9 +511,8 @@ int main(int argc, char** argv) {
               opt.regions = boxes;
             }
             builder.setColorMaps(true);
-            auto pyr = builder.build(img);
             MatchTimings mt;
-            const std::vector<Match> raw = matchRanked(matcher, *pyr, opt, rankings, &mt);
+            const std::vector<Match> raw = matchRanked(matcher, buildingSource(builder, img), img.size(), opt, rankings, &mt);
             const std::vector<Match> dets = nms(raw, nms_opt, model.get());
             ms[m].push_back(msSince(t0));
             const int tried = m == rAll || m == rAllInRegions || m == rRankedTop2

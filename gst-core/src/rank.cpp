@@ -305,6 +305,13 @@ std::vector<Match> matchRanked(const Matcher& matcher, const PyramidSource& sour
                                                                [](const RegionRanking& r) { return r.wholeFrame(); }),
                            opt.objects, total);
   } else {
+    // Every region tries its first object: their maps in one build before the searches.
+    cv::Rect first;
+    for (const RegionRanking& r : rankings) {
+      const std::vector<int> own = rankedObjectOrder({r}, model, opt.objects);
+      if (!own.empty()) first |= matcher.searchArea(frame, {r.box}, o.method, {own[0]});
+    }
+    if (!first.empty()) source(first);
     for (const RegionRanking& r : rankings) {
       o.regions = {r.box};
       for (const Match& m : firstMatchRanked(matcher, source, frame, o, r, opt.objects, total))
@@ -329,9 +336,17 @@ PyramidSource buildingSource(PyramidBuilder& builder, const cv::Mat& image, cons
   auto last = std::make_shared<std::shared_ptr<const FeaturePyramid>>();
   auto covered = std::make_shared<cv::Rect>();
   if (timings) *timings = PyramidTimings();
-  return [&builder, image, color, timings, last, covered](const cv::Rect& area) {
+  auto misses = std::make_shared<int>(0);
+  return [&builder, image, color, timings, last, covered, misses](const cv::Rect& area) {
     if (*last && (area & *covered) == area) return *last;
-    const cv::Rect want = *last ? (area | *covered) : area;  // aligned corners stay aligned
+    // A miss: the union of the two (aligned corners stay aligned), or the whole frame once the
+    // union is most of it or parts keep missing, so that scattered regions cost at most about
+    // two builds of the frame.
+    cv::Rect want = area;
+    if (*last) {
+      want = area | *covered;
+      if (++*misses > 1 || 2 * want.area() >= image.size().area()) want = cv::Rect(cv::Point(), image.size());
+    }
     PyramidTimings t;
     *last = builder.build(image, &t, color, want);
     *covered = want.empty() ? cv::Rect(cv::Point(), image.size()) : want & cv::Rect(cv::Point(), image.size());
