@@ -340,12 +340,12 @@ PyramidSource buildingSource(PyramidBuilder& builder, const cv::Mat& image, cons
   return [&builder, image, color, timings, last, covered, misses](const cv::Rect& area) {
     if (*last && (area & *covered) == area) return *last;
     // A miss: the union of the two (aligned corners stay aligned), or the whole frame once the
-    // union is most of it or parts keep missing, so that scattered regions cost at most about
-    // two builds of the frame.
+    // union is half of it or parts keep missing (a third miss), so that scattered regions cost at
+    // most about two builds of the frame. matchRanked asks for every region's first object at once.
     cv::Rect want = area;
     if (*last) {
       want = area | *covered;
-      if (++*misses > 1 || 2 * want.area() >= image.size().area()) want = cv::Rect(cv::Point(), image.size());
+      if (++*misses > 2 || 2 * want.area() >= image.size().area()) want = cv::Rect(cv::Point(), image.size());
     }
     PyramidTimings t;
     *last = builder.build(image, &t, color, want);
