@@ -227,6 +227,13 @@ std::vector<Match> keepRankedMatches(const std::vector<Match>& matches, const st
 
 namespace {
 
+// The maps `source` gives for `area`; a source that gives none is the caller's error.
+const FeaturePyramid& mapsOf(const PyramidSource& source, const cv::Rect& area, std::shared_ptr<const FeaturePyramid>& hold) {
+  hold = source(area);
+  if (!hold) throw std::invalid_argument("the pyramid source gave no maps");
+  return *hold;
+}
+
 // First-match search under one ranking: its objects in its order (then the unlisted wanted ones),
 // stopping at a match once the objects tried hold opt.rank_confidence of the listed scores or
 // every listed object has been tried. `o` carries the regions; counts add to `total`.
@@ -253,8 +260,9 @@ std::vector<Match> firstMatchRanked(const Matcher& matcher, const PyramidSource&
   for (int id : order) {
     o.objects = {id};
     MatchTimings t;
-    const std::vector<Match> m = matcher.match(*source(matcher.searchArea(frame, o.regions, o.method, o.objects)), o,
-                                               &t);  // the maps of this object's templates
+    std::shared_ptr<const FeaturePyramid> maps;  // of this object's templates
+    const std::vector<Match> m =
+        matcher.match(mapsOf(source, matcher.searchArea(frame, o.regions, o.method, o.objects), maps), o, &t);
     total.addCounts(t);
     found.insert(found.end(), m.begin(), m.end());
     held += score[id];
@@ -282,8 +290,11 @@ std::vector<Match> matchRanked(const Matcher& matcher, const PyramidSource& sour
     throw std::invalid_argument("rank confidence must be 0..1");
   const Model& model = matcher.model();
   // The maps of the objects a search may match (all when none are named) in its regions.
-  auto mapsFor = [&](const MatchOptions& o) { return source(matcher.searchArea(frame, o.regions, o.method, o.objects)); };
-  if (opt.search == SearchMode::All || rankings.empty()) return matcher.match(*mapsFor(opt), opt, timings);
+  std::shared_ptr<const FeaturePyramid> maps;
+  auto mapsFor = [&](const MatchOptions& o) -> const FeaturePyramid& {
+    return mapsOf(source, matcher.searchArea(frame, o.regions, o.method, o.objects), maps);
+  };
+  if (opt.search == SearchMode::All || rankings.empty()) return matcher.match(mapsFor(opt), opt, timings);
   const bool whole = std::any_of(rankings.begin(), rankings.end(), [](const RegionRanking& r) { return r.wholeFrame(); });
   MatchOptions o = opt;
   if (opt.search == SearchMode::Ranked) {
@@ -294,7 +305,7 @@ std::vector<Match> matchRanked(const Matcher& matcher, const PyramidSource& sour
     }
     if (!whole)
       for (const RegionRanking& r : rankings) o.regions.push_back(r.box);
-    return keepRankedMatches(matcher.match(*mapsFor(o), o, timings), rankings, model);
+    return keepRankedMatches(matcher.match(mapsFor(o), o, timings), rankings, model);
   }
   // First match: the whole frame's ranking alone, else region by region.
   const auto t0 = std::chrono::steady_clock::now();
@@ -311,7 +322,7 @@ std::vector<Match> matchRanked(const Matcher& matcher, const PyramidSource& sour
       const std::vector<int> own = rankedObjectOrder({r}, model, opt.objects);
       if (!own.empty()) first |= matcher.searchArea(frame, {r.box}, o.method, {own[0]});
     }
-    if (!first.empty()) source(first);
+    if (!first.empty()) mapsOf(source, first, maps);
     for (const RegionRanking& r : rankings) {
       o.regions = {r.box};
       for (const Match& m : firstMatchRanked(matcher, source, frame, o, r, opt.objects, total))

@@ -24,39 +24,54 @@ SearchExtents searchExtents(const Model& model) {
   }
   e.drift = (p.T[L - 1] + 1) << (L - 1);
   const int objects = static_cast<int>(model.objects.size());
+  const int n = static_cast<int>(model.templates.size());
+  auto footprint = [&](const Template& t) {  // level-0 pixels: every level must fit
+    cv::Size f;
+    for (size_t l = 0; l < t.levels.size(); ++l) {
+      f.width = std::max(f.width, (t.levels[l].width + 1) << l);
+      f.height = std::max(f.height, (t.levels[l].height + 1) << l);
+    }
+    return f;
+  };
+  // Cascades: at a member's window, stage template j is scored at the member's origin moved by
+  // the difference of their anchor cells, and seeds are taken a window around survivors, so
+  // stage j's footprint reaches (d_j - d_i) cells + 1 to the left and (d_i - d_j) cells + 1 +
+  // its extra width to the right of member i's.
+  const int cell = (1 << (L - 1)) * p.T[L - 1];
+  std::vector<cv::Vec4f> reach(n, cv::Vec4f(0, 0, 0, 0));
+  for (const Cascade& c : model.cascades)
+    for (int i : c.members) {
+      if (i < 0 || i >= n) continue;
+      const cv::Point di = anchorCells(model.templates[i], p);
+      const cv::Size fi = footprint(model.templates[i]);
+      for (const CascadeStage& st : c.stages) {
+        if (st.template_id < 0 || st.template_id >= n) continue;
+        const Template& tj = model.templates[st.template_id];
+        const cv::Point dj = anchorCells(tj, p);
+        const cv::Size fj = footprint(tj);
+        cv::Vec4f& r = reach[i];
+        r[0] = std::max(r[0], static_cast<float>((dj.x - di.x + 1) * cell));
+        r[1] = std::max(r[1], static_cast<float>((dj.y - di.y + 1) * cell));
+        r[2] = std::max(r[2], static_cast<float>((di.x - dj.x + 1) * cell + fj.width - fi.width));
+        r[3] = std::max(r[3], static_cast<float>((di.y - dj.y + 1) * cell + fj.height - fi.height));
+      }
+    }
   std::vector<std::vector<SearchExtents::Box>> per_object(objects);
   for (const Template& t : model.templates) {
     if (static_cast<int>(t.levels.size()) != L || t.object_id < 0 || t.object_id >= objects)
       continue;  // never matched on this pyramid
-    int fw = 0, fh = 0;  // the footprint in level-0 pixels: every level must fit
-    for (int l = 0; l < L; ++l) {
-      fw = std::max(fw, (t.levels[l].width + 1) << l);
-      fh = std::max(fh, (t.levels[l].height + 1) << l);
-    }
+    const cv::Size f = footprint(t);
+    const cv::Vec4f& r = reach[t.id >= 0 && t.id < n ? t.id : 0];
     per_object[t.object_id].push_back({static_cast<float>(t.box.x), static_cast<float>(t.box.y),
                                        static_cast<float>(t.box.width), static_cast<float>(t.box.height),
-                                       static_cast<float>(fw), static_cast<float>(fh)});
+                                       static_cast<float>(f.width), static_cast<float>(f.height), r[0], r[1], r[2],
+                                       r[3]});
   }
   for (const auto& boxes : per_object) {
     e.object_begin.push_back(e.boxes.size());
     e.boxes.insert(e.boxes.end(), boxes.begin(), boxes.end());
   }
   e.object_begin.push_back(e.boxes.size());
-  // Cascades score every stage's template at each window around a member's placement: the
-  // other members' footprints reach as far as the anchors spread and the largest footprint
-  // (a bound; the tests' cascades need less).
-  const int cell = (1 << (L - 1)) * p.T[L - 1];
-  int ax0 = INT_MAX, ax1 = INT_MIN, ay0 = INT_MAX, ay1 = INT_MIN, big = 0;
-  for (const Cascade& c : model.cascades)
-    for (int id : c.members) {
-      if (id < 0 || id >= static_cast<int>(model.templates.size())) continue;
-      const Template& t = model.templates[id];
-      const cv::Point a = anchorCells(t, p);
-      ax0 = std::min(ax0, a.x), ax1 = std::max(ax1, a.x), ay0 = std::min(ay0, a.y), ay1 = std::max(ay1, a.y);
-      for (size_t l = 0; l < t.levels.size(); ++l)
-        big = std::max({big, (t.levels[l].width + 1) << l, (t.levels[l].height + 1) << l});
-    }
-  if (ax0 <= ax1) e.cascade_reach = std::max(ax1 - ax0, ay1 - ay0) * cell + big + 2 * cell;
   return e;
 }
 
@@ -70,6 +85,7 @@ cv::Rect searchArea(const SearchExtents& e, cv::Size frame, const std::vector<cv
   if (objects.empty()) spans.emplace_back(0, e.boxes.size());
   for (int id : objects)
     if (id >= 0 && id < known) spans.emplace_back(e.object_begin[id], e.object_begin[id + 1]);
+  const float cascades = method == MatchMethod::Auto ? 1.0f : 0.0f;
   float x0 = INFINITY, y0 = INFINITY, x1 = -INFINITY, y1 = -INFINITY;
   for (const cv::Rect2d& rd : regions) {
     const float rx = static_cast<float>(rd.x), ry = static_cast<float>(rd.y);
@@ -87,14 +103,13 @@ cv::Rect searchArea(const SearchExtents& e, cv::Size frame, const std::vector<cv
         const float lx = rx + nx - b.w - b.x, hx = rx + rw - nx - b.x;
         const float ly = ry + ny - b.h - b.y, hy = ry + rh - ny - b.y;
         if (lx > hx || ly > hy) continue;
-        x0 = std::min(x0, lx), y0 = std::min(y0, ly);
-        x1 = std::max(x1, hx + b.fw), y1 = std::max(y1, hy + b.fh);
+        x0 = std::min(x0, lx - cascades * b.cl), y0 = std::min(y0, ly - cascades * b.ct);
+        x1 = std::max(x1, hx + b.fw + cascades * b.cr), y1 = std::max(y1, hy + b.fh + cascades * b.cb);
       }
     }
   }
   if (!(x0 <= x1 && y0 <= y1)) return whole;  // no template can lie in a region: nothing to save
-  const int reach = method == MatchMethod::Auto ? e.cascade_reach : 0;
-  const int grow = e.border + e.drift + reach + 2;  // + rounding of the float bounds
+  const int grow = e.border + e.drift + 2;  // + rounding of the float bounds
   const int ax = std::max(0, static_cast<int>(std::floor(x0)) - grow);
   const int ay = std::max(0, static_cast<int>(std::floor(y0)) - grow);
   const cv::Point tl(ax - ax % e.align, ay - ay % e.align);

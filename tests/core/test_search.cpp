@@ -297,6 +297,14 @@ TEST(Regions, BuildingTheMapsEachSearchReadsGivesTheWholeFramesMatches) {
   }
   EXPECT_GT(parts, 10) << "most searches read only part of the frame";
   EXPECT_GT(compared, 10u) << "the regions hold matches to compare";
+  // A source that gives no maps is refused; areas are cut to the image, and none = all of it.
+  dtt::MatchOptions o;
+  EXPECT_THROW(dtt::matchRanked(matcher, [](const cv::Rect&) { return nullptr; }, img.size(), o, {}),
+               std::invalid_argument);
+  EXPECT_EQ(builder.build(img, nullptr, cv::Mat(), cv::Rect(600, 440, 200, 200))->size(), cv::Size(40, 40));
+  EXPECT_EQ(builder.build(img, nullptr, cv::Mat(), cv::Rect(600, 440, 200, 200))->origin, cv::Point(600, 440));
+  EXPECT_EQ(builder.build(img, nullptr, cv::Mat(), cv::Rect(700, 500, 10, 10))->size(), img.size());
+  EXPECT_EQ(builder.build(img, nullptr, cv::Mat(), cv::Rect(-5, -5, 0, 0))->origin, cv::Point());
 }
 
 // Rankings of regions: first-match runs region by region, each in its own order; ranked

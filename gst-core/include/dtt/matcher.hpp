@@ -81,10 +81,13 @@ struct SearchExtents {
   struct Box {
     float x, y, w, h;  // the object box relative to the template origin
     float fw, fh;      // the footprint every level must fit, level-0 pixels
+    // A cascade member: how far its cascade's stages read beyond its footprint (left, top,
+    // right, bottom), when cascades run.
+    float cl = 0, ct = 0, cr = 0, cb = 0;
   };
   std::vector<Box> boxes;
   std::vector<size_t> object_begin;  // object i's boxes are [object_begin[i], object_begin[i + 1])
-  int border = 0, drift = 0, align = 1, cascade_reach = 0;
+  int border = 0, drift = 0, align = 1;
 };
 SearchExtents searchExtents(const Model& model);
 cv::Rect searchArea(const SearchExtents& extents, cv::Size frame, const std::vector<cv::Rect2d>& regions,
