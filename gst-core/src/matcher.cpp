@@ -759,11 +759,11 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
       counts.addCounts(v.counts);
     }
   }
-  if (!opt.regions.empty())
+  if (!options.regions.empty())  // in the frame's coordinates: shifting fractional regions could round
     all.erase(std::remove_if(all.begin(), all.end(),
                              [&](const Match& mt) {
-                               return std::none_of(opt.regions.begin(), opt.regions.end(),
-                                                   [&](const cv::Rect2d& r) { return inRegion(mt.box, r); });
+                               return std::none_of(options.regions.begin(), options.regions.end(),
+                                                   [&](const cv::Rect2d& r) { return inRegion(mt.box + pyr.origin, r); });
                              }),
               all.end());
   sortMatches(all);

@@ -348,7 +348,8 @@ PyramidSource buildingSource(PyramidBuilder& builder, const cv::Mat& image, cons
   auto covered = std::make_shared<cv::Rect>();
   if (timings) *timings = PyramidTimings();
   auto misses = std::make_shared<int>(0);
-  return [&builder, image, color, timings, last, covered, misses](const cv::Rect& area) {
+  return [&builder, image, color, timings, last, covered, misses](const cv::Rect& asked) {
+    const cv::Rect area = asked & cv::Rect(cv::Point(), image.size());
     if (*last && (area & *covered) == area) return *last;
     // A miss: the union of the two (aligned corners stay aligned), or the whole frame once the
     // union is half of it or parts keep missing (a third miss), so that scattered regions cost at

@@ -110,11 +110,11 @@ cv::Rect searchArea(const SearchExtents& e, cv::Size frame, const std::vector<cv
   }
   if (!(x0 <= x1 && y0 <= y1)) return whole;  // no template can lie in a region: nothing to save
   const int grow = e.border + e.drift + 2;  // + rounding of the float bounds
-  const int ax = std::max(0, static_cast<int>(std::floor(x0)) - grow);
-  const int ay = std::max(0, static_cast<int>(std::floor(y0)) - grow);
+  // Clamped in double first: a region far outside the frame must not overflow an int.
+  auto clamp = [](double v, int hi) { return static_cast<int>(std::min<double>(hi, std::max(0.0, v))); };
+  const int ax = clamp(std::floor(x0) - grow, frame.width), ay = clamp(std::floor(y0) - grow, frame.height);
   const cv::Point tl(ax - ax % e.align, ay - ay % e.align);
-  const cv::Point br(static_cast<int>(std::min<double>(frame.width, std::ceil(x1) + grow)),
-                     static_cast<int>(std::min<double>(frame.height, std::ceil(y1) + grow)));
+  const cv::Point br(clamp(std::ceil(x1) + grow, frame.width), clamp(std::ceil(y1) + grow, frame.height));
   const cv::Rect area = cv::Rect(tl, br) & whole;
   return area.empty() ? whole : area;
 }

@@ -5,8 +5,8 @@
  * A bin of dttrank ! dttgradient ! dttmatch ! dttnms for one-element pipelines; dttrank ranks the
  * objects only when `rank` names a ranking network (it passes frames through otherwise). The gradient takes its
  * pyramid parameters from the model, so the maps always fit it. With a network and a ranked or first-match
- * search the gradient passes frames through: dttmatch then builds the maps of the part of the frame that the
- * ranked regions' search reads only. Its settings and their defaults
+ * search (as set when the bin starts) the gradient passes frames through: dttmatch then builds the maps of the
+ * part of the frame that the ranked regions' search reads only. Its settings and their defaults
  * are dtt-detect's: the same model on the same frames gives the same detections.
  *
  * ## Example launch line

@@ -28,7 +28,8 @@ std::shared_ptr<const dtt::FeaturePyramid> findFitting(GstBuffer* buffer, const 
 }
 
 // `found` with the frame's colour map added (a shallow copy), when it lacks one and the frame
-// has colour.
+// has colour. The copy shares the maps' blocks: it must not outlive the buffer meta that keeps
+// the builder from refilling them (it lives for one transform call).
 std::shared_ptr<const dtt::FeaturePyramid> withColor(std::shared_ptr<const dtt::FeaturePyramid> found,
                                                      const cv::Mat& bgr) {
   if (bgr.empty() || !found->color_map.empty()) return found;

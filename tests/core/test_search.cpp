@@ -156,6 +156,7 @@ TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
     const auto all = matcher.match(*pyr, o);
     ASSERT_GT(all.size(), 20u);
     dtt::PyramidBuilder builder(model->params);
+    int parts = 0;  // trials whose area is a proper part of the frame
     cv::RNG rng(21);
     for (int trial = 0; trial < 40; ++trial) {
       o.regions.clear();
@@ -178,6 +179,7 @@ TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
       const cv::Rect area = dtt::searchArea(*model, img.size(), o.regions);
       ASSERT_FALSE(area.empty());
       ASSERT_TRUE((area & cv::Rect(cv::Point(), img.size())) == area);
+      parts += area.area() < img.size().area();
       const auto part = builder.build(img, nullptr, cv::Mat(), area);
       ASSERT_EQ(part->origin, area.tl());
       ASSERT_EQ(part->size(), area.size());
@@ -192,6 +194,7 @@ TEST(Regions, RandomRegionsGiveTheWholeFramesMatchesThere) {
         EXPECT_FLOAT_EQ(cut[i].rbox.center.x, want[i].rbox.center.x);
       }
     }
+    EXPECT_GT(parts, 10) << "pyramid of " << T.size() << " levels: the trials must test parts of the frame";
     // A small region needs a small part: the templates' extent and the filters' reach around it.
     const cv::Size big(960, 720);
     const cv::Rect small = dtt::searchArea(*model, big, {cv::Rect2d(200, 150, 40, 40)});

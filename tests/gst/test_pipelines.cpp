@@ -433,8 +433,9 @@ TEST(Pipeline, RegionMapsGiveTheWholeFramesDetections) {
       ASSERT_FALSE(full.empty()) << search << " around " << region.x << "," << region.y;
       EXPECT_EQ(part, full) << search << " around " << region.x << "," << region.y;
     }
-  const cv::Rect area = dtt::searchArea(dtt::loadModel(both), size, {cv::Rect2d(320, 220, 110, 100)});
-  EXPECT_LT(area.area(), size.area()) << "the region needs only part of the frame";
+  const dtt::Model model = dtt::loadModel(both);
+  for (const cv::Rect2d region : {cv::Rect2d(320, 220, 110, 100), cv::Rect2d(20, 40, 110, 100)})
+    EXPECT_LT(dtt::searchArea(model, size, {region}).area(), size.area()) << "each region needs only part of the frame";
 }
 
 // search=ranked: in each ranked region only the objects its ranking lists; no ranking = all.

@@ -251,12 +251,13 @@ TEST(Cascades, ASearchAreaPyramidGivesTheWholeFramesMatchesInTheRegions) {
   MatchOptions o;
   o.threshold = 65;
   cv::RNG rng(5);
-  int compared = 0;
+  int compared = 0, parts = 0;
   for (int trial = 0; trial < 30; ++trial) {
     o.regions = {cv::Rect2d(rng.uniform(-20.0, 440.0), rng.uniform(-20.0, 320.0), rng.uniform(20, 160),
                             rng.uniform(20, 160))};
     const auto want = matcher.match(*whole, o);
     const cv::Rect area = searchArea(*model, scene.size(), o.regions);
+    parts += area.area() < scene.size().area();
     const auto got = matcher.match(*builder.build(scene, nullptr, cv::Mat(), area), o);
     ASSERT_EQ(got.size(), want.size()) << "trial " << trial << ", area " << area;
     for (size_t i = 0; i < got.size(); ++i) {
@@ -268,6 +269,7 @@ TEST(Cascades, ASearchAreaPyramidGivesTheWholeFramesMatchesInTheRegions) {
     compared += static_cast<int>(want.size());
   }
   EXPECT_GT(compared, 30) << "the regions hold matches to compare";
+  EXPECT_GT(parts, 10) << "the cascades' reach leaves most regions a part of the frame";
 }
 
 using dtt::test::chunkAt;
