@@ -1,6 +1,7 @@
 #include "dtt/gradient.hpp"
 
 #include "dtt/simd.hpp"
+#include "scratch_store.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -26,25 +27,17 @@ struct Scratch {
   cv::Mat blurred, mag2, bins, strong, voters, horiz;
   std::vector<cv::Mat> src_planes, dx_planes, dy_planes;
   std::vector<uint32_t> hsum;
-  struct Store {
-    std::unique_ptr<uint8_t[]> bytes;
-    size_t size = 0;
-  };
+  using Store = std::vector<uint8_t>;
   Store s_blurred, s_mag2, s_bins, s_strong, s_voters, s_horiz, s_src[3], s_dx[3], s_dy[3];
 };
 Scratch& scratch(cv::Size) {
   thread_local Scratch s;
   return s;
 }
-// Points `m` at `store` as a `size` matrix of `type` (growing the store when it is too small), so
-// that OpenCV's create() on it allocates nothing.
+// Points `m` at `store` as a `size` matrix of `type`, so that OpenCV's create() on it allocates
+// nothing.
 cv::Mat& fitIn(cv::Mat& m, Scratch::Store& store, cv::Size size, int type) {
-  const size_t need = static_cast<size_t>(size.area()) * CV_ELEM_SIZE(type) + 64;
-  if (store.size < need) {
-    store.bytes.reset(new uint8_t[need + need / 4]);  // a little more: sizes vary frame to frame
-    store.size = need + need / 4;
-  }
-  m = cv::Mat(size, type, store.bytes.get());
+  m = viewInStore(store, size, type);
   return m;
 }
 

@@ -3,6 +3,7 @@
 #include "dtt/color.hpp"
 #include "dtt/gradient.hpp"
 #include "dtt/simd.hpp"
+#include "scratch_store.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -52,12 +53,6 @@ cv::Mat viewOf(const cv::Mat& block, size_t offset, int rows, int cols, size_t p
   const size_t n = static_cast<size_t>(rows) * cols;
   std::memset(block.data + offset + n, 0, pad);
   return block.colRange(static_cast<int>(offset), static_cast<int>(offset + n)).reshape(1, rows);
-}
-// A `size` matrix of `type` over `store`, which only grows (the frame's part, pyrDown's levels).
-cv::Mat scratchOf(std::vector<uint8_t>& store, cv::Size size, int type) {
-  const size_t need = static_cast<size_t>(size.area()) * CV_ELEM_SIZE(type);
-  if (store.size() < need) store.resize(need + need / 4);
-  return cv::Mat(size, type, store.data());
 }
 
 }  // namespace
@@ -138,7 +133,7 @@ void fillPyramid(const cv::Mat& image, const Params& params, const cv::Mat& colo
   thread_local std::vector<uint8_t> down_store[2];  // pyrDown's levels, alternately
   for (int l = 0; l < params.levels(); ++l) {
     if (l > 0) {
-      cv::Mat down = scratchOf(down_store[l % 2], cv::Size((img.cols + 1) / 2, (img.rows + 1) / 2), img.type());
+      cv::Mat down = viewInStore(down_store[l % 2], cv::Size((img.cols + 1) / 2, (img.rows + 1) / 2), img.type());
       cv::pyrDown(img, down, down.size());
       img = down;
     }
@@ -209,7 +204,7 @@ std::shared_ptr<const FeaturePyramid> PyramidBuilder::build(const cv::Mat& image
     // blur of a continuous one (up to 7 grey levels), which would move matches off the whole
     // frame's.
     thread_local std::vector<uint8_t> store;
-    cv::Mat copy = scratchOf(store, part.size(), image.type());
+    cv::Mat copy = viewInStore(store, part.size(), image.type());
     image(part).copyTo(copy);
     fillPyramid(copy, params_, source.empty() ? cv::Mat() : source(part), *pyr, timings);
     pyr->origin = part.tl();
