@@ -8,6 +8,7 @@
 #include "dtt/matcher.hpp"
 #include "dtt/model.hpp"
 #include "dtt/nms.hpp"
+#include "dtt/proposals.hpp"
 #include "dtt/pyramid.hpp"
 #include "dtt/rank.hpp"
 
@@ -74,6 +75,10 @@ void help() {
       "  --threads N           the all-threads pass (default 0 = the machine's)\n"
       "  --confidence C        the rank confidence of the confident first-match search, 0..1\n"
       "                        (default 0.7, the engine's; MatchOptions::rank_confidence)\n"
+      "  --proposal-templates N  templates per object of the class-agnostic region proposals\n"
+      "                        (default 16; dtt/proposals.hpp)\n"
+      "  --proposal-threshold T  their threshold (default 80)\n"
+      "  --proposals N         at most N proposed regions a frame (default 8)\n"
       "  --out FILE            also write the JSON summary to FILE\n"
       "  --dump FILE           per window, one JSON line: its ROI ranking and each object's own\n"
       "                        search in the ROI (detections, best score, found), to study stop rules;\n                        no timings then\n");
@@ -97,6 +102,7 @@ struct Run {
   double ms = 0;
   int objects = 0;
   size_t templates = 0;
+  int covered = 0;  // proposals: whether a proposed region holds the target
   std::vector<dtt::Match> dets;  // in window coordinates, after NMS
 };
 
@@ -107,7 +113,8 @@ int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   cli::Args args(argc, argv,
                  {"net", "model", "data", "exclude-image", "window", "thresholds", "threshold", "windows", "threads",
-                  "out", "canvas", "backgrounds", "dump", "confidence"},
+                  "out", "canvas", "backgrounds", "dump", "confidence", "proposal-templates", "proposal-threshold",
+                  "proposals"},
                  {"help"});
   if (args.has("help")) {
     help();
@@ -121,6 +128,11 @@ int main(int argc, char** argv) {
   const int max_windows = args.integer("windows", 0, 0, 1 << 30);
   const float confidence = static_cast<float>(args.number("confidence", defaults::kRankConfidence, 0, 1));
   int threads = args.integer("threads", 0, 0, 256);
+  ProposalOptions popt;
+  popt.templates_per_object = args.integer("proposal-templates", popt.templates_per_object, 1, 1 << 20);
+  popt.threshold = static_cast<float>(args.number("proposal-threshold", popt.threshold, 0, 100));
+  popt.max_regions = args.integer("proposals", popt.max_regions, 1, 1024);
+  popt.color_check = 0.8f;  // the searches' own (below)
   if (threads == 0) threads = std::max(1, cv::getNumberOfCPUs());
   std::vector<float> thresholds = {75, 80, 85, 90, 95};
   if (args.has("thresholds")) {
@@ -220,6 +232,24 @@ int main(int argc, char** argv) {
       const auto model = std::make_shared<const Model>(loadModel(args.get("model")));
       const Matcher matcher(model);
       PyramidBuilder builder(model->params);
+      const auto pt0 = Clock::now();
+      const RegionProposer proposer(*model, popt);
+      std::fprintf(stderr, "%s: proposals from %zu templates (%d an object), chosen in %.0f ms\n", kTool,
+                   proposer.model().templates.size(), popt.templates_per_object, msSince(pt0));
+      // The proposer's regions of an image, ranked one by one (what dttrank regions=proposals does).
+      // `covered` (optional): the boxes some region holds (inRegion), of `targets`.
+      auto proposedRankings = [&](const cv::Mat& image, const FeaturePyramid& pyr, const std::vector<cv::Rect>& targets,
+                                  int* covered, int nthreads) {
+        std::vector<cv::Rect2d> boxes;
+        for (const Proposal& p : proposer.propose(pyr, nthreads)) boxes.push_back(p.box);
+        std::vector<RegionRanking> r;
+        const auto ranked = boxes.empty() ? std::vector<std::vector<ObjectScore>>() : ranker.rank(image, boxes);
+        for (size_t i = 0; i < boxes.size(); ++i) r.push_back({boxes[i], ranked[i]});
+        if (covered)
+          for (const cv::Rect& t : targets)
+            *covered += std::any_of(boxes.begin(), boxes.end(), [&](const cv::Rect2d& b) { return inRegion(t, b); });
+        return r;
+      };
       std::vector<size_t> per_object_templates(model->objects.size(), 0);
       for (const Template& t : model->templates) ++per_object_templates[t.object_id];
       std::vector<Window> windows;
@@ -253,16 +283,19 @@ int main(int argc, char** argv) {
         kFirstRankedRegion,
         kFirstConfidentRegion,
         kRankedTop2Region,
+        kFirstConfidentProposals,
         kModes
       };
       const std::string confident = "first-match ranked, confidence " + fmt(confidence) + ", ROI";
+      const std::string proposed = "first-match ranked, confidence " + fmt(confidence) + ", proposals";
       const char* mode_names[kModes] = {"all",
                                         "all, ROI",
                                         "first-match unranked, ROI",
                                         "first-match ranked, whole",
                                         "first-match ranked, ROI",
                                         confident.c_str(),
-                                        "ranked top-2, ROI"};
+                                        "ranked top-2, ROI",
+                                        proposed.c_str()};
       // A random but fixed object order per image for unranked first-match (the paper's baseline).
       std::mt19937 rng(7);
       // Every search: the LM-O benchmark's settings (colour check 0.8).
@@ -301,9 +334,18 @@ int main(int argc, char** argv) {
         if (mode == kAllRegion) opt.regions = {cv::Rect2d(si.target)};
         if (mode == kFirstConfidentRegion) opt.rank_confidence = confidence;
         builder.setColorMaps(true);
-        // The maps of the part each search reads only (the whole frame without regions).
         MatchTimings mt;
-        const std::vector<Match> raw = matchRanked(matcher, buildingSource(builder, si.image), si.image.size(), opt, r, &mt);
+        std::vector<Match> raw;
+        if (mode == kFirstConfidentProposals) {
+          // The proposals need the whole frame's maps; the search then reuses them.
+          const auto pyr = builder.build(si.image);
+          r = proposedRankings(si.image, *pyr, {si.target}, &run.covered, nthreads);
+          opt.search = SearchMode::FirstMatch;
+          opt.rank_confidence = confidence;
+          raw = matchRanked(matcher, *pyr, opt, r, &mt);
+        } else {  // the maps of the part each search reads only (the whole frame without regions)
+          raw = matchRanked(matcher, buildingSource(builder, si.image), si.image.size(), opt, r, &mt);
+        }
         run.dets = nms(raw, nms_opt, model.get());
         run.ms = msSince(t0);
         run.objects = mt.objects_tried;
@@ -316,6 +358,7 @@ int main(int argc, char** argv) {
           const std::vector<int> order = rankedObjectOrder(r, *model, {});
           for (int i = 0; i < mt.objects_tried && i < static_cast<int>(order.size()); ++i)
             run.templates += per_object_templates[order[i]];
+          if (mode == kFirstConfidentProposals) run.templates += proposer.model().templates.size();
         }
         for (Match& m : run.dets) m.box += si.to_lmo;
         return run;
@@ -414,10 +457,11 @@ int main(int argc, char** argv) {
           cv::setNumThreads(nthreads);  // OpenCV's own threads too (the network, colour conversion, resizing)
           std::vector<std::vector<double>> ms(kModes);
           std::vector<double> objects(kModes, 0), templates(kModes, 0);
-          std::vector<int> tp(kModes, 0), fp(kModes, 0);
+          std::vector<int> tp(kModes, 0), fp(kModes, 0), covered(kModes, 0);
           for (size_t i = 0; i < items.size(); ++i)
             for (int m = 0; m < kModes; ++m) {  // the modes in turns, image by image
               const Run r = search(items[i], static_cast<Mode>(m), threshold, nthreads);
+              covered[m] += r.covered;
               ms[m].push_back(r.ms);
               objects[m] += r.objects;
               templates[m] += static_cast<double>(r.templates);
@@ -435,6 +479,11 @@ int main(int argc, char** argv) {
                              {"objects_matched", objects[m] / n}, {"templates_matched", templates[m] / n},
                              {"recall", recall}, {"precision", precision},
                              {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
+            if (m == kFirstConfidentProposals) {
+              speed.back()["proposal_recall"] = covered[m] / n;
+              std::fprintf(stderr, "%s: %s, %d thread%s, proposals hold %.3f of the targets\n", kTool, set_name.c_str(),
+                           nthreads, nthreads == 1 ? "" : "s", covered[m] / n);
+            }
             std::fprintf(stderr,
                          "%s: %s, %d thread%s, %-26s median %7.2f ms, mean %7.2f ms, x%.2f of all, objects %.2f, "
                          "templates %7.0f, recall %.3f, precision %.3f\n",
@@ -468,17 +517,18 @@ int main(int argc, char** argv) {
       // 3. The real LM-O frames, all eight objects in them, with the instances at least half
       // visible as regions (bbox_visib: what a detector or tracker upstream would hand dttrank).
       // Every region is ranked (the network's crop, as in 1.) and searched on its own.
-      enum RMode { rAll, rAllInRegions, rFirstUnranked, rFirstRanked, rFirstConfident, rRankedTop2, rModes };
+      // Last, no regions given: the proposer's regions, ranked and searched the same way.
+      enum RMode { rAll, rAllInRegions, rFirstUnranked, rFirstRanked, rFirstConfident, rRankedTop2, rProposals, rModes };
       const std::string rconfident = "first-match ranked, confidence " + fmt(confidence) + ", ROIs";
       const char* rnames[rModes] = {"all",         "all, ROIs", "first-match unranked, ROIs", "first-match ranked, ROIs",
-                                    rconfident.c_str(), "ranked top-2, ROIs"};
+                                    rconfident.c_str(), "ranked top-2, ROIs", proposed.c_str()};
       nlohmann::json regions_json = nlohmann::json::array();
       for (int nthreads : {1, threads}) {
         cv::setNumThreads(nthreads);
         std::vector<std::vector<double>> ms(rModes);
         std::vector<double> objects(rModes, 0);
         std::vector<int> tp(rModes, 0), fp(rModes, 0);
-        int targets = 0, frames_used = 0;
+        int targets = 0, frames_used = 0, covered = 0;
         std::mt19937 order_rng(13);
         for (const bench::Frame& f : frames) {
           if (f.image_id == exclude) continue;
@@ -512,7 +562,18 @@ int main(int argc, char** argv) {
             }
             builder.setColorMaps(true);
             MatchTimings mt;
-            const std::vector<Match> raw = matchRanked(matcher, buildingSource(builder, img), img.size(), opt, rankings, &mt);
+            std::vector<Match> raw;
+            if (m == rProposals) {
+              const auto pyr = builder.build(img);
+              std::vector<cv::Rect> target_boxes;
+              for (size_t g : targets_here) target_boxes.push_back(f.gt[g].box);
+              rankings = proposedRankings(img, *pyr, target_boxes, &covered, nthreads);
+              opt.search = SearchMode::FirstMatch;
+              opt.rank_confidence = confidence;
+              raw = matchRanked(matcher, *pyr, opt, rankings, &mt);
+            } else {
+              raw = matchRanked(matcher, buildingSource(builder, img), img.size(), opt, rankings, &mt);
+            }
             const std::vector<Match> dets = nms(raw, nms_opt, model.get());
             ms[m].push_back(msSince(t0));
             const int tried = m == rAll || m == rAllInRegions || m == rRankedTop2
@@ -539,6 +600,11 @@ int main(int argc, char** argv) {
                                   {"objects_matched_per_frame", objects[m] / std::max(1, frames_used)},
                                   {"recall", recall}, {"precision", precision},
                                   {"f1", recall + precision > 0 ? 2 * recall * precision / (recall + precision) : 0}});
+          if (m == rProposals) {
+            regions_json.back()["proposal_recall"] = covered / double(std::max(1, targets));
+            std::fprintf(stderr, "%s: LM-O frames, %d thread%s, proposals hold %.3f of the targets\n", kTool, nthreads,
+                         nthreads == 1 ? "" : "s", covered / double(std::max(1, targets)));
+          }
           std::fprintf(stderr,
                        "%s: LM-O frames with regions, %d thread%s, %-26s median %7.2f ms, mean %7.2f ms, objects %.2f "
                        "a frame, recall %.3f, precision %.3f (%d frames, %d targets)\n",
@@ -547,6 +613,86 @@ int main(int argc, char** argv) {
         }
       }
       summary["lmo_frames_with_regions"] = regions_json;
+
+      // 4. The proposals alone: the share of the targets that one of the first N regions holds
+      // (inRegion), and what proposing costs (one thread), by the templates each object proposes
+      // with (0 = all) and the threshold, on the LM-O frames (every well-visible instance) and on
+      // the pasted frames (one instance each). The last row is the coarse pass of all templates.
+      nlohmann::json sweep = nlohmann::json::array();
+      cv::setNumThreads(1);
+      struct Target {
+        const cv::Mat* image;
+        std::vector<cv::Rect> boxes;
+      };
+      std::vector<std::pair<std::string, std::vector<Target>>> psets(1);
+      psets[0].first = "LM-O frames";
+      for (const bench::Frame& f : frames) {
+        if (f.image_id == exclude) continue;
+        if (!images.count(f.path)) images[f.path] = cv::imread(f.path, cv::IMREAD_COLOR);
+        Target t{&images[f.path], {}};
+        for (const bench::GtInstance& g : f.gt)
+          if (g.visib_fract >= 0.5 && model->findObject(bench::lmoName(g.obj_id)) >= 0) t.boxes.push_back(g.box);
+        if (!t.boxes.empty()) psets[0].second.push_back(t);
+      }
+      for (const auto& [name, items] : sets)
+        if (name != "windows") {
+          psets.push_back({name, {}});
+          for (const SearchImage& si : items) psets.back().second.push_back({&si.image, {si.target}});
+        }
+      struct Setting {
+        int per_object;
+        float threshold;
+        bool coarse;
+      };
+      std::vector<Setting> settings;
+      for (float thr : {70.0f, 80.0f})
+        for (int per_object : {8, 16, 32, 64}) settings.push_back({per_object, thr, false});
+      settings.push_back({0, threshold, true});
+      const std::vector<int> firsts = {1, 2, 4, 8, 16};
+      for (const Setting& st : settings) {
+        ProposalOptions o = popt;
+        o.templates_per_object = st.per_object;
+        o.threshold = st.threshold;
+        o.coarse = st.coarse;
+        o.max_regions = 16;
+        const RegionProposer p(*model, o);
+        for (const auto& [name, items] : psets) {
+          std::vector<int> held(firsts.size(), 0);
+          std::vector<double> ms, count;
+          int targets = 0;
+          for (const Target& t : items) {
+            builder.setColorMaps(true);
+            const auto pyr = builder.build(*t.image);
+            const auto t0 = Clock::now();
+            const std::vector<Proposal> props = p.propose(*pyr);
+            ms.push_back(msSince(t0));
+            count.push_back(static_cast<double>(props.size()));
+            for (const cv::Rect& b : t.boxes) {
+              ++targets;
+              for (size_t k = 0; k < firsts.size(); ++k)
+                held[k] += std::any_of(props.begin(), props.begin() + std::min<size_t>(props.size(), firsts[k]),
+                                       [&](const Proposal& q) { return inRegion(b, q.box); });
+            }
+          }
+          nlohmann::json row = {{"set", name}, {"templates_per_object", st.per_object}, {"threshold", st.threshold},
+                                {"coarse", st.coarse}, {"templates", p.model().templates.size()},
+                                {"median_ms", bench::median(ms)}, {"mean_regions", mean(count)}, {"targets", targets}};
+          std::string line;
+          for (size_t k = 0; k < firsts.size(); ++k) {
+            const double r = held[k] / double(std::max(1, targets));
+            row["held_by_first_" + std::to_string(firsts[k])] = r;
+            line += " " + std::to_string(firsts[k]) + ": " + fmt(std::round(r * 1000) / 1000);
+          }
+          sweep.push_back(row);
+          std::fprintf(stderr,
+                       "%s: proposals, %s, %s %d templates an object, threshold %.0f: %.2f ms (one thread), %.1f "
+                       "regions, targets held by the first N:%s (%d targets)\n",
+                       kTool, name.c_str(), st.coarse ? "coarse pass," : "", st.per_object, st.threshold,
+                       bench::median(ms), mean(count), line.c_str(), targets);
+        }
+      }
+      cv::setNumThreads(-1);
+      summary["proposal_recall"] = sweep;
       summary["f1_curves"] = curves;
       summary["windows"] = windows.size();
     }

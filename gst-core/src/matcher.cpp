@@ -540,6 +540,25 @@ void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const
       if (keep(i, c.first) && mayReachRegion(*t.tpl, c.first, pyr, opt)) s.coarse.push_back(c);
     s.coarse_end.push_back(s.coarse.size());
   }
+  if (opt.coarse_only) {  // the coarsest level's candidates themselves, at their coarse scores
+    size_t b = 0;
+    for (size_t i = 0; i < group.size(); ++i) {
+      const Template& tpl = *group[i].tpl;
+      const size_t n = group[i].levels[top].features.size();
+      for (size_t c = b; c < s.coarse_end[i]; ++c) {
+        Match m;
+        m.x = s.coarse[c].first.x << top;
+        m.y = s.coarse[c].first.y << top;
+        m.score = percentOf(s.coarse[c].second, n);
+        m.template_id = tpl.id;
+        m.object_id = tpl.object_id;
+        m.box = cv::Rect(m.x + tpl.box.x, m.y + tpl.box.y, tpl.box.width, tpl.box.height);
+        s.out.push_back(m);
+      }
+      b = s.coarse_end[i];
+    }
+    return;
+  }
   size_t begin = 0;
   for (size_t i = 0; i < group.size(); ++i) {
     s.cells.assign(s.coarse.begin() + begin, s.coarse.begin() + s.coarse_end[i]);

@@ -6,7 +6,9 @@
  * objects only when `rank` names a ranking network (it passes frames through otherwise). The gradient takes its
  * pyramid parameters from the model, so the maps always fit it. With a network and a ranked or first-match
  * search (as set when the bin starts) the gradient passes frames through: dttmatch then builds the maps of the
- * part of the frame that the ranked regions' search reads only. Its settings and their defaults
+ * part of the frame that the ranked regions' search reads only. With rank-regions=proposals, dttrank
+ * ranks the regions the model's own templates propose (dtt/proposals.hpp) and leaves the whole frame's
+ * maps for dttmatch. Its settings and their defaults
  * are dtt-detect's: the same model on the same frames gives the same detections.
  *
  * ## Example launch line
@@ -68,7 +70,11 @@ const Proxy kProxies[] = {{"model", 1, "model"},
                           {"max-detections", 2, "max-detections"},
                           {"rank", 3, "network"},
                           {"top-k", 3, "top-k"},
-                          {"min-score", 3, "min-score"}};
+                          {"min-score", 3, "min-score"},
+                          {"rank-regions", 3, "regions"},
+                          {"proposals", 3, "proposals"},
+                          {"proposal-templates", 3, "proposal-templates"},
+                          {"proposal-threshold", 3, "proposal-threshold"}};
 constexpr guint kNumProxies = sizeof(kProxies) / sizeof(kProxies[0]);
 
 GstElement* child(GstDttDetect* self, int which) {
@@ -84,8 +90,11 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
   }
   const Proxy& p = kProxies[id - 1];
   g_object_set_property(G_OBJECT(child(self, p.child)), p.child_name, value);
-  if (g_str_equal(p.name, "color-check"))  // the gradient builds the colour map the check needs
+  if (g_str_equal(p.name, "color-check")) {  // the gradient builds the colour map the check needs
     g_object_set(self->gradient, "color-map", static_cast<gboolean>(g_value_get_float(value) > 0), nullptr);
+    // and the proposals check as dtt-detect's do
+    g_object_set(self->rank, "proposal-color-check", static_cast<gdouble>(g_value_get_float(value)), nullptr);
+  }
   if (g_str_equal(p.name, "model")) {
     // The gradient reads its parameters from the model when it starts.
     GstState state = GST_STATE_NULL;
@@ -115,6 +124,7 @@ GstStateChangeReturn changeState(GstElement* element, GstStateChange transition)
     g_object_get(self->match, "model", &model, "watch-model", &watch, nullptr);
     const bool waiting = watch && model && !g_file_test(model, G_FILE_TEST_EXISTS);
     g_object_set(self->gradient, "model", waiting ? nullptr : model, nullptr);
+    g_object_set(self->rank, "model", model, nullptr);  // rank-regions=proposals: the same templates propose
     g_free(model);
     gchar* net = nullptr;
     gint search = 0;

@@ -8,17 +8,27 @@
  * (dtt/gst/ranking_meta.h) per region, best first. A dttmatch downstream with search=first-match
  * tries the objects in that order and stops at the first that passes; search=ranked matches in
  * each region only the objects its ranking lists. Regions are the upstream region-of-interest
- * metas (a detector's boxes, dttlearn's region...) or the whole frame.
+ * metas (a detector's boxes, dttlearn's region...), the whole frame, or (regions=proposals)
+ * class-agnostic proposals of the engine: a few templates of every object of `model`, chosen to
+ * cover its views, matched over the frame at a low threshold (dtt/proposals.hpp). The proposals
+ * need the frame's maps, so the element then attaches them as dttgradient does, and dttmatch
+ * downstream reuses them.
  *
  * ## Example launch line
  * |[
  * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttrank network=lmo-rank.json ! dttgradient ! dttmatch model=lmo.dtt search=first-match ! dttnms ! fakesink
  * ]|
+ * |[
+ * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttrank network=lmo-rank.json regions=proposals model=lmo.dtt ! dttmatch model=lmo.dtt search=first-match ! dttnms ! fakesink
+ * ]|
  */
 #include "elements.hpp"
+#include "model_cache.hpp"
+#include "pyramid_meta.hpp"
 #include "video_mat.hpp"
 
 #include "dtt/gst/ranking_meta.h"
+#include "dtt/proposals.hpp"
 #include "dtt/rank.hpp"
 
 #include <gst/video/gstvideofilter.h>
@@ -36,19 +46,23 @@ GST_DEBUG_CATEGORY_STATIC(dtt_rank_debug);
 
 namespace {
 
-enum class RegionSource { Auto = 0, Roi = 1, Frame = 2 };
+enum class RegionSource { Auto = 0, Roi = 1, Frame = 2, Proposals = 3 };
 
 struct Settings {
-  std::string network, objects, roi_type;
+  std::string network, objects, roi_type, model;
   guint top_k = 0;
   double min_score = 0;
   RegionSource regions = RegionSource::Auto;
   guint max_regions = 16;
+  dtt::ProposalOptions proposals;
 };
 
 struct DttRankImpl {
   Settings s;                            // under the object lock
   std::shared_ptr<dtt::Ranker> ranker;   // set in start(), read by the streaming thread
+  std::shared_ptr<const dtt::RegionProposer> proposer;  // regions=proposals, set in start()
+  dtt::Params params;                                   // the proposer's model's maps
+  std::unique_ptr<dtt::PyramidBuilder> builder;         // streaming thread only
   std::vector<std::string> object_list;  // parsed `objects`
   std::atomic<guint64> frames{0}, regions{0};
   std::atomic<double> rank_ms{0};
@@ -78,6 +92,11 @@ enum {
   PROP_REGIONS,
   PROP_ROI_TYPE,
   PROP_MAX_REGIONS,
+  PROP_MODEL,
+  PROP_PROPOSAL_TEMPLATES,
+  PROP_PROPOSAL_THRESHOLD,
+  PROP_PROPOSAL_COLOR_CHECK,
+  PROP_PROPOSALS,
   PROP_FRAMES,
   PROP_REGIONS_RANKED,
   PROP_RANK_MS,
@@ -91,6 +110,10 @@ GType regionSourceType() {
       {static_cast<gint>(RegionSource::Auto), "The upstream region-of-interest metas, else the whole frame", "auto"},
       {static_cast<gint>(RegionSource::Roi), "The upstream region-of-interest metas only (none: no ranking)", "roi"},
       {static_cast<gint>(RegionSource::Frame), "The whole frame as one region", "frame"},
+      {static_cast<gint>(RegionSource::Proposals),
+       "Class-agnostic proposals of the engine (needs model, set before READY->PAUSED; the whole frame when there are "
+       "none)",
+       "proposals"},
       {0, nullptr, nullptr}};
   if (g_once_init_enter(&type)) g_once_init_leave(&type, g_enum_register_static("GstDttRankRegions", values));
   return type;
@@ -120,6 +143,11 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     case PROP_REGIONS: s.regions = static_cast<RegionSource>(g_value_get_enum(value)); break;
     case PROP_ROI_TYPE: s.roi_type = str(); break;
     case PROP_MAX_REGIONS: s.max_regions = g_value_get_uint(value); break;
+    case PROP_MODEL: s.model = str(); break;
+    case PROP_PROPOSAL_TEMPLATES: s.proposals.templates_per_object = static_cast<int>(g_value_get_uint(value)); break;
+    case PROP_PROPOSAL_THRESHOLD: s.proposals.threshold = static_cast<float>(g_value_get_double(value)); break;
+    case PROP_PROPOSAL_COLOR_CHECK: s.proposals.color_check = static_cast<float>(g_value_get_double(value)); break;
+    case PROP_PROPOSALS: s.proposals.max_regions = static_cast<int>(g_value_get_uint(value)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
   GST_OBJECT_UNLOCK(object);
@@ -138,6 +166,11 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_REGIONS: g_value_set_enum(value, static_cast<gint>(s.regions)); break;
     case PROP_ROI_TYPE: setStr(s.roi_type); break;
     case PROP_MAX_REGIONS: g_value_set_uint(value, s.max_regions); break;
+    case PROP_MODEL: setStr(s.model); break;
+    case PROP_PROPOSAL_TEMPLATES: g_value_set_uint(value, static_cast<guint>(s.proposals.templates_per_object)); break;
+    case PROP_PROPOSAL_THRESHOLD: g_value_set_double(value, s.proposals.threshold); break;
+    case PROP_PROPOSAL_COLOR_CHECK: g_value_set_double(value, s.proposals.color_check); break;
+    case PROP_PROPOSALS: g_value_set_uint(value, static_cast<guint>(s.proposals.max_regions)); break;
     case PROP_FRAMES: g_value_set_uint64(value, impl->frames.load()); break;
     case PROP_REGIONS_RANKED: g_value_set_uint64(value, impl->regions.load()); break;
     case PROP_RANK_MS: g_value_set_double(value, impl->rank_ms.load()); break;
@@ -152,7 +185,9 @@ gboolean start(GstBaseTransform* trans) {
   DttRankImpl* impl = DTT_RANK(trans)->impl;
   return dttGuard(GST_ELEMENT(trans), FALSE, [&]() -> gboolean {
     GST_OBJECT_LOCK(trans);
-    const std::string path = impl->s.network, objects = impl->s.objects;
+    const std::string path = impl->s.network, objects = impl->s.objects, model_path = impl->s.model;
+    const bool proposals = impl->s.regions == RegionSource::Proposals;
+    const dtt::ProposalOptions popt = impl->s.proposals;
     GST_OBJECT_UNLOCK(trans);
     // Inside dttdetect without a network, the bin makes it a pass-through: nothing to load.
     if (path.empty() && gst_base_transform_is_passthrough(trans)) return TRUE;
@@ -180,9 +215,29 @@ gboolean start(GstBaseTransform* trans) {
                                                     unknown.c_str()), ("objects=\"%s\"", objects.c_str()));
       return FALSE;
     }
+    // regions=proposals: the proposing templates are chosen once, here (a fraction of a second).
+    std::shared_ptr<const dtt::RegionProposer> proposer;
+    if (proposals) {
+      if (model_path.empty()) {
+        GST_ELEMENT_ERROR(trans, RESOURCE, NOT_FOUND, ("regions=proposals needs a model."),
+                          ("set the \"model\" property to the model file whose templates propose the regions"));
+        return FALSE;
+      }
+      try {
+        proposer = std::make_shared<const dtt::RegionProposer>(*dttLoadModelShared(model_path), popt);
+      } catch (const std::exception& e) {
+        GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load model \"%s\".", model_path.c_str()),
+                          ("%s", e.what()));
+        return FALSE;
+      }
+      GST_INFO_OBJECT(trans, "proposals from %zu templates of %s", proposer->model().templates.size(),
+                      model_path.c_str());
+    }
     GST_OBJECT_LOCK(trans);
     impl->ranker = std::move(ranker);
     impl->object_list = list;
+    impl->proposer = std::move(proposer);
+    if (impl->proposer) impl->params = impl->proposer->model().params;
     GST_OBJECT_UNLOCK(trans);
     impl->frames = 0;
     impl->regions = 0;
@@ -194,7 +249,9 @@ gboolean stop(GstBaseTransform* trans) {
   DttRankImpl* impl = DTT_RANK(trans)->impl;
   GST_OBJECT_LOCK(trans);
   impl->ranker.reset();
+  impl->proposer.reset();
   GST_OBJECT_UNLOCK(trans);
+  impl->builder.reset();
   return TRUE;
 }
 
@@ -213,6 +270,25 @@ std::vector<cv::Rect2d> roiRegions(GstBuffer* buf, const std::string& roi_type, 
   return out;
 }
 
+// regions=proposals: the proposer's regions of the frame, from its maps (attached upstream, else
+// built here and attached for dttmatch downstream).
+std::vector<cv::Rect2d> proposedRegions(DttRankImpl& impl, const dtt::RegionProposer& proposer,
+                                        const dtt::Params& params, const GstVideoFrame& frame, const cv::Mat& bgr) {
+  const bool color = proposer.options().color_check > 0 && !bgr.empty();
+  GstBuffer* buf = frame.buffer;
+  std::shared_ptr<const dtt::FeaturePyramid> pyr = dttAttachedPyramid(buf, &frame.info, params, false);
+  if (pyr && color && pyr->color_map.empty()) pyr.reset();  // built again with the colour map
+  if (!pyr) {
+    if (!impl.builder || !impl.builder->params().sameMaps(params)) impl.builder = std::make_unique<dtt::PyramidBuilder>(params);
+    impl.builder->setColorMaps(color);
+    pyr = impl.builder->build(dttAnalysisImage(frame), nullptr, color ? bgr : cv::Mat());
+    dttPyramidMeta().attach(buf, pyr);
+  }
+  std::vector<cv::Rect2d> boxes;
+  for (const dtt::Proposal& p : proposer.propose(*pyr)) boxes.push_back(p.box);
+  return boxes;
+}
+
 GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
   DttRankImpl* impl = DTT_RANK(filter)->impl;
   return dttGuard(GST_ELEMENT(filter), GST_FLOW_ERROR, [&]() {
@@ -220,18 +296,24 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
     const Settings s = impl->s;
     const std::shared_ptr<dtt::Ranker> ranker = impl->ranker;
     const std::vector<std::string> objects = impl->object_list;
+    const std::shared_ptr<const dtt::RegionProposer> proposer = impl->proposer;
+    const dtt::Params params = impl->params;
     GST_OBJECT_UNLOCK(filter);
     if (!ranker) return GST_FLOW_OK;
     const int w = GST_VIDEO_FRAME_WIDTH(frame), h = GST_VIDEO_FRAME_HEIGHT(frame);
     GstBuffer* buf = frame->buffer;
+    const cv::Mat bgr = dttColorImage(*frame);
+    const auto t0 = std::chrono::steady_clock::now();
     std::vector<cv::Rect2d> boxes;
-    if (s.regions != RegionSource::Frame) boxes = roiRegions(buf, s.roi_type, w, h, std::max(1u, s.max_regions));
+    if (s.regions == RegionSource::Proposals && proposer) {
+      boxes = proposedRegions(*impl, *proposer, params, *frame, bgr);
+    } else if (s.regions != RegionSource::Frame) {
+      boxes = roiRegions(buf, s.roi_type, w, h, std::max(1u, s.max_regions));
+    }
     const bool whole = boxes.empty() && s.regions != RegionSource::Roi;
     if (whole) boxes.push_back(cv::Rect2d());  // empty: the whole frame
     if (boxes.empty()) return GST_FLOW_OK;
-    cv::Mat image = dttColorImage(*frame);
-    if (image.empty()) image = dttAnalysisImage(*frame);  // GRAY8: the network sees grey
-    const auto t0 = std::chrono::steady_clock::now();
+    const cv::Mat image = bgr.empty() ? dttAnalysisImage(*frame) : bgr;  // GRAY8: the network sees grey
     std::vector<std::vector<dtt::ObjectScore>> ranked = ranker->rank(image, boxes, objects);
     impl->rank_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     for (size_t i = 0; i < boxes.size(); ++i) {
@@ -292,7 +374,8 @@ static void gst_dtt_rank_class_init(GstDttRankClass* klass) {
       g_param_spec_double("min-score", "Minimum score", "Objects scoring less (softmax, 0..1) are left out", 0.0, 1.0,
                           d.min_score, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_REGIONS,
-      g_param_spec_enum("regions", "Regions", "What is ranked: upstream region-of-interest metas or the whole frame",
+      g_param_spec_enum("regions", "Regions",
+                        "What is ranked: upstream region-of-interest metas, the whole frame or the engine's proposals",
                         regionSourceType(), static_cast<gint>(d.regions), DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_ROI_TYPE,
       g_param_spec_string("roi-type", "ROI type", "Only region-of-interest metas of this type (empty = any)", nullptr,
@@ -300,6 +383,28 @@ static void gst_dtt_rank_class_init(GstDttRankClass* klass) {
   g_object_class_install_property(gobject, PROP_MAX_REGIONS,
       g_param_spec_uint("max-regions", "Max regions", "At most this many regions a frame, in meta order", 1, 1024,
                         d.max_regions, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_MODEL,
+      g_param_spec_string("model", "Model",
+                          "regions=proposals: the model file whose templates propose the regions (the one dttmatch "
+                          "matches). Loaded at READY->PAUSED",
+                          nullptr, DTT_PARAM_READY));
+  g_object_class_install_property(gobject, PROP_PROPOSAL_TEMPLATES,
+      g_param_spec_uint("proposal-templates", "Proposal templates",
+                        "regions=proposals: templates per object that propose, chosen to cover its views", 1, 100000,
+                        static_cast<guint>(d.proposals.templates_per_object), DTT_PARAM_READY));
+  g_object_class_install_property(gobject, PROP_PROPOSAL_THRESHOLD,
+      g_param_spec_double("proposal-threshold", "Proposal threshold",
+                          "regions=proposals: the score (percent) a proposing detection needs", 0.0, 100.0,
+                          d.proposals.threshold, DTT_PARAM_READY));
+  g_object_class_install_property(gobject, PROP_PROPOSAL_COLOR_CHECK,
+      g_param_spec_double("proposal-color-check", "Proposal colour check",
+                          "regions=proposals: colour agreement (0..1) a proposing detection needs (0 = off)", 0.0, 1.0,
+                          d.proposals.color_check, DTT_PARAM_READY));
+  g_object_class_install_property(gobject, PROP_PROPOSALS,
+      g_param_spec_uint("proposals", "Proposals",
+                        "regions=proposals: at most this many regions a frame, the best after an overlap "
+                        "suppression across objects",
+                        1, 1024, static_cast<guint>(d.proposals.max_regions), DTT_PARAM_READY));
   g_object_class_install_property(gobject, PROP_FRAMES,
       g_param_spec_uint64("frames-ranked", "Frames ranked", "Frames that got rankings", 0, G_MAXUINT64, 0,
                           DTT_PARAM_STATS));
@@ -307,7 +412,7 @@ static void gst_dtt_rank_class_init(GstDttRankClass* klass) {
       g_param_spec_uint64("regions-ranked", "Regions ranked", "Regions ranked so far", 0, G_MAXUINT64, 0,
                           DTT_PARAM_STATS));
   g_object_class_install_property(gobject, PROP_RANK_MS,
-      g_param_spec_double("rank-ms", "Rank ms", "The last frame's network time, milliseconds", 0, G_MAXDOUBLE, 0,
+      g_param_spec_double("rank-ms", "Rank ms", "The last frame's ranking time (proposals and network), milliseconds", 0, G_MAXDOUBLE, 0,
                           DTT_PARAM_STATS));
   GstCaps* caps = gst_caps_from_string(GST_VIDEO_CAPS_MAKE(DTT_ANALYSIS_FORMATS));
   gst_element_class_add_pad_template(element, gst_pad_template_new("sink", GST_PAD_SINK, GST_PAD_ALWAYS, caps));

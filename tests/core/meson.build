@@ -16,6 +16,7 @@ core_tests = {
   'core-online' : 'test_online.cpp',
   'core-search' : 'test_search.cpp',
   'core-rank' : 'test_rank.cpp',
+  'core-proposals' : 'test_proposals.cpp',
 }
 # Tests that also use dtt-eval's library (composites: exact warps and piles of real parts).
 core_eval_tests = {

@@ -3,6 +3,7 @@
 #include "gst_test_util.hpp"
 
 #include "dtt/gst/ranking_meta.h"
+#include "dtt/nms.hpp"
 #include "dtt/rank.hpp"
 
 #include <gst/app/gstappsink.h>
@@ -179,6 +180,63 @@ TEST(Rank, BadSettingsFailTheStartWithAClearError) {
   expectStartError("objects=duck,unicorn network=" + kNet, "no prototype for: unicorn");
 }
 
+// regions=proposals: the engine's regions are ranked, each on its own, and the maps they came
+// from are left on the buffer for dttmatch, which then finds the object without building any.
+TEST(Rank, ProposalsRankTheEnginesRegionsAndLeaveTheirMaps) {
+  const std::string model = makeModel(scratchDir() + "/rank-proposals.dtt", {0});
+  const cv::Mat frame = makeFrame({320, 240}, {{180, 100}}, 9);
+  const cv::Rect arrow = objectBox(0, {180, 100});
+  const std::string rank = "dttrank network=" + kNet + " regions=proposals proposals=3 model=" + model;
+  const auto got = rankThrough(rank, frame, {});
+  ASSERT_FALSE(got.empty());
+  EXPECT_LE(got.size(), 3u);
+  bool holds = false;
+  for (const GotRanking& r : got) {
+    EXPECT_FALSE(r.whole);
+    EXPECT_EQ(r.objects.size(), 8u);
+    holds |= dtt::inRegion(arrow, cv::Rect2d(r.rect.x, r.rect.y, r.rect.w, r.rect.h));
+  }
+  EXPECT_TRUE(holds);
+  // Upstream ROI metas are not what is ranked then.
+  EXPECT_EQ(rankThrough(rank, frame, {{0, 0, 20, 20}}).size(), got.size());
+  // A frame with nothing to propose: the whole frame is ranked.
+  const auto flat = rankThrough(rank, cv::Mat(240, 320, CV_8UC3, cv::Scalar(90, 90, 90)), {});
+  ASSERT_EQ(flat.size(), 1u);
+  EXPECT_TRUE(flat[0].whole);
+  // Downstream, dttmatch takes the attached maps.
+  GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, 320, 240) + "\" ! " +
+                            rank + " ! dttmatch name=m search=first-match model=" + model + " ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  GstElement* match = byName(pipe, "m");
+  ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  GstBuffer* buf = frameBuffer(frame, GST_VIDEO_FORMAT_BGR);
+  GST_BUFFER_PTS(buf) = 0;
+  ASSERT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink));
+  ASSERT_NE(s, nullptr);
+  bool found = false;
+  gpointer state = nullptr;
+  while (GstMeta* meta = gst_buffer_iterate_meta_filtered(gst_sample_get_buffer(s), &state,
+                                                          GST_VIDEO_REGION_OF_INTEREST_META_API_TYPE)) {
+    const auto* roi = reinterpret_cast<GstVideoRegionOfInterestMeta*>(meta);
+    if (g_quark_to_string(roi->roi_type) == std::string("arrow"))
+      found |= dtt::iou(arrow, cv::Rect(roi->x, roi->y, roi->w, roi->h)) > 0.5f;
+  }
+  gst_sample_unref(s);
+  EXPECT_TRUE(found);
+  guint64 own = 99, shared = 0;
+  g_object_get(match, "pyramids-computed", &own, "pyramids-shared", &shared, nullptr);
+  EXPECT_EQ(own, 0u);
+  EXPECT_EQ(shared, 1u);
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  for (GstElement* e : {src, sink, match, pipe}) gst_object_unref(e);
+  // Bad settings fail the start, naming what is wrong.
+  expectStartError("regions=proposals network=" + kNet, "regions=proposals needs a model");
+  expectStartError("regions=proposals model=/nonexistent/m.dtt network=" + kNet, "/nonexistent/m.dtt");
+}
+
 // dttoverlay draws the rankings: each region's box and best objects, or the whole frame's.
 TEST(Rank, OverlayDrawsTheRankings) {
   const cv::Mat img = lmoFrame();
@@ -218,6 +276,12 @@ TEST(Rank, DttdetectRanksWhenGivenANetwork) {
   ASSERT_EQ(with.size(), 1u);
   EXPECT_EQ(with[0].objects.size(), 2u);
   EXPECT_TRUE(rankThrough("dttdetect model=" + model, frame, {}).empty());
+  // rank-regions=proposals: the model's own templates propose the regions the network ranks.
+  const auto proposed = rankThrough(
+      "dttdetect search=first-match rank-regions=proposals proposals=2 rank=" + kNet + " model=" + model, frame, {});
+  ASSERT_FALSE(proposed.empty());
+  EXPECT_LE(proposed.size(), 2u);
+  EXPECT_FALSE(proposed[0].whole);
   GstElement* d = gst_element_factory_make("dttdetect", nullptr);
   guint k = 0;
   g_object_set(d, "top-k", 4u, nullptr);

@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # dtt-rank on the command line: the committed network over a model's objects, options, and the
-# exit codes and messages of bad input. Usage: dtt_rank_cli.sh DTT_RANK DTT_TRAIN
+# exit codes and messages of bad input; dtt-detect --rank --proposals.
+# Usage: dtt_rank_cli.sh DTT_RANK DTT_TRAIN DTT_DETECT
 set -euo pipefail
-rank=$1 train=$2
+rank=$1 train=$2 detect=$3
 root=$(cd "$(dirname "$0")/../.." && pwd)
 net=$root/models/rank/lmo-rank.json
 data=${DTT_DATA:-$DTT_DATA_DEFAULT}
@@ -43,4 +44,26 @@ PY
 "$rank" --net "$net" --model "$work/m.dtt" "$frame" > "$work/m.jsonl" 2>"$work/e"
 grep -q 'object "pin" has no prototype' "$work/e" || fail "the unknown model object is not named: $(cat "$work/e")"
 "$py" -c 'import json,sys; r=json.load(open(sys.argv[1]))["ranking"]; assert [x["object"] for x in r]==["duck"] and abs(r[0]["score"]-1)<1e-6, r' "$work/m.jsonl"
+
+# dtt-detect --rank --proposals: the regions the engine proposes, each ranked on its own (the
+# whole image, box null, when it proposes none); --proposals needs --rank.
+"$detect" --model "$work/m.dtt" --rank "$net" --proposals 3 --proposal-threshold 60 --search first-match \
+  "$root/examples/data/pin/train.png" "$frame" > "$work/p.jsonl"
+"$py" - "$work/p.jsonl" <<'PY'
+import json, sys
+lines = [json.loads(l) for l in open(sys.argv[1])]
+assert len(lines) == 2, lines
+for line in lines:
+    rs = line["rankings"]
+    assert 1 <= len(rs) <= 3 and "ranking" not in line, line
+    for r in rs:
+        assert r["box"] is None or (len(r["box"]) == 4 and r["box"][2] > 0 and r["box"][3] > 0), r
+        assert [x["object"] for x in r["ranking"]] == ["duck"], r
+# The part's own training image: it is proposed there, not the whole image.
+assert any(r["box"] is not None for r in lines[0]["rankings"]), lines[0]
+PY
+set +e
+"$detect" --model "$work/m.dtt" --proposals 3 "$frame" 2>"$work/e" >/dev/null; [ $? = 2 ] || fail "--proposals without --rank: want exit 2"
+grep -q "needs --rank" "$work/e" || fail "--proposals without --rank: $(cat "$work/e")"
+set -e
 echo "dtt_rank_cli: ok"

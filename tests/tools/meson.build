@@ -11,5 +11,5 @@ endif
 
 # dtt-rank's command line with the committed network.
 test('dtt-rank-cli', find_program('dtt_rank_cli.sh'),
-  args : [tool_targets['dtt-rank'], tool_targets['dtt-train']],
+  args : [tool_targets['dtt-rank'], tool_targets['dtt-train'], tool_targets['dtt-detect']],
   env : test_env, suite : 'tools', timeout : 120)

@@ -7,6 +7,7 @@
 #include "dtt/model.hpp"
 #include "dtt/nms.hpp"
 #include "dtt/pyramid.hpp"
+#include "dtt/proposals.hpp"
 #include "dtt/rank.hpp"
 #include "dtt/refine.hpp"
 #ifdef DTT_HAVE_CAMERA_IO
@@ -60,6 +61,13 @@ void help() {
       "  --rank NET            rank the objects on each whole image first with the ranking network NET\n"
       "                        (the .json descriptor from dtt-rank-train); the JSON line gets\n"
       "                        \"ranking\": [{\"object\", \"score\"}, ...], best first\n"
+      "  --proposals N         with --rank: rank up to N class-agnostic regions the engine proposes\n"
+      "                        (a few templates of every object, dtt/proposals.hpp), each on its\n"
+      "                        own, instead of the whole image (the whole image when it proposes\n"
+      "                        none); first-match then searches each region. The JSON line gets\n"
+      "                        \"rankings\": [{\"box\": [x, y, w, h], \"ranking\": [...]}, ...]\n"
+      "  --proposal-templates K  templates per object that propose (default 16)\n"
+      "  --proposal-threshold T  the score a proposing detection needs (default 80)\n"
       "  --top-k K             objects the ranking keeps (default 0 = all)\n"
       "  --min-score S         objects the network scores under S (0..1) are left out (default 0)\n"
       "  --rank-confidence C   --search first-match after --rank: a detection ends the search only\n"
@@ -111,7 +119,8 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
-                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence"},
+                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence",
+                  "proposals", "proposal-templates", "proposal-threshold"},
                  {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -141,6 +150,12 @@ int main(int argc, char** argv) {
   opt.rank_confidence =
       static_cast<float>(args.number("rank-confidence", defaults::kRankConfidence, 0, 1));
   const int top_k = args.integer("top-k", 0, 0, 1000000);
+  ProposalOptions popt;
+  popt.max_regions = args.integer("proposals", 0, 1, 1024);
+  popt.templates_per_object = args.integer("proposal-templates", popt.templates_per_object, 1, 1 << 20);
+  popt.threshold = static_cast<float>(args.number("proposal-threshold", popt.threshold, 0, 100));
+  popt.color_check = opt.color_check;
+  if (args.has("proposals") && !args.has("rank")) return cli::usageError(kTool, "--proposals needs --rank NET");
   const double min_score = args.number("min-score", 0, 0, 1);
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");
@@ -194,6 +209,8 @@ int main(int argc, char** argv) {
       if (opt.objects.empty() || std::count(opt.objects.begin(), opt.objects.end(), static_cast<int>(id)))
         ranked_names.push_back(model->objects[id].name);
   }
+  std::unique_ptr<RegionProposer> proposer;
+  if (args.has("proposals")) proposer = std::make_unique<RegionProposer>(*model, popt);
   const Matcher matcher(model);
   PyramidBuilder builder(model->params);
   builder.setColorMaps(opt.color_check > 0);
@@ -213,13 +230,25 @@ int main(int argc, char** argv) {
       int objects_matched = 0;
       for (int k = 0; k < repeat; ++k) {
         const auto t0 = std::chrono::steady_clock::now();
+        PyramidTimings pt;
+        std::shared_ptr<const FeaturePyramid> pyr;
+        // Proposals need the maps first; the time to build them is the pyramid's, not the ranking's.
+        if (proposer) pyr = builder.build(img, &pt);
+        const auto tp0 = std::chrono::steady_clock::now();
         if (ranker) {
-          rankings = {RegionRanking{cv::Rect2d(), ranker->rank(img, cv::Rect2d(), ranked_names)}};
-          trimRanking(rankings[0].objects, top_k, min_score);
+          std::vector<cv::Rect2d> boxes;
+          if (proposer)
+            for (const Proposal& p : proposer->propose(*pyr, opt.threads)) boxes.push_back(p.box);
+          if (boxes.empty()) boxes.push_back(cv::Rect2d());  // the whole image
+          const auto ranked = ranker->rank(img, boxes, ranked_names);
+          rankings.clear();
+          for (size_t i = 0; i < boxes.size(); ++i) {
+            rankings.push_back(RegionRanking{boxes[i], ranked[i]});
+            trimRanking(rankings.back().objects, top_k, min_score);
+          }
         }
         const auto tr0 = std::chrono::steady_clock::now();
-        PyramidTimings pt;
-        auto pyr = builder.build(img, &pt);
+        if (!pyr) pyr = builder.build(img, &pt);
         MatchTimings mt;
         std::vector<Match> raw = matchRanked(matcher, *pyr, opt, rankings, &mt);
         objects_matched = mt.objects_tried;
@@ -228,7 +257,7 @@ int main(int argc, char** argv) {
         const auto t2 = std::chrono::steady_clock::now();
         dets = nms(raw, nms_opt, model.get());
         const auto t3 = std::chrono::steady_clock::now();
-        tk.push_back(std::chrono::duration<double, std::milli>(tr0 - t0).count());
+        tk.push_back(std::chrono::duration<double, std::milli>(tr0 - tp0).count());
         tg.push_back(pt.gradients_ms + pt.color_ms);
         tr.push_back(pt.response_ms);
         tm.push_back(mt.matching_ms);
@@ -243,10 +272,20 @@ int main(int argc, char** argv) {
         arr.push_back(toJson(makeRecord(*model, m, &pose, with_contour)));
       }
       line["detections"] = arr;
-      if (ranker) {
+      auto rankingJson = [](const RegionRanking& rr) {
         nlohmann::json r = nlohmann::json::array();
-        for (const ObjectScore& o : rankings[0].objects) r.push_back({{"object", o.object}, {"score", o.score}});
-        line["ranking"] = r;
+        for (const ObjectScore& o : rr.objects) r.push_back({{"object", o.object}, {"score", o.score}});
+        return r;
+      };
+      if (ranker && !proposer) line["ranking"] = rankingJson(rankings[0]);
+      if (proposer) {
+        nlohmann::json all = nlohmann::json::array();
+        for (const RegionRanking& rr : rankings) {
+          nlohmann::json box = nullptr;  // null: the whole image (nothing proposed)
+          if (!rr.wholeFrame()) box = {rr.box.x, rr.box.y, rr.box.width, rr.box.height};
+          all.push_back({{"box", box}, {"ranking", rankingJson(rr)}});
+        }
+        line["rankings"] = all;
       }
       std::cout << line.dump() << std::endl;
       if (args.has("repeat")) {

@@ -61,22 +61,43 @@ float templateLevelSimilarity(const TemplateLevel& a, cv::Point2f a_anchor, cons
                  percent(oneWay(b, b_anchor, sa, shift), b.features.size()));
 }
 
-std::vector<std::vector<int>> clusterTemplates(const Model& m, const std::vector<int>& ids, const ClusterOptions& o) {
-  if (o.clusters < 1) throw std::invalid_argument("clustering: at least one cluster");
-  const int L = o.level < 0 ? m.params.levels() - 1 : o.level;
-  if (L >= m.params.levels()) throw std::invalid_argument("clustering: no such pyramid level");
-  const int T = m.params.T[L];
-  const float s = 1.0f / static_cast<float>(1 << L);
-  const size_t n = ids.size();
+namespace {
+
+// The level the similarity is taken on, checked, and every template's spread image there.
+struct SpreadSet {
+  int level = 0;
+  float scale = 1;  // level-0 pixels to that level's
+  std::vector<SpreadImage> spread;
+};
+
+SpreadSet spreadSet(const Model& m, const std::vector<int>& ids, const ClusterOptions& o) {
+  SpreadSet set;
+  set.level = o.level < 0 ? m.params.levels() - 1 : o.level;
+  if (set.level >= m.params.levels()) throw std::invalid_argument("clustering: no such pyramid level");
+  const int T = m.params.T[set.level];
+  set.scale = 1.0f / static_cast<float>(1 << set.level);
   for (int id : ids)
-    if (id < 0 || id >= static_cast<int>(m.templates.size()) || m.templates[id].levels.size() <= static_cast<size_t>(L))
+    if (id < 0 || id >= static_cast<int>(m.templates.size()) ||
+        m.templates[id].levels.size() <= static_cast<size_t>(set.level))
       throw std::invalid_argument("clustering: template " + std::to_string(id) + " missing or without that level");
   const int pad = T + o.shift + 1;
-  std::vector<SpreadImage> spread(n);
-  tbb::parallel_for(size_t(0), n, [&](size_t i) {
+  set.spread.resize(ids.size());
+  tbb::parallel_for(size_t(0), ids.size(), [&](size_t i) {
     const Template& t = m.templates[ids[i]];
-    spread[i] = spreadImage(t.levels[L], t.anchor * s, T, pad);
+    set.spread[i] = spreadImage(t.levels[set.level], t.anchor * set.scale, T, pad);
   });
+  return set;
+}
+
+}  // namespace
+
+std::vector<std::vector<int>> clusterTemplates(const Model& m, const std::vector<int>& ids, const ClusterOptions& o) {
+  if (o.clusters < 1) throw std::invalid_argument("clustering: at least one cluster");
+  const SpreadSet set = spreadSet(m, ids, o);
+  const int L = set.level;
+  const float s = set.scale;
+  const size_t n = ids.size();
+  const std::vector<SpreadImage>& spread = set.spread;
   // Full similarity matrix (n^2 floats: 13 MB for 1,800 templates).
   std::vector<float> sim(n * n, 0.0f);
   tbb::parallel_for(size_t(0), n, [&](size_t i) {
@@ -133,6 +154,29 @@ std::vector<std::vector<int>> clusterTemplates(const Model& m, const std::vector
     }
   std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.front() < y.front(); });
   return out;
+}
+
+std::vector<int> representativeTemplates(const Model& m, const std::vector<int>& ids, int count,
+                                         const ClusterOptions& o) {
+  if (count < 1) throw std::invalid_argument("representative templates: at least one");
+  const size_t n = ids.size();
+  if (static_cast<size_t>(count) >= n) return ids;
+  const SpreadSet set = spreadSet(m, ids, o);
+  // cover[j]: the best raw score a chosen template reaches on template j (-1: none chosen yet).
+  std::vector<float> cover(n, -1.0f);
+  std::vector<int> chosen;
+  size_t next = 0;
+  while (chosen.size() < static_cast<size_t>(count)) {
+    chosen.push_back(ids[next]);
+    const Template& a = m.templates[ids[next]];
+    const TemplateLevel& al = a.levels[set.level];
+    tbb::parallel_for(size_t(0), n, [&](size_t j) {
+      cover[j] = std::max(cover[j], percent(oneWay(al, a.anchor * set.scale, set.spread[j], o.shift), al.features.size()));
+    });
+    cover[next] = 100.0f;  // chosen (a template with no features scores nothing on itself)
+    next = static_cast<size_t>(std::min_element(cover.begin(), cover.end()) - cover.begin());
+  }
+  return chosen;
 }
 
 }  // namespace dtt::learn

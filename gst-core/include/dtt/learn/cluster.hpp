@@ -27,4 +27,12 @@ float templateLevelSimilarity(const TemplateLevel& a, cv::Point2f a_anchor, cons
 std::vector<std::vector<int>> clusterTemplates(const Model& model, const std::vector<int>& ids,
                                                const ClusterOptions& options = ClusterOptions());
 
+// `count` of the templates `ids` that cover the others (greedy k-centre): the first of `ids`,
+// then again and again the template the chosen ones score worst on (each chosen template's
+// features on its spread features, as above, best of them), until `count` are chosen or every
+// template is. In the order chosen; all of `ids` when there are no more. Deterministic. A few
+// of an object's templates that together still find most of its views, coarsely.
+std::vector<int> representativeTemplates(const Model& model, const std::vector<int>& ids, int count,
+                                         const ClusterOptions& options = ClusterOptions());
+
 }  // namespace dtt::learn
