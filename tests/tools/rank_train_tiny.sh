@@ -35,8 +35,23 @@ names = sorted(r["object"] for r in line["ranking"])
 assert names == ["ape", "cat", "duck"], names
 assert abs(sum(r["score"] for r in line["ranking"]) - 1) < 1e-4
 '
-# The prototype command adds an object to a descriptor from its cut-outs, and dtt-rank lists it
-# (whether such a prototype ranks well is measured in BENCHMARKS.md: not yet, for unseen objects).
+# The prototypes command remakes every prototype from composites (they change, and the
+# descriptor records how), then prototype adds an object from its cut-outs, and dtt-rank lists
+# it (how well such an object ranks is measured in BENCHMARKS.md).
+before=$("$py" -c 'import json,sys; print(json.load(open(sys.argv[1]))["objects"][0]["prototype"][:3])' "$work/tiny.json")
+"$py" "$root/tools/dtt-rank-train/train_rank.py" prototypes --descriptor "$work/tiny.json" --cutouts "$work/cut" --samples 16
+"$py" - "$work/tiny.json" "$before" <<'PY'
+import json, math, sys
+d = json.load(open(sys.argv[1]))
+assert d["prototypes_from"]["samples"] == 16, d.get("prototypes_from")
+p = d["objects"][0]["prototype"]
+assert str(p[:3]) != sys.argv[2], "the prototype did not change"
+assert abs(math.sqrt(sum(v * v for v in p)) - 1) < 1e-6
+PY
+if "$py" "$root/tools/dtt-rank-train/train_rank.py" prototypes --descriptor "$work/tiny.json" --cutouts "$work/none" 2>"$work/err"; then
+  echo "rank_train_tiny: prototypes without cut-outs was accepted" >&2; exit 1
+fi
+grep -q "$work/none/ape" "$work/err" || { echo "rank_train_tiny: the error does not name the folder:" >&2; cat "$work/err" >&2; exit 1; }
 "$cutouts_bin" --camera "$data/lmo/camera.json" --out "$work/new" --views 4 --seed 5 --mesh glue="$m/obj_000011.ply" 2>/dev/null
 "$py" "$root/tools/dtt-rank-train/train_rank.py" prototype --descriptor "$work/tiny.json" --name glue \
   --cutouts "$work/new/glue" --samples 16

@@ -8,6 +8,8 @@ Subcommands:
   crops      build the small committed set of real LM-O crops (PNG + JSON)
   reference  run the PyTorch model on the committed crops, write the check file
   prototype  add a new object's prototype to an existing descriptor (no training)
+  prototypes remake every prototype of a descriptor from composites, the way `prototype`
+             makes a new object's, so that objects the network never saw can be added
 
 Needs Python 3, torch, numpy, opencv (cv2) and onnx.
 """
@@ -949,26 +951,43 @@ def cmd_reference(a):
 # ---------------------------------------------------------------------------
 # prototype
 # ---------------------------------------------------------------------------
+def open_descriptor(path):
+    desc = read_json(path, "ranker descriptor")
+    if desc.get("format") != "dtt-ranker":
+        raise Failure(f"{path}: not a dtt-ranker descriptor (format {desc.get('format')!r})")
+    onnx_path = os.path.join(os.path.dirname(os.path.abspath(path)), desc["network"])
+    if not os.path.isfile(onnx_path):
+        raise Failure(f"{onnx_path}: network named by {path} not found")
+    return desc, onnx_path
+
+
+def composite_embeddings(onnx_path, name, views, bgs, samples, seed):
+    """Un-normalised embeddings of `samples` plain composites of one object (seeded)."""
+    rng = np.random.default_rng(seed)
+    crops = np.asarray([make_composite(rng, 0, [name], {name: views}, bgs, hard=False) for _ in range(samples)])
+    return dnn_embed(onnx_path, crops).astype(np.float64)
+
+
+def mean_direction(emb):
+    """The normalised mean of the normalised embeddings."""
+    e = emb / np.maximum(np.linalg.norm(emb, axis=1, keepdims=True), 1e-12)
+    p = e.mean(0)
+    return p / max(np.linalg.norm(p), 1e-12)
+
+
 def cmd_prototype(a):
     import_deps(need_torch=False)
-    desc = read_json(a.descriptor, "ranker descriptor")
-    if desc.get("format") != "dtt-ranker":
-        raise Failure(f"{a.descriptor}: not a dtt-ranker descriptor (format {desc.get('format')!r})")
-    onnx_path = os.path.join(os.path.dirname(os.path.abspath(a.descriptor)), desc["network"])
-    if not os.path.isfile(onnx_path):
-        raise Failure(f"{onnx_path}: network named by {a.descriptor} not found")
+    desc, onnx_path = open_descriptor(a.descriptor)
     names = [o["name"] for o in desc["objects"]]
     if a.name in names and not a.replace:
         raise Failure(f"{a.descriptor}: already has an object '{a.name}' (pass --replace)")
     vs = read_cutout_folder(a.cutouts)
     bgs, _ = load_backgrounds(a.backgrounds)
-    rng = np.random.default_rng(a.seed)
-    crops = np.asarray([make_composite(rng, 0, [a.name], {a.name: vs}, bgs, hard=False)
-                        for _ in range(a.samples)])
-    emb = dnn_embed(onnx_path, crops).astype(np.float64)
-    emb /= np.maximum(np.linalg.norm(emb, axis=1, keepdims=True), 1e-12)
-    p = emb.mean(0)
-    p /= max(np.linalg.norm(p), 1e-12)
+    if "prototypes_from" not in desc and a.name not in names:
+        log(f"note: the prototypes of {a.descriptor} are the network's trained weights; a new object's "
+            f"prototype competes with them only after 'prototypes' remade them from composites "
+            f"(docs/RANKING.md)")
+    p = mean_direction(composite_embeddings(onnx_path, a.name, vs, bgs, a.samples, a.seed))
     entry = {"name": a.name, "prototype": [float(v) for v in p], "added_from": os.path.basename(
         os.path.normpath(a.cutouts)), "samples": a.samples}
     if a.name in names:
@@ -977,6 +996,33 @@ def cmd_prototype(a):
         desc["objects"].append(entry)
     atomic_write_json(a.descriptor, desc, indent=1)
     log(f"{a.descriptor}: prototype of '{a.name}' from {len(vs)} views, {a.samples} composites")
+    return 0
+
+
+# ---------------------------------------------------------------------------
+# prototypes
+# ---------------------------------------------------------------------------
+def cmd_prototypes(a):
+    """Every prototype becomes the normalised mean of its object's composite embeddings, the
+    estimate `prototype` makes for a new object. The trained weights are sharper estimates than
+    such means, so a new object's mean next to them loses or wins on the estimator, not on the
+    crop: measured with glue held out of training, its mean next to the 7 trained weights ranked
+    glue first on every crop; next to 7 means it ranks like the others (docs/RANKING.md)."""
+    import_deps(need_torch=False)
+    desc, onnx_path = open_descriptor(a.descriptor)
+    bgs, _ = load_backgrounds(a.backgrounds)
+    for o in desc["objects"]:
+        folder = os.path.join(a.cutouts, o["name"])
+        if not os.path.isdir(folder):
+            raise Failure(f"{folder}: no cut-outs of '{o['name']}' (every object of the descriptor needs its folder)")
+        o["prototype"] = [float(v) for v in mean_direction(
+            composite_embeddings(onnx_path, o["name"], read_cutout_folder(folder), bgs, a.samples, a.seed))]
+        o["samples"] = a.samples
+        log(f"{o['name']}: prototype from {a.samples} composites")
+    desc["prototypes_from"] = {"cutouts": os.path.basename(os.path.normpath(a.cutouts)), "samples": a.samples,
+                               "seed": a.seed}
+    atomic_write_json(a.descriptor, desc, indent=1)
+    log(f"{a.descriptor}: {len(desc['objects'])} prototypes remade from composites")
     return 0
 
 
@@ -1078,19 +1124,33 @@ def main(argv=None):
     q.add_argument("--seed", type=int, default=1)
     q.add_argument("--replace", action="store_true", help="replace an existing object of that name")
 
+    z = sub.add_parser("prototypes", help="remake every prototype of a descriptor from composites",
+                       formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+                       description="Sets each object's prototype to the normalised mean of the normalised "
+                                   "embeddings of its composites (its cut-out folder under --cutouts), as "
+                                   "'prototype' does for a new object, in place of the network's trained "
+                                   "weights. Run it before adding an object the network was not trained on. "
+                                   "Rewrites the descriptor atomically.")
+    z.add_argument("--descriptor", required=True, help="ranker descriptor JSON to update")
+    z.add_argument("--cutouts", required=True, help="dtt-render-cutouts folder with a NAME/ folder per object")
+    z.add_argument("--backgrounds", default=bg_default)
+    z.add_argument("--samples", type=positive, default=200)
+    z.add_argument("--seed", type=int, default=1)
+
     try:
         a = p.parse_args(argv)
     except SystemExit as e:
         return EXIT_USAGE if e.code not in (0, None) else 0
     if not a.cmd:
         p.print_usage(sys.stderr)
-        print("train_rank.py: error: a COMMAND is required (train, crops, reference, prototype)", file=sys.stderr)
+        print("train_rank.py: error: a COMMAND is required (train, crops, reference, prototype, prototypes)",
+              file=sys.stderr)
         return EXIT_USAGE
     try:
         if a.cmd == "train" and len(a.widths) != len(a.blocks):
             raise UsageError("--widths and --blocks need the same number of stages")
         return {"train": cmd_train, "crops": cmd_crops, "reference": cmd_reference,
-                "prototype": cmd_prototype}[a.cmd](a)
+                "prototype": cmd_prototype, "prototypes": cmd_prototypes}[a.cmd](a)
     except UsageError as e:
         print(f"train_rank.py: error: {e}", file=sys.stderr)
         return EXIT_USAGE
