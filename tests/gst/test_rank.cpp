@@ -197,6 +197,14 @@ TEST(Rank, ProposalsRankTheEnginesRegionsAndLeaveTheirMaps) {
     holds |= dtt::inRegion(arrow, cv::Rect2d(r.rect.x, r.rect.y, r.rect.w, r.rect.h));
   }
   EXPECT_TRUE(holds);
+  // Any format and odd sizes: a ranking each (the whole frame where nothing is proposed).
+  for (GstVideoFormat f : {GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FORMAT_I420, GST_VIDEO_FORMAT_NV12})
+    EXPECT_FALSE(rankThrough(rank, frame, {}, "box", f).empty()) << gst_video_format_to_string(f);
+  for (cv::Size sz : {cv::Size(1, 1), cv::Size(7, 5), cv::Size(1, 300), cv::Size(333, 2)}) {
+    cv::Mat small;
+    cv::resize(frame, small, sz);
+    EXPECT_EQ(rankThrough(rank, small, {}).size(), 1u) << sz;
+  }
   // Upstream ROI metas are not what is ranked then.
   EXPECT_EQ(rankThrough(rank, frame, {{0, 0, 20, 20}}).size(), got.size());
   // A frame with nothing to propose: the whole frame is ranked.
