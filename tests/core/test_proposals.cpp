@@ -27,6 +27,16 @@ std::shared_ptr<dtt::Model> arrowAndRing() {
   return m;
 }
 
+// Both in a cluttered frame; their boxes.
+cv::Mat arrowAndRingScene(cv::Rect& arrow, cv::Rect& ring) {
+  cv::Mat img = dtt::test::clutter({360, 240}, 5);
+  arrow = dtt::test::drawArrow(img, {100, 120}, 0, 1, 80);
+  cv::circle(img, {270, 120}, 30, cv::Scalar(40, 60, 200), 9, cv::LINE_AA);
+  cv::rectangle(img, cv::Rect(288, 114, 16, 12), cv::Scalar(150, 150, 150), cv::FILLED);
+  ring = cv::Rect(270 - 35, 120 - 35, 70, 70);
+  return img;
+}
+
 }  // namespace
 
 // Two views, each three times: two representatives are one of each, not two copies of the first.
@@ -87,11 +97,8 @@ TEST(Representatives, SpreadOverAFullTurn) {
 // than the suppression allows whatever their objects; the count is capped.
 TEST(Proposals, FindEachObjectWhateverItsClass) {
   const auto model = arrowAndRing();
-  cv::Mat img = dtt::test::clutter({360, 240}, 5);
-  const cv::Rect arrow = dtt::test::drawArrow(img, {100, 120}, 0, 1, 80);
-  cv::circle(img, {270, 120}, 30, cv::Scalar(40, 60, 200), 9, cv::LINE_AA);
-  cv::rectangle(img, cv::Rect(288, 114, 16, 12), cv::Scalar(150, 150, 150), cv::FILLED);
-  const cv::Rect ring(270 - 35, 120 - 35, 70, 70);
+  cv::Rect arrow, ring;
+  const cv::Mat img = arrowAndRingScene(arrow, ring);
   dtt::ProposalOptions o;
   o.max_regions = 6;
   const dtt::RegionProposer proposer(*model, o);
@@ -135,11 +142,8 @@ TEST(Proposals, FindEachObjectWhateverItsClass) {
 // coarse scores, proposing both objects too.
 TEST(Proposals, TheCoarsePassProposesFromTheCoarsestGrid) {
   const auto model = arrowAndRing();
-  cv::Mat img = dtt::test::clutter({360, 240}, 5);
-  const cv::Rect arrow = dtt::test::drawArrow(img, {100, 120}, 0, 1, 80);
-  cv::circle(img, {270, 120}, 30, cv::Scalar(40, 60, 200), 9, cv::LINE_AA);
-  cv::rectangle(img, cv::Rect(288, 114, 16, 12), cv::Scalar(150, 150, 150), cv::FILLED);
-  const cv::Rect ring(270 - 35, 120 - 35, 70, 70);
+  cv::Rect arrow, ring;
+  const cv::Mat img = arrowAndRingScene(arrow, ring);
   auto pyr = dtt::buildPyramid(img, model->params);
   const int step = 1 << (model->params.levels() - 1);
   dtt::MatchOptions mo;

@@ -1047,6 +1047,13 @@ def positive(s):
     return v
 
 
+def composite_args(parser, bg_default):
+    """The options of the commands that make prototypes from composites."""
+    parser.add_argument("--backgrounds", default=bg_default)
+    parser.add_argument("--samples", type=positive, default=200, help="composites an object")
+    parser.add_argument("--seed", type=int, default=1)
+
+
 def main(argv=None):
     data_default = os.environ.get("DTT_DATA", "../shared/data")
     bg_default = "/usr/share/doc/opencv-doc/examples/data"
@@ -1119,9 +1126,7 @@ def main(argv=None):
     q.add_argument("--descriptor", required=True, help="ranker descriptor JSON to update")
     q.add_argument("--name", required=True, help="object name")
     q.add_argument("--cutouts", required=True, help="folder of the object's BGRA cut-outs (*.png)")
-    q.add_argument("--backgrounds", default=bg_default)
-    q.add_argument("--samples", type=positive, default=200)
-    q.add_argument("--seed", type=int, default=1)
+    composite_args(q, bg_default)
     q.add_argument("--replace", action="store_true", help="replace an existing object of that name")
 
     z = sub.add_parser("prototypes", help="remake every prototype of a descriptor from composites",
@@ -1133,9 +1138,7 @@ def main(argv=None):
                                    "Rewrites the descriptor atomically.")
     z.add_argument("--descriptor", required=True, help="ranker descriptor JSON to update")
     z.add_argument("--cutouts", required=True, help="dtt-render-cutouts folder with a NAME/ folder per object")
-    z.add_argument("--backgrounds", default=bg_default)
-    z.add_argument("--samples", type=positive, default=200)
-    z.add_argument("--seed", type=int, default=1)
+    composite_args(z, bg_default)
 
     try:
         a = p.parse_args(argv)
