@@ -38,11 +38,12 @@ RegionProposer::RegionProposer(const Model& model, const ProposalOptions& option
   matcher_ = std::make_shared<const Matcher>(std::move(sub));
 }
 
-std::vector<Proposal> RegionProposer::propose(const FeaturePyramid& pyramid, int threads, MatchTimings* timings) const {
+std::vector<Proposal> RegionProposer::propose(const FeaturePyramid& pyramid, int threads, MatchTimings* timings,
+                                              bool color_check) const {
   MatchOptions mo;
   mo.method = MatchMethod::Exhaustive;
   mo.threshold = options_.threshold;
-  mo.color_check = options_.color_check;
+  mo.color_check = color_check && !options_.coarse ? options_.color_check : 0.0f;
   mo.calibrated = false;
   mo.threads = threads;
   mo.coarse_only = options_.coarse;

@@ -124,7 +124,9 @@ GstStateChangeReturn changeState(GstElement* element, GstStateChange transition)
     g_object_get(self->match, "model", &model, "watch-model", &watch, nullptr);
     const bool waiting = watch && model && !g_file_test(model, G_FILE_TEST_EXISTS);
     g_object_set(self->gradient, "model", waiting ? nullptr : model, nullptr);
-    g_object_set(self->rank, "model", model, nullptr);  // rank-regions=proposals: the same templates propose
+    // rank-regions=proposals: the same templates propose (a model watch-model still waits for
+    // cannot: dttrank then fails the start, saying it needs a model)
+    g_object_set(self->rank, "model", waiting ? nullptr : model, nullptr);
     g_free(model);
     gchar* net = nullptr;
     gint search = 0;

@@ -66,6 +66,9 @@ struct DttRankImpl {
   std::vector<std::string> object_list;  // parsed `objects`
   std::atomic<guint64> frames{0}, regions{0};
   std::atomic<double> rank_ms{0};
+  // Said once a run: proposals without their colour check (a frame without colour), and
+  // regions=proposals set after the start (no proposer made).
+  bool warned_color = false, warned_late = false;  // streaming thread only
 };
 
 }  // namespace
@@ -223,11 +226,18 @@ gboolean start(GstBaseTransform* trans) {
                           ("set the \"model\" property to the model file whose templates propose the regions"));
         return FALSE;
       }
+      std::shared_ptr<const dtt::Model> model;
       try {
-        proposer = std::make_shared<const dtt::RegionProposer>(*dttLoadModelShared(model_path), popt);
+        model = dttLoadModelShared(model_path);
       } catch (const std::exception& e) {
         GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load model \"%s\".", model_path.c_str()),
                           ("%s", e.what()));
+        return FALSE;
+      }
+      try {
+        proposer = std::make_shared<const dtt::RegionProposer>(*model, popt);
+      } catch (const std::invalid_argument& e) {
+        GST_ELEMENT_ERROR(trans, RESOURCE, SETTINGS, ("Bad proposal settings."), ("%s", e.what()));
         return FALSE;
       }
       GST_INFO_OBJECT(trans, "proposals from %zu templates of %s", proposer->model().templates.size(),
@@ -240,6 +250,7 @@ gboolean start(GstBaseTransform* trans) {
     if (impl->proposer) impl->params = impl->proposer->model().params;
     GST_OBJECT_UNLOCK(trans);
     impl->frames = 0;
+    impl->warned_color = impl->warned_late = false;
     impl->regions = 0;
     return TRUE;
   });
@@ -272,9 +283,15 @@ std::vector<cv::Rect2d> roiRegions(GstBuffer* buf, const std::string& roi_type, 
 
 // regions=proposals: the proposer's regions of the frame, from its maps (attached upstream, else
 // built here and attached for dttmatch downstream).
-std::vector<cv::Rect2d> proposedRegions(DttRankImpl& impl, const dtt::RegionProposer& proposer,
+std::vector<cv::Rect2d> proposedRegions(GstElement* el, DttRankImpl& impl, const dtt::RegionProposer& proposer,
                                         const dtt::Params& params, const GstVideoFrame& frame, const cv::Mat& bgr) {
-  const bool color = proposer.options().color_check > 0 && !bgr.empty();
+  const bool wanted = proposer.options().color_check > 0 && !proposer.options().coarse;
+  const bool color = wanted && !bgr.empty();
+  if (wanted && !color && !impl.warned_color) {
+    GST_ELEMENT_WARNING(el, STREAM, FORMAT, ("The frames have no usable colour: proposals without their colour check."),
+                        ("format %s", GST_VIDEO_INFO_NAME(&frame.info)));
+    impl.warned_color = true;
+  }
   GstBuffer* buf = frame.buffer;
   std::shared_ptr<const dtt::FeaturePyramid> pyr = dttAttachedPyramid(buf, &frame.info, params, false);
   if (pyr && color && pyr->color_map.empty()) pyr.reset();  // built again with the colour map
@@ -285,7 +302,8 @@ std::vector<cv::Rect2d> proposedRegions(DttRankImpl& impl, const dtt::RegionProp
     dttPyramidMeta().attach(buf, pyr);
   }
   std::vector<cv::Rect2d> boxes;
-  for (const dtt::Proposal& p : proposer.propose(*pyr)) boxes.push_back(p.box);
+  for (const dtt::Proposal& p : proposer.propose(*pyr, dtt::defaults::kThreads, nullptr, color))
+    boxes.push_back(p.box);
   return boxes;
 }
 
@@ -302,17 +320,24 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
     if (!ranker) return GST_FLOW_OK;
     const int w = GST_VIDEO_FRAME_WIDTH(frame), h = GST_VIDEO_FRAME_HEIGHT(frame);
     GstBuffer* buf = frame->buffer;
-    const cv::Mat bgr = dttColorImage(*frame);
+    const bool proposing = s.regions == RegionSource::Proposals && proposer;
+    if (s.regions == RegionSource::Proposals && !proposer && !impl->warned_late) {
+      GST_WARNING_OBJECT(filter, "regions=proposals set after the start: ranking the ROI metas or the whole frame");
+      impl->warned_late = true;
+    }
     const auto t0 = std::chrono::steady_clock::now();
+    // The colour image only when something is ranked (proposals need it first).
+    cv::Mat bgr = proposing ? dttColorImage(*frame) : cv::Mat();
     std::vector<cv::Rect2d> boxes;
-    if (s.regions == RegionSource::Proposals && proposer) {
-      boxes = proposedRegions(*impl, *proposer, params, *frame, bgr);
+    if (proposing) {
+      boxes = proposedRegions(GST_ELEMENT(filter), *impl, *proposer, params, *frame, bgr);
     } else if (s.regions != RegionSource::Frame) {
       boxes = roiRegions(buf, s.roi_type, w, h, std::max(1u, s.max_regions));
     }
     const bool whole = boxes.empty() && s.regions != RegionSource::Roi;
     if (whole) boxes.push_back(cv::Rect2d());  // empty: the whole frame
     if (boxes.empty()) return GST_FLOW_OK;
+    if (!proposing) bgr = dttColorImage(*frame);
     const cv::Mat image = bgr.empty() ? dttAnalysisImage(*frame) : bgr;  // GRAY8: the network sees grey
     std::vector<std::vector<dtt::ObjectScore>> ranked = ranker->rank(image, boxes, objects);
     impl->rank_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -390,7 +415,9 @@ static void gst_dtt_rank_class_init(GstDttRankClass* klass) {
                           nullptr, DTT_PARAM_READY));
   g_object_class_install_property(gobject, PROP_PROPOSAL_TEMPLATES,
       g_param_spec_uint("proposal-templates", "Proposal templates",
-                        "regions=proposals: templates per object that propose, chosen to cover its views", 1, 100000,
+                        "regions=proposals: templates per object that propose, chosen to cover its views (0 = all, "
+                        "slow)",
+                        0, 100000,
                         static_cast<guint>(d.proposals.templates_per_object), DTT_PARAM_READY));
   g_object_class_install_property(gobject, PROP_PROPOSAL_THRESHOLD,
       g_param_spec_double("proposal-threshold", "Proposal threshold",

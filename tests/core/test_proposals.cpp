@@ -54,6 +54,9 @@ TEST(Representatives, CoverTheViewsBeforeRepeatingOne) {
   ASSERT_EQ(two.size(), 2u);
   EXPECT_EQ(two[0], 0);
   EXPECT_EQ(m.templates[two[1]].rotation, 90.0f);
+  // Once both views are chosen every other template is covered whole: still no template twice.
+  const std::vector<int> four = dtt::learn::representativeTemplates(m, ids, 4);
+  EXPECT_EQ(four, (std::vector<int>{0, 1, 2, 4}));
   // Asking for more than there are gives them all, in their order; none is an error.
   EXPECT_EQ(dtt::learn::representativeTemplates(m, ids, 6), ids);
   EXPECT_EQ(dtt::learn::representativeTemplates(m, ids, 60), ids);
@@ -145,17 +148,22 @@ TEST(Proposals, TheCoarsePassProposesFromTheCoarsestGrid) {
   cv::Rect arrow, ring;
   const cv::Mat img = arrowAndRingScene(arrow, ring);
   auto pyr = dtt::buildPyramid(img, model->params);
-  const int step = 1 << (model->params.levels() - 1);
+  const int top = model->params.levels() - 1;
+  const int step = model->params.T[top] << top;  // the coarsest grid in frame pixels
   dtt::MatchOptions mo;
   mo.threshold = 80;
   mo.coarse_only = true;
   const std::vector<dtt::Match> coarse = dtt::Matcher(model).match(*pyr, mo);
   ASSERT_FALSE(coarse.empty());
+  double best_arrow = 0;
   for (const dtt::Match& m : coarse) {
     EXPECT_EQ(m.x % step, 0);
     EXPECT_EQ(m.y % step, 0);
     EXPECT_GE(m.score, mo.coarseGate());
+    if (m.object_id == 0) best_arrow = std::max(best_arrow, static_cast<double>(dtt::iou(m.box, arrow)));
   }
+  // Within half a coarse cell of the arrow: its box overlaps the drawn one.
+  EXPECT_GT(best_arrow, 0.5);
   dtt::ProposalOptions o;
   o.templates_per_object = 0;
   o.coarse = true;

@@ -200,6 +200,11 @@ TEST(Rank, ProposalsRankTheEnginesRegionsAndLeaveTheirMaps) {
   // Any format and odd sizes: a ranking each (the whole frame where nothing is proposed).
   for (GstVideoFormat f : {GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FORMAT_I420, GST_VIDEO_FORMAT_NV12})
     EXPECT_FALSE(rankThrough(rank, frame, {}, "box", f).empty()) << gst_video_format_to_string(f);
+  // With a colour check: colour frames use it; grey ones are proposed without it (a warning),
+  // not stopped.
+  for (GstVideoFormat f : {GST_VIDEO_FORMAT_BGR, GST_VIDEO_FORMAT_GRAY8})
+    EXPECT_FALSE(rankThrough(rank + " proposal-color-check=0.5", frame, {}, "box", f).empty())
+        << gst_video_format_to_string(f);
   for (cv::Size sz : {cv::Size(1, 1), cv::Size(7, 5), cv::Size(1, 300), cv::Size(333, 2)}) {
     cv::Mat small;
     cv::resize(frame, small, sz);

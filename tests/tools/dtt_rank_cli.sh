@@ -65,5 +65,7 @@ PY
 set +e
 "$detect" --model "$work/m.dtt" --proposals 3 "$frame" 2>"$work/e" >/dev/null; [ $? = 2 ] || fail "--proposals without --rank: want exit 2"
 grep -q "needs --rank" "$work/e" || fail "--proposals without --rank: $(cat "$work/e")"
+"$detect" --model "$work/m.dtt" --rank "$net" --proposal-threshold 60 "$frame" 2>"$work/e" >/dev/null; [ $? = 2 ] || fail "--proposal-threshold without --proposals: want exit 2"
+grep -q "need --proposals" "$work/e" || fail "--proposal-threshold without --proposals: $(cat "$work/e")"
 set -e
 echo "dtt_rank_cli: ok"

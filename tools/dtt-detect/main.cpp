@@ -66,7 +66,7 @@ void help() {
       "                        own, instead of the whole image (the whole image when it proposes\n"
       "                        none); first-match then searches each region. The JSON line gets\n"
       "                        \"rankings\": [{\"box\": [x, y, w, h], \"ranking\": [...]}, ...]\n"
-      "  --proposal-templates K  templates per object that propose (default 16)\n"
+      "  --proposal-templates K  templates per object that propose (default 16; 0 = all, slow)\n"
       "  --proposal-threshold T  the score a proposing detection needs (default 80)\n"
       "  --top-k K             objects the ranking keeps (default 0 = all)\n"
       "  --min-score S         objects the network scores under S (0..1) are left out (default 0)\n"
@@ -152,10 +152,12 @@ int main(int argc, char** argv) {
   const int top_k = args.integer("top-k", 0, 0, 1000000);
   ProposalOptions popt;
   popt.max_regions = args.integer("proposals", 0, 1, 1024);
-  popt.templates_per_object = args.integer("proposal-templates", popt.templates_per_object, 1, 1 << 20);
+  popt.templates_per_object = args.integer("proposal-templates", popt.templates_per_object, 0, 1 << 20);
   popt.threshold = static_cast<float>(args.number("proposal-threshold", popt.threshold, 0, 100));
   popt.color_check = opt.color_check;
   if (args.has("proposals") && !args.has("rank")) return cli::usageError(kTool, "--proposals needs --rank NET");
+  if ((args.has("proposal-templates") || args.has("proposal-threshold")) && !args.has("proposals"))
+    return cli::usageError(kTool, "--proposal-templates and --proposal-threshold need --proposals N");
   const double min_score = args.number("min-score", 0, 0, 1);
   if (args.has("nms-mode") && !parseNmsMode(args.get("nms-mode"), nms_opt.mode))
     return cli::usageError(kTool, "--nms-mode must be per-object, across-objects or largest-wins");

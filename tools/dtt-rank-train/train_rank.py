@@ -1018,6 +1018,7 @@ def cmd_prototypes(a):
         o["prototype"] = [float(v) for v in mean_direction(
             composite_embeddings(onnx_path, o["name"], read_cutout_folder(folder), bgs, a.samples, a.seed))]
         o["samples"] = a.samples
+        o.pop("added_from", None)  # `prototype`'s record; remade from --cutouts now
         log(f"{o['name']}: prototype from {a.samples} composites")
     desc["prototypes_from"] = {"cutouts": os.path.basename(os.path.normpath(a.cutouts)), "samples": a.samples,
                                "seed": a.seed}

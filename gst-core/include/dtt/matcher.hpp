@@ -58,8 +58,8 @@ struct MatchOptions {
   // coarsest level, so the finer levels cost in proportion to the regions.
   std::vector<cv::Rect2d> regions;
   // Stop at the coarsest level: its candidates at the coarse gate are the matches, placed on that
-  // level's grid (2^top pixels apart, up to T/2 of its cells off) with their coarse scores
-  // (plain, not calibrated); no colour check. The class-agnostic pass of dtt/proposals.hpp.
+  // level's grid (T_top * 2^top frame pixels apart, so up to half that off) with their coarse
+  // scores (plain, not calibrated); no colour check. The class-agnostic pass of dtt/proposals.hpp.
   bool coarse_only = false;
 
   float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }

@@ -26,7 +26,8 @@ struct ProposalOptions {
   // threshold: a few templates meet a view less well than all of them do. 70 costs four times
   // as much as 80 on LM-O (more candidates pass the coarse gate) and holds no more instances.
   float threshold = 80.0f;
-  // Colour check of the proposing detections (MatchOptions::color_check; needs the colour map).
+  // Colour check of the proposing detections (MatchOptions::color_check; needs the colour map;
+  // not in the coarse pass).
   float color_check = defaults::kColorCheck;
   int max_regions = 8;     // the best N regions after the suppression (0 = all)
   float overlap = 0.3f;    // IoU above which a weaker proposal goes, whatever its object
@@ -52,9 +53,11 @@ class RegionProposer {
 
   // The regions of a frame, best first. `pyramid` is built with the source model's parameters
   // (and its colour map when the colour check is on); a pyramid of part of the frame proposes
-  // in that part, with `threads` worker threads. Throws std::invalid_argument like Matcher::match.
+  // in that part, with `threads` worker threads. `color_check` false leaves the options' colour
+  // check out (frames without colour; the coarse pass never has one). Throws
+  // std::invalid_argument like Matcher::match (a colour check on a pyramid without colour map).
   std::vector<Proposal> propose(const FeaturePyramid& pyramid, int threads = defaults::kThreads,
-                                MatchTimings* timings = nullptr) const;
+                                MatchTimings* timings = nullptr, bool color_check = true) const;
 
  private:
   ProposalOptions options_;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 namespace dtt::learn {
@@ -70,16 +71,22 @@ struct SpreadSet {
   std::vector<SpreadImage> spread;
 };
 
-SpreadSet spreadSet(const Model& m, const std::vector<int>& ids, const ClusterOptions& o) {
-  SpreadSet set;
-  set.level = o.level < 0 ? m.params.levels() - 1 : o.level;
-  if (set.level >= m.params.levels()) throw std::invalid_argument("clustering: no such pyramid level");
-  const int T = m.params.T[set.level];
-  set.scale = 1.0f / static_cast<float>(1 << set.level);
+// The level the options name, after checking it and that every template of `ids` has it.
+int checkedLevel(const Model& m, const std::vector<int>& ids, const ClusterOptions& o) {
+  const int level = o.level < 0 ? m.params.levels() - 1 : o.level;
+  if (level >= m.params.levels()) throw std::invalid_argument("clustering: no such pyramid level");
   for (int id : ids)
     if (id < 0 || id >= static_cast<int>(m.templates.size()) ||
-        m.templates[id].levels.size() <= static_cast<size_t>(set.level))
+        m.templates[id].levels.size() <= static_cast<size_t>(level))
       throw std::invalid_argument("clustering: template " + std::to_string(id) + " missing or without that level");
+  return level;
+}
+
+SpreadSet spreadSet(const Model& m, const std::vector<int>& ids, const ClusterOptions& o) {
+  SpreadSet set;
+  set.level = checkedLevel(m, ids, o);
+  const int T = m.params.T[set.level];
+  set.scale = 1.0f / static_cast<float>(1 << set.level);
   const int pad = T + o.shift + 1;
   set.spread.resize(ids.size());
   tbb::parallel_for(size_t(0), ids.size(), [&](size_t i) {
@@ -160,21 +167,33 @@ std::vector<int> representativeTemplates(const Model& m, const std::vector<int>&
                                          const ClusterOptions& o) {
   if (count < 1) throw std::invalid_argument("representative templates: at least one");
   const size_t n = ids.size();
-  if (static_cast<size_t>(count) >= n) return ids;
+  if (static_cast<size_t>(count) >= n) {
+    checkedLevel(m, ids, o);
+    return ids;
+  }
   const SpreadSet set = spreadSet(m, ids, o);
-  // cover[j]: the best raw score a chosen template reaches on template j (-1: none chosen yet).
+  // cover[j]: the best percent a chosen template reaches on template j (-1: none chosen yet);
+  // a chosen template is out of the running, so that no template is chosen twice even when
+  // every other one is covered whole (copies, symmetric views).
   std::vector<float> cover(n, -1.0f);
+  std::vector<char> taken(n, 0);
   std::vector<int> chosen;
   size_t next = 0;
   while (chosen.size() < static_cast<size_t>(count)) {
     chosen.push_back(ids[next]);
+    taken[next] = 1;
     const Template& a = m.templates[ids[next]];
     const TemplateLevel& al = a.levels[set.level];
     tbb::parallel_for(size_t(0), n, [&](size_t j) {
       cover[j] = std::max(cover[j], percent(oneWay(al, a.anchor * set.scale, set.spread[j], o.shift), al.features.size()));
     });
-    cover[next] = 100.0f;  // chosen (a template with no features scores nothing on itself)
-    next = static_cast<size_t>(std::min_element(cover.begin(), cover.end()) - cover.begin());
+    // The worst covered of the others (ties: the first in `ids`).
+    float worst = std::numeric_limits<float>::infinity();
+    for (size_t j = 0; j < n; ++j)
+      if (!taken[j] && cover[j] < worst) {
+        worst = cover[j];
+        next = j;
+      }
   }
   return chosen;
 }
