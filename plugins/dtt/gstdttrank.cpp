@@ -61,7 +61,6 @@ struct DttRankImpl {
   Settings s;                            // under the object lock
   std::shared_ptr<dtt::Ranker> ranker;   // set in start(), read by the streaming thread
   std::shared_ptr<const dtt::RegionProposer> proposer;  // regions=proposals, set in start()
-  dtt::Params params;                                   // the proposer's model's maps
   std::unique_ptr<dtt::PyramidBuilder> builder;         // streaming thread only
   std::vector<std::string> object_list;  // parsed `objects`
   std::atomic<guint64> frames{0}, regions{0};
@@ -247,7 +246,6 @@ gboolean start(GstBaseTransform* trans) {
     impl->ranker = std::move(ranker);
     impl->object_list = list;
     impl->proposer = std::move(proposer);
-    if (impl->proposer) impl->params = impl->proposer->model().params;
     GST_OBJECT_UNLOCK(trans);
     impl->frames = 0;
     impl->warned_color = impl->warned_late = false;
@@ -284,7 +282,8 @@ std::vector<cv::Rect2d> roiRegions(GstBuffer* buf, const std::string& roi_type, 
 // regions=proposals: the proposer's regions of the frame, from its maps (attached upstream, else
 // built here and attached for dttmatch downstream).
 std::vector<cv::Rect2d> proposedRegions(GstElement* el, DttRankImpl& impl, const dtt::RegionProposer& proposer,
-                                        const dtt::Params& params, const GstVideoFrame& frame, const cv::Mat& bgr) {
+                                        const GstVideoFrame& frame, const cv::Mat& bgr) {
+  const dtt::Params& params = proposer.model().params;
   const bool wanted = proposer.options().color_check > 0 && !proposer.options().coarse;
   const bool color = wanted && !bgr.empty();
   if (wanted && !color && !impl.warned_color) {
@@ -315,7 +314,6 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
     const std::shared_ptr<dtt::Ranker> ranker = impl->ranker;
     const std::vector<std::string> objects = impl->object_list;
     const std::shared_ptr<const dtt::RegionProposer> proposer = impl->proposer;
-    const dtt::Params params = impl->params;
     GST_OBJECT_UNLOCK(filter);
     if (!ranker) return GST_FLOW_OK;
     const int w = GST_VIDEO_FRAME_WIDTH(frame), h = GST_VIDEO_FRAME_HEIGHT(frame);
@@ -330,7 +328,7 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
     cv::Mat bgr = proposing ? dttColorImage(*frame) : cv::Mat();
     std::vector<cv::Rect2d> boxes;
     if (proposing) {
-      boxes = proposedRegions(GST_ELEMENT(filter), *impl, *proposer, params, *frame, bgr);
+      boxes = proposedRegions(GST_ELEMENT(filter), *impl, *proposer, *frame, bgr);
     } else if (s.regions != RegionSource::Frame) {
       boxes = roiRegions(buf, s.roi_type, w, h, std::max(1u, s.max_regions));
     }
