@@ -15,6 +15,7 @@
 #include "dtt/nms.hpp"
 #include "dtt/pose_refine.hpp"
 #include "dtt/pyramid.hpp"
+#include "dtt/train.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
@@ -31,6 +32,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <optional>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -110,7 +113,8 @@ void help() {
       "  --distances D1,D2,..  mm (default 560,740,980,1300: 480-1500 mm within +-15%% scale)\n"
       "  --pyramid T0,T1,..    our engine's spreading per pyramid level (default 5,8,8)\n"
       "  --dtt                 DTT for our engine: learn twice the features, keep --features of them by\n"
-      "                        the feature SVM against negatives (docs/DTT.md)\n"
+      "                        the feature SVM against negatives (docs/DTT.md); plain LINE-2D templates\n"
+      "                        of the same renderings are matched beside them (engine line2d)\n"
       "  --dtt-opt             DTT-OPT: cascades per cluster of each object's templates and calibrated\n"
       "                        scores (on the DTT templates with --dtt, else on the LINE-2D ones);\n"
       "                        scores the exhaustive and the DTT-OPT matching of the same templates\n"
@@ -171,6 +175,21 @@ std::vector<dtt::Match> postprocess(std::vector<dtt::Match> raw, const Settings&
   for (const dtt::Match& m : kept)
     if (++count[m.object_id] <= s.per_object) out.push_back(m);
   return out;
+}
+
+// The plain LINE-2D template of a training view, as trainFromMesh makes it, added to `plain`
+// (a --dtt run's side-by-side model; its objects are numbered as the DTT model's).
+void addPlainTemplate(dtt::Model& plain, const dtt::TrainingView& v, const dtt::FeatureParams& features) {
+  std::optional<dtt::Template> t = dtt::makeTemplate(v.image.colour, v.image.mask, plain.params, features);
+  if (!t) return;
+  const cv::Point origin = cv::boundingRect(v.image.mask).tl() - t->box.tl();
+  t->object_id = v.tpl->object_id;
+  t->view_id = v.tpl->view_id;
+  t->rotation = v.tpl->rotation;
+  t->scale = v.tpl->scale;
+  t->pose = v.tpl->pose;
+  t->anchor = cv::Point2f(static_cast<float>(v.projection.x - origin.x), static_cast<float>(v.projection.y - origin.y));
+  plain.addTemplate(std::move(*t));
 }
 
 void writeDetections(const fs::path& file, const std::vector<Frame>& frames, const EngineRun& run,
@@ -315,6 +334,13 @@ int main(int argc, char** argv) {
     dtt_opt.tune = s.dtt_tune > 0;
     dtt_opt.tuning.r = s.dtt_tune;
     FeatureParams features = s.features;
+    // With --dtt, plain LINE-2D templates of the very same renderings, matched beside the DTT ones,
+    // so that one run scores line2d, dtt, dtt-opt and linemod.
+    std::shared_ptr<Model> plain;
+    if (s.dtt) {
+      plain = std::make_shared<Model>();
+      plain->params = model->params;
+    }
     if (s.dtt || s.dtt_opt || s.calibrate) {
       std::string note;
       pool = learn::cachedNegativePool({s.negatives}, model->params, learn::NegativeOptions(),
@@ -364,6 +390,7 @@ int main(int argc, char** argv) {
       meshes.push_back(mesh);
       const int id = model->addObject(name, (lmo / "models" / file).string());
       lm.model().addObject(name, (lmo / "models" / file).string());
+      if (plain) plain->addObject(name, (lmo / "models" / file).string());
       int lm_kept = 0;
       const auto t0 = Clock::now();
       const MeshTrainStats st = trainFromMesh(
@@ -376,6 +403,7 @@ int main(int argc, char** argv) {
             }
             if (s.dtt && v.tpl) {
               const Template& t = *v.tpl;
+              addPlainTemplate(*plain, v, s.features);
               pending.push_back({v.tpl->id, v.image.colour.clone(), v.image.mask.clone(),
                                  cv::Point(static_cast<int>(std::lround(v.projection.x - t.anchor.x)),
                                            static_cast<int>(std::lround(v.projection.y - t.anchor.y)))});
@@ -403,6 +431,7 @@ int main(int argc, char** argv) {
       }
     }
     lm.model().camera = model->camera;
+    if (plain) plain->camera = model->camera;
     const double train_s = msSince(t_train) / 1000;
     if (s.dtt)
       std::fprintf(stderr, "%s: DTT: %.1f ms wall per template (positives and feature SVM, all threads)\n", kTool,
@@ -411,9 +440,13 @@ int main(int argc, char** argv) {
       learn::CalibrationOptions co;
       co.quantile = s.calibration_quantile;
       co.windows = s.calibration_windows;
-      const learn::CalibrationStats cs = learn::calibrateScores(*model, pool, co);
-      std::fprintf(stderr, "%s: calibration: %d templates, reference quantile %.1f %% (%.1f..%.1f), %.1f s\n", kTool,
-                   cs.templates, cs.reference, cs.quantile_min, cs.quantile_max, cs.ms / 1000);
+      for (Model* m : {model.get(), s.calibrate ? plain.get() : nullptr}) {
+        if (!m) continue;
+        const learn::CalibrationStats cs = learn::calibrateScores(*m, pool, co);
+        std::fprintf(stderr, "%s: calibration%s: %d templates, reference quantile %.1f %% (%.1f..%.1f), %.1f s\n",
+                     kTool, m == plain.get() ? " (line2d)" : "", cs.templates, cs.reference, cs.quantile_min,
+                     cs.quantile_max, cs.ms / 1000);
+      }
     }
     saveModel(*model, (out / "lmo.dttm").string());
 
@@ -427,7 +460,10 @@ int main(int argc, char** argv) {
     std::vector<std::vector<Match>> cascade_only;  // cascades without the calibration, per frame
     double cascade_only_ms = 0;
     EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000, {}};
+    // Its training time is not told apart from the DTT templates' (same renderings): 0.
+    EngineRun base{"line2d", {}, 0, 0, plain ? static_cast<int>(plain->templates.size()) : 0, 0, {}};
     const Matcher matcher(model);
+    const std::unique_ptr<Matcher> plain_matcher = plain ? std::make_unique<Matcher>(plain) : nullptr;
     PyramidBuilder builder(model->params);
     builder.setColorMaps(s.color_check > 0);
     MatchOptions opt;
@@ -437,6 +473,7 @@ int main(int argc, char** argv) {
     opt.method = MatchMethod::Exhaustive;
     opt.calibrated = s.calibrate;
     auto ourFrame = [&](const Frame& f) { return postprocess(matcher.match(*builder.build(f.image), opt), s); };
+    auto baseFrame = [&](const Frame& f) { return postprocess(plain_matcher->match(*builder.build(f.image), opt), s); };
     // DTT-OPT: cascades and calibrated scores; `plain` for the cascades alone (recall against
     // exhaustive matching of the same templates and scores).
     auto cascadeFrame = [&](const Frame& f, bool plain = false) {
@@ -459,6 +496,11 @@ int main(int argc, char** argv) {
         ours.detections.push_back(ourFrame(f));
         const double a = msSince(t0);
         t_ours += a;
+        if (plain) {
+          t0 = Clock::now();
+          base.detections.push_back(baseFrame(f));
+          base.ms_1 += msSince(t0) / frames.size();
+        }
         if (s.dtt_opt) {
           t0 = Clock::now();
           cascade.detections.push_back(cascadeFrame(f));
@@ -491,6 +533,19 @@ int main(int argc, char** argv) {
       }
       ours.ms_all = total / frames.size();
       std::fprintf(stderr, "%s: ours, %d threads: %.1f ms per frame\n", kTool, s.threads, ours.ms_all);
+      if (plain) {
+        total = 0;
+        for (const Frame& f : frames) {
+          const auto t0 = Clock::now();
+          baseFrame(f);
+          total += msSince(t0);
+        }
+        base.ms_all = total / frames.size();
+        std::fprintf(stderr, "%s: line2d beside dtt: %.1f ms per frame on one thread, %.1f on %d\n", kTool, base.ms_1,
+                     base.ms_all, s.threads);
+        fs::create_directories(out / base.name);
+        writeDetections(out / base.name / "detections.jsonl", frames, base, *plain);
+      }
       if (s.dtt_opt) {
         std::fprintf(stderr, "%s: one thread: dtt-opt %.1f ms per frame\n", kTool, cascade.ms_1);
         total = 0;
@@ -598,7 +653,9 @@ int main(int argc, char** argv) {
                            {"per_object", s.per_object},
                            {"params", {{"T", model->params.T}, {"weak", model->params.weak_threshold},
                                        {"strong", model->params.strong_threshold}}}};
-    std::vector<const EngineRun*> runs = {&ours};
+    std::vector<const EngineRun*> runs;
+    if (plain) runs.push_back(&base);
+    runs.push_back(&ours);
     if (s.refine_pose) runs.push_back(&refined);
     if (s.dtt_opt) runs.push_back(&cascade);
     if (s.linemod) runs.push_back(&theirs);
@@ -679,7 +736,7 @@ int main(int argc, char** argv) {
     for (const EngineRun* r : runs)
       md += "| " + r->name + " | " + std::to_string(r->templates) + " | " + cell(r->ms_1, 1) + " | " + cell(r->ms_all, 1) + " |\n";
     if (s.linemod)
-      md += "\nOne thread, frames in turns: cv::linemod / ours = " + cell(theirs.ms_1 / std::max(ours.ms_1, 1e-9), 2) +
+      md += "\nOne thread, frames in turns: cv::linemod / " + ours.name + " = " + cell(theirs.ms_1 / std::max(ours.ms_1, 1e-9), 2) +
             "x on the mean, " + cell(median_ratio, 2) + "x median per frame.\n";
     std::ofstream(out / "summary.md") << md;
     std::ofstream(out / "summary.json") << summary.dump(2) << '\n';
