@@ -28,6 +28,7 @@ core_sources = files(
   'src/online.cpp',
   'src/regions.cpp',
   'src/rank.cpp',
+  'src/verify.cpp',
   'src/proposals.cpp',
   'src/learn/negatives.cpp',
   'src/learn/feature_svm.cpp',
@@ -106,7 +107,7 @@ install_headers(files('include/dtt/atomic_file.hpp', 'include/dtt/cascade.hpp', 
     'include/dtt/defaults.hpp', 'include/dtt/detection_json.hpp', 'include/dtt/draw.hpp',
     'include/dtt/gradient.hpp', 'include/dtt/matcher.hpp', 'include/dtt/model.hpp', 'include/dtt/nms.hpp',
     'include/dtt/online.hpp', 'include/dtt/params.hpp', 'include/dtt/proposals.hpp',
-    'include/dtt/pyramid.hpp', 'include/dtt/rank.hpp', 'include/dtt/refine.hpp', 'include/dtt/regions.hpp', 'include/dtt/shape.hpp', 'include/dtt/train.hpp',
+    'include/dtt/pyramid.hpp', 'include/dtt/rank.hpp', 'include/dtt/refine.hpp', 'include/dtt/regions.hpp', 'include/dtt/shape.hpp', 'include/dtt/train.hpp', 'include/dtt/verify.hpp',
     'include/dtt/types.hpp'),
   subdir : dtt_header_dir)
 install_subdir('include/dtt/learn', install_dir : get_option('includedir') / dtt_header_dir)

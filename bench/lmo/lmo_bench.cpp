@@ -16,6 +16,7 @@
 #include "dtt/pose_refine.hpp"
 #include "dtt/pyramid.hpp"
 #include "dtt/train.hpp"
+#include "dtt/verify.hpp"
 
 #include <nlohmann/json.hpp>
 #include <tbb/parallel_for.h>
@@ -34,6 +35,7 @@
 #include <map>
 #include <memory>
 #include <optional>
+#include <sstream>
 #include <thread>
 
 namespace fs = std::filesystem;
@@ -74,6 +76,9 @@ struct Settings {
   bool dtt_opt = false;
   int clusters = 12;
   bool calibrate = false;
+  std::string verify;          // object ranker descriptor: also score our engines verified by it (dtt/verify.hpp)
+  double verify_weight = dtt::VerifyOptions().weight;
+  std::vector<double> verify_sweep;  // more weights, for the last of our engines only (NAME+verify@W)
   bool refine_pose = false;    // also score our detections with 6D-refined poses (render/pose_refine.hpp)
   int pose_starts = 5;         // starts per detection: its template's pose and its suppressed neighbours'
   double calibration_quantile = dtt::learn::CalibrationOptions().quantile;
@@ -121,6 +126,10 @@ void help() {
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
       "  --dtt-tune r          with --dtt: tune each template's feature count within --features +-r\n"
       "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
+      "  --verify RANKER       also score each of our engines with its detections verified by the object\n"
+      "                        ranker RANKER (e.g. models/rank/lmo-rank.json): engines NAME+verify\n"
+      "  --verify-weight W     score points per nat of the ranker's probability (default the library's)\n"
+      "  --verify-sweep W1,W2  also score the last of our engines verified at each of these weights\n"
       "  --refine-pose         also score our detections with their 6D poses refined on the frame's edges\n"
       "                        (engine line2d+pose)\n"
       "  --pose-starts N       starts per detection: its template's pose and its NMS-suppressed\n"
@@ -256,7 +265,7 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
                   "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune", "calibration-quantile",
-                  "calibration-windows", "pose-starts"},
+                  "calibration-windows", "pose-starts", "verify", "verify-weight", "verify-sweep"},
                  {"no-linemod", "dtt", "dtt-opt", "calibrate", "refine-pose", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -286,6 +295,21 @@ int main(int argc, char** argv) {
   s.dtt_opt = args.has("dtt-opt");
   s.calibrate = args.has("calibrate");
   s.refine_pose = args.has("refine-pose");
+  s.verify = args.get("verify", "");
+  s.verify_weight = args.number("verify-weight", s.verify_weight, 0, 100);
+  if (args.has("verify-sweep")) {
+    std::stringstream ss(args.get("verify-sweep"));
+    std::string w;
+    while (std::getline(ss, w, ',')) {
+      char* end = nullptr;
+      const double v = std::strtod(w.c_str(), &end);
+      if (w.empty() || *end || !(v >= 0 && v <= 100))
+        return cli::usageError(kTool, "--verify-sweep takes weights 0..100 joined by commas");
+      s.verify_sweep.push_back(v);
+    }
+  }
+  if ((args.has("verify-weight") || args.has("verify-sweep")) && !args.has("verify"))
+    return cli::usageError(kTool, "--verify-weight and --verify-sweep need --verify RANKER");
   s.pose_starts = args.integer("pose-starts", s.pose_starts, 1, 100);
   s.dtt_tune = args.integer("dtt-tune", 0, 0, 4096);
   s.calibration_quantile = args.number("calibration-quantile", s.calibration_quantile, 0.5, 0.9999);
@@ -606,6 +630,62 @@ int main(int argc, char** argv) {
       fs::create_directories(out / cascade.name);
       writeDetections(out / cascade.name / "detections.jsonl", frames, cascade, *model);
     }
+    // --verify: each engine's one-thread detections rescored by the object ranker, on one thread;
+    // what falls below the detection threshold is dropped, as dtt-detect --verify does.
+    std::vector<EngineRun> verified;
+    nlohmann::json verify_stats = nlohmann::json::object();
+    if (!s.verify.empty()) {
+      const Ranker ranker(s.verify);
+      VerifyOptions vo;
+      vo.weight = s.verify_weight;
+      vo.threshold = s.threshold;
+      cv::setNumThreads(1);
+      std::vector<std::pair<const EngineRun*, const Model*>> sources = {{&ours, model.get()}};
+      if (plain) sources.insert(sources.begin(), {&base, plain.get()});
+      if (s.dtt_opt) sources.push_back({&cascade, model.get()});
+      struct Job { const EngineRun* run; const Model* mdl; double weight; std::string name; };
+      std::vector<Job> jobs;
+      for (const auto& [run, mdl] : sources) jobs.push_back({run, mdl, s.verify_weight, run->name + "+verify"});
+      for (double w : s.verify_sweep) {
+        char name[64];
+        std::snprintf(name, sizeof name, "+verify@%g", w);
+        jobs.push_back({sources.back().first, sources.back().second, w, sources.back().first->name + name});
+      }
+      for (const Job& job : jobs) {
+        const EngineRun* run = job.run;
+        const Model* mdl = job.mdl;
+        vo.weight = job.weight;
+        EngineRun v{job.name, {}, 0, 0, run->templates, run->train_s, {}};
+        double ms = 0;
+        int crops = 0, dropped = 0;
+        for (size_t i = 0; i < frames.size(); ++i) {
+          VerifyStats vs;
+          v.detections.push_back(verifyByRanking(run->detections[i], *mdl, ranker, frames[i].image, vo, &vs));
+          ms += vs.ms;
+          crops += vs.crops;
+          dropped += vs.dropped;
+        }
+        v.ms_1 = run->ms_1 + ms / frames.size();
+        cv::setNumThreads(s.threads);  // the network on all threads, timed alone
+        double ms_all = 0;
+        for (size_t i = 0; i < frames.size(); ++i) {
+          VerifyStats vs;
+          verifyByRanking(run->detections[i], *mdl, ranker, frames[i].image, vo, &vs);
+          ms_all += vs.ms;
+        }
+        cv::setNumThreads(1);
+        v.ms_all = run->ms_all + ms_all / frames.size();
+        std::fprintf(stderr, "%s: %s: %d crops, %.2f ms each, %.1f ms per frame; %d dropped below %.0f\n", kTool,
+                     v.name.c_str(), crops, crops ? ms / crops : 0.0, ms / frames.size(), dropped, s.threshold);
+        verify_stats[v.name] = {{"weight", job.weight}, {"crops", crops}, {"ms_per_crop", crops ? ms / crops : 0.0},
+                                {"ms_per_frame", ms / frames.size()},
+                                {"ms_per_frame_all_threads", ms_all / frames.size()}, {"dropped", dropped}};
+        fs::create_directories(out / v.name);
+        writeDetections(out / v.name / "detections.jsonl", frames, v, *mdl);
+        verified.push_back(std::move(v));
+      }
+      cv::setNumThreads(s.threads);
+    }
     if (s.linemod) {
       cv::setNumThreads(s.threads);
       const size_t n = std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames));
@@ -660,6 +740,7 @@ int main(int argc, char** argv) {
     if (s.dtt_opt) runs.push_back(&cascade);
     if (s.linemod) runs.push_back(&theirs);
     if (s.linemod && s.refine_pose) runs.push_back(&refined_lm);
+    for (const EngineRun& v : verified) runs.push_back(&v);
     for (const EngineRun* r : runs) {
       const fs::path dir = out / r->name;
       nlohmann::json e;
@@ -705,6 +786,8 @@ int main(int argc, char** argv) {
                    exh ? static_cast<double>(same) / exh : 1.0, same, exh,
                    cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]);
     }
+    if (!s.verify.empty())
+      summary["verification"] = {{"ranker", s.verify}, {"weight", s.verify_weight}, {"engines", verify_stats}};
     if (s.refine_pose)
       summary["pose_refinement"] = {
           {"starts", s.pose_starts},

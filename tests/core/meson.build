@@ -17,6 +17,7 @@ core_tests = {
   'core-search' : 'test_search.cpp',
   'core-rank' : 'test_rank.cpp',
   'core-proposals' : 'test_proposals.cpp',
+  'core-verify' : 'test_verify.cpp',
 }
 # Tests that also use dtt-eval's library (composites: exact warps and piles of real parts).
 core_eval_tests = {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # dtt-rank on the command line: the committed network over a model's objects, options, and the
-# exit codes and messages of bad input; dtt-detect --rank --proposals.
+# exit codes and messages of bad input; dtt-detect --rank --proposals and --verify.
 # Usage: dtt_rank_cli.sh DTT_RANK DTT_TRAIN DTT_DETECT
 set -euo pipefail
 rank=$1 train=$2 detect=$3
@@ -67,5 +67,40 @@ set +e
 grep -q "needs --rank" "$work/e" || fail "--proposals without --rank: $(cat "$work/e")"
 "$detect" --model "$work/m.dtt" --rank "$net" --proposal-threshold 60 "$frame" 2>"$work/e" >/dev/null; [ $? = 2 ] || fail "--proposal-threshold without --proposals: want exit 2"
 grep -q "need --proposals" "$work/e" || fail "--proposal-threshold without --proposals: $(cat "$work/e")"
+"$detect" --model "$work/m.dtt" --verify-weight 3 "$frame" 2>"$work/e" >/dev/null; [ $? = 2 ] || fail "--verify-weight without --verify: want exit 2"
+grep -q "needs --verify" "$work/e" || fail "--verify-weight without --verify: $(cat "$work/e")"
+"$detect" --model "$work/m.dtt" --verify /nonexistent.json "$frame" 2>"$work/e" >/dev/null; [ $? = 1 ] || fail "missing --verify net: want exit 1"
+grep -q "/nonexistent.json" "$work/e" || fail "missing --verify net: $(cat "$work/e")"
+"$detect" --model "$work/m.dtt" --verify "$net" --verify-weight -1 "$frame" 2>/dev/null >/dev/null; [ $? = 2 ] || fail "bad --verify-weight: want exit 2"
 set -e
+
+# dtt-detect --verify: after NMS each detection the network knows loses W * ln(1/p) points and is
+# dropped under the threshold; "pin" (no prototype) keeps its score; weight 0 changes nothing.
+pin=$root/examples/data/pin/train.png
+"$detect" --model "$work/m.dtt" --threshold 70 "$pin" "$frame" > "$work/v0.jsonl"
+"$detect" --model "$work/m.dtt" --threshold 70 --verify "$net" "$pin" "$frame" > "$work/v1.jsonl"
+"$detect" --model "$work/m.dtt" --threshold 70 --verify "$net" --verify-weight 0 "$pin" "$frame" > "$work/v2.jsonl"
+cmp -s "$work/v0.jsonl" "$work/v2.jsonl" || fail "--verify-weight 0 changed the detections"
+"$py" - "$work/v0.jsonl" "$work/v1.jsonl" <<'PY'
+import json, sys
+plain = [json.loads(l)["detections"] for l in open(sys.argv[1])]
+ver = [json.loads(l)["detections"] for l in open(sys.argv[2])]
+assert len(plain) == len(ver) == 2
+key = lambda d: (d["object"], d["template_id"], tuple(d["box"]))
+lowered = 0
+for p, v in zip(plain, ver):
+    before = {key(d): d["score"] for d in p}
+    assert all(v[i]["score"] >= v[i + 1]["score"] for i in range(len(v) - 1)), v
+    for d in v:
+        assert key(d) in before and d["score"] >= 70, d
+        if d["object"] == "pin":
+            assert d["score"] == before[key(d)], d
+        else:
+            assert d["score"] <= before[key(d)] + 0.05, d
+            lowered += d["score"] < before[key(d)] - 0.05
+    pins = [d for d in p if d["object"] == "pin"]
+    assert len([d for d in v if d["object"] == "pin"]) == len(pins)
+assert sum(d["object"] == "duck" for p in plain for d in p) > 0, "no duck detection to verify"
+assert lowered > 0 or sum(len(v) for v in ver) < sum(len(p) for p in plain), "verification changed nothing"
+PY
 echo "dtt_rank_cli: ok"

@@ -10,6 +10,7 @@
 #include "dtt/proposals.hpp"
 #include "dtt/rank.hpp"
 #include "dtt/refine.hpp"
+#include "dtt/verify.hpp"
 #ifdef DTT_HAVE_CAMERA_IO
 #include "dtt/camera_io.hpp"
 #endif
@@ -69,6 +70,10 @@ void help() {
       "  --proposal-templates K  templates per object that propose (default 16; 0 = all, slow)\n"
       "  --proposal-threshold T  the score a proposing detection needs (default 80)\n"
       "  --top-k K             objects the ranking keeps (default 0 = all)\n"
+      "  --verify NET          after NMS, rescore every detection by the ranking network NET on its\n"
+      "                        box: score + W * ln(p), p its object's probability; those that fall\n"
+      "                        under --threshold are dropped (dtt/verify.hpp; about 2 ms a detection)\n"
+      "  --verify-weight W     score points per nat of p, 0..100 (default %g)\n"
       "  --min-score S         objects the network scores under S (0..1) are left out (default 0)\n"
       "  --rank-confidence C   --search first-match after --rank: a detection ends the search only\n"
       "                        once the objects tried hold this share (0..1) of the ranking's scores;\n"
@@ -88,7 +93,7 @@ void help() {
       "  -h, --help            this help\n\n"
       "Exit codes: 0 ok, 1 failure (unreadable model or image), 2 usage error.\n",
       dtt::defaults::kThreshold, nms.iou, dtt::nmsModeName(nms.mode), dtt::nmsOverlapName(nms.overlap),
-      dtt::RefineOptions().min_fit, dtt::defaults::kThreads);
+      dtt::RefineOptions().min_fit, dtt::VerifyOptions().weight, dtt::defaults::kThreads);
 }
 
 double median(std::vector<double> v) {
@@ -120,7 +125,7 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
                   "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence",
-                  "proposals", "proposal-templates", "proposal-threshold"},
+                  "proposals", "proposal-templates", "proposal-threshold", "verify", "verify-weight"},
                  {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -171,6 +176,10 @@ int main(int argc, char** argv) {
   if (args.has("draw") && !parseDrawFlags(args.get("draw"), draw))
     return cli::usageError(kTool, "--draw takes box, rbox, contour, label, features and pose joined by +");
   const bool with_contour = args.has("contour");
+  VerifyOptions verify_opt;
+  verify_opt.weight = args.number("verify-weight", verify_opt.weight, 0, 100);
+  verify_opt.threshold = opt.threshold;
+  if (args.has("verify-weight") && !args.has("verify")) return cli::usageError(kTool, "--verify-weight needs --verify NET");
   if (!args.ok()) return cli::usageError(kTool, args.error());
 
   std::shared_ptr<const Model> model;
@@ -211,6 +220,15 @@ int main(int argc, char** argv) {
       if (opt.objects.empty() || std::count(opt.objects.begin(), opt.objects.end(), static_cast<int>(id)))
         ranked_names.push_back(model->objects[id].name);
   }
+  std::unique_ptr<Ranker> verifier;
+  if (args.has("verify")) {
+    try {
+      verifier = std::make_unique<Ranker>(args.get("verify"));
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "%s: %s\n", kTool, e.what());
+      return cli::kFailure;
+    }
+  }
   std::unique_ptr<RegionProposer> proposer;
   if (args.has("proposals")) proposer = std::make_unique<RegionProposer>(*model, popt);
   const Matcher matcher(model);
@@ -226,7 +244,7 @@ int main(int argc, char** argv) {
         ++failures;
         continue;
       }
-      std::vector<double> tk, tg, tr, tm, tf, tn, tt;
+      std::vector<double> tk, tg, tr, tm, tf, tn, tv, tt;
       std::vector<Match> dets;
       std::vector<RegionRanking> rankings;
       int objects_matched = 0;
@@ -258,13 +276,16 @@ int main(int argc, char** argv) {
         raw = refineMatches(img, *model, raw, refine);
         const auto t2 = std::chrono::steady_clock::now();
         dets = nms(raw, nms_opt, model.get());
+        const auto t2v = std::chrono::steady_clock::now();
+        if (verifier) dets = verifyByRanking(dets, *model, *verifier, img, verify_opt);
         const auto t3 = std::chrono::steady_clock::now();
         tk.push_back(std::chrono::duration<double, std::milli>(tr0 - tp0).count());
         tg.push_back(pt.gradients_ms + pt.color_ms);
         tr.push_back(pt.response_ms);
         tm.push_back(mt.matching_ms);
         tf.push_back(std::chrono::duration<double, std::milli>(t2 - t1).count());
-        tn.push_back(std::chrono::duration<double, std::milli>(t3 - t2).count());
+        tn.push_back(std::chrono::duration<double, std::milli>(t2v - t2).count());
+        tv.push_back(std::chrono::duration<double, std::milli>(t3 - t2v).count());
         tt.push_back(std::chrono::duration<double, std::milli>(t3 - t0).count());
       }
       nlohmann::json line = {{"image", path}, {"width", img.cols}, {"height", img.rows}};
@@ -302,6 +323,7 @@ int main(int argc, char** argv) {
                             {"matching", median(tm)},
                             {"refine", median(tf)},
                             {"nms", median(tn)},
+                            {"verify", median(tv)},
                             {"total", median(tt)}};
         std::cerr << t.dump() << std::endl;
       }
