@@ -22,6 +22,7 @@ static gboolean plugin_init(GstPlugin* plugin) {
   ok &= GST_ELEMENT_REGISTER(dttjson, plugin);
   ok &= GST_ELEMENT_REGISTER(dttlearn, plugin);
   ok &= GST_ELEMENT_REGISTER(dttrank, plugin);
+  ok &= GST_ELEMENT_REGISTER(dttverify, plugin);
 #ifdef DTT_HAVE_PUBLISH
   ok &= GST_ELEMENT_REGISTER(dttpublish, plugin);
 #endif

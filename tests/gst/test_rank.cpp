@@ -1,10 +1,13 @@
 // dttrank: rankings per region or for the whole frame from the committed network, the same as
-// the engine's; top-k and min-score; clear errors for bad settings; dttdetect rank=.
+// the engine's; top-k and min-score; clear errors for bad settings; dttdetect rank=. dttverify:
+// detections rescored by the same network.
 #include "gst_test_util.hpp"
 
+#include "dtt/gst/detections.hpp"
 #include "dtt/gst/ranking_meta.h"
 #include "dtt/nms.hpp"
 #include "dtt/rank.hpp"
+#include "dtt/verify.hpp"
 
 #include <gst/app/gstappsink.h>
 #include <gst/app/gstappsrc.h>
@@ -15,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <fstream>
+#include <tuple>
 
 using namespace dtt::test;
 
@@ -301,4 +305,142 @@ TEST(Rank, DttdetectRanksWhenGivenANetwork) {
   g_object_get(d, "top-k", &k, nullptr);
   EXPECT_EQ(k, 4u);
   gst_object_unref(d);
+}
+
+namespace {
+
+struct GotDetection {
+  std::string object;
+  double score = 0, confidence = 0;
+  bool from_dtt = false;
+};
+
+// Pushes `frame` with dttmatch-like detections `dets` (object, box, score) and one ROI of another
+// element through "appsrc ! DESC ! appsink"; returns the ROIs on the buffer that comes out.
+std::vector<GotDetection> verifyThrough(const std::string& desc, const cv::Mat& frame,
+                                        const std::vector<std::tuple<std::string, cv::Rect, double>>& dets) {
+  GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, frame.cols, frame.rows) +
+                            "\" ! " + desc + " ! appsink name=sink sync=false");
+  GstElement* src = byName(pipe, "src");
+  GstElement* sink = byName(pipe, "sink");
+  EXPECT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+  GstBuffer* buf = frameBuffer(frame, GST_VIDEO_FORMAT_BGR);
+  for (const auto& [object, box, score] : dets) {
+    DttDetection d{};
+    d.object = object.c_str();
+    d.object_id = -1;
+    d.score = score;
+    d.confidence = score / 100;
+    d.x = box.x;
+    d.y = box.y;
+    d.width = box.width;
+    d.height = box.height;
+    d.template_id = 0;
+    d.scale = 1;
+    dtt_buffer_add_detection(buf, &d, static_cast<guint>(frame.cols), static_cast<guint>(frame.rows));
+  }
+  gst_buffer_add_video_region_of_interest_meta(buf, "face", 10, 10, 50, 50);
+  GST_BUFFER_PTS(buf) = 0;
+  EXPECT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+  gst_app_src_end_of_stream(GST_APP_SRC(src));
+  std::vector<GotDetection> got;
+  if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
+    for (const DttDetection& d : dtt::gst::detections(gst_sample_get_buffer(s)))
+      got.push_back({d.object ? d.object : "", d.score, d.confidence, static_cast<bool>(d.from_dtt)});
+    gst_sample_unref(s);
+  }
+  gst_element_set_state(pipe, GST_STATE_NULL);
+  for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+  return got;
+}
+
+}  // namespace
+
+// dttverify: the engine's verified scores on the ROI metas, those under the threshold removed,
+// unknown objects and other elements' ROIs left alone; weight 0 changes nothing; clear errors.
+TEST(Verify, RescoresTheDetectionsAsTheEngineDoesAndDropsUnderTheThreshold) {
+  const cv::Mat img = lmoFrame();
+  const std::vector<std::tuple<std::string, cv::Rect, double>> dets = {
+      {"duck", {300, 180, 60, 70}, 92}, {"cat", {100, 220, 90, 80}, 91}, {"pin", {400, 300, 50, 40}, 90}};
+  const dtt::Ranker ranker(kNet);
+  std::vector<std::string> objects;
+  std::vector<cv::Rect2d> boxes;
+  std::vector<float> scores;
+  for (const auto& [o, b, s] : dets) {
+    objects.push_back(o);
+    boxes.emplace_back(b);
+    scores.push_back(static_cast<float>(s));
+  }
+  const std::vector<float> want = dtt::verifiedScores(objects, boxes, scores, ranker, img);
+  ASSERT_NE(want[0], want[1]);
+  EXPECT_FLOAT_EQ(want[2], 90.f) << "pin has no prototype";
+
+  const auto got = verifyThrough("dttverify threshold=0 network=" + kNet, img, dets);
+  ASSERT_EQ(got.size(), 4u);
+  for (size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(got[i].object, objects[i]);
+    EXPECT_NEAR(got[i].score, want[i], 1e-3) << objects[i];
+    EXPECT_NEAR(got[i].confidence, want[i] / 100, 1e-5) << objects[i];
+    EXPECT_LE(got[i].score, scores[i] + 1e-3);
+  }
+  EXPECT_FALSE(got[3].from_dtt) << "the other element's ROI is kept as it was";
+
+  // A threshold between the two verified scores removes the weaker one only.
+  const double mid = 0.5 * (want[0] + want[1]);
+  const auto kept = verifyThrough("dttverify threshold=" + std::to_string(mid) + " network=" + kNet, img, dets);
+  ASSERT_EQ(kept.size(), 3u);
+  const std::string gone = want[0] < want[1] ? "duck" : "cat";
+  for (const GotDetection& d : kept) EXPECT_NE(d.object, gone);
+
+  const auto same = verifyThrough("dttverify weight=0 network=" + kNet, img, dets);
+  ASSERT_EQ(same.size(), 4u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(same[i].score, scores[i]);
+
+  for (const auto& [settings, says] : std::vector<std::pair<std::string, std::string>>{
+           {"", "No ranking network given"}, {"network=/nonexistent/rank.json", "/nonexistent/rank.json: cannot open"}}) {
+    GstElement* pipe = launch("videotestsrc num-buffers=2 ! video/x-raw,format=BGR,width=64,height=48 ! dttverify " +
+                              settings + " ! fakesink");
+    gst_element_set_state(pipe, GST_STATE_PLAYING);
+    const std::string err = runToEos(pipe, 30);
+    EXPECT_NE(err.find(says), std::string::npos) << settings << " gave: " << err;
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    gst_object_unref(pipe);
+  }
+}
+
+// Grey and I420 frames, and a box over the frame's border (its crop replicates the border): the
+// detection is verified, and the counter says so.
+TEST(Verify, AfterMatchingOnARealFrameInAnyFormat) {
+  const cv::Mat img = lmoFrame();
+  for (GstVideoFormat f : {GST_VIDEO_FORMAT_BGR, GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FORMAT_I420}) {
+    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(f, img.cols, img.rows) +
+                              "\" ! dttverify name=v threshold=0 network=" + kNet + " ! appsink name=sink sync=false");
+    GstElement* src = byName(pipe, "src");
+    GstElement* sink = byName(pipe, "sink");
+    ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
+    GstBuffer* buf = frameBuffer(img, f);
+    DttDetection d{};
+    d.object = "ape";
+    d.object_id = -1;
+    d.score = 90;
+    d.confidence = 0.9;
+    d.x = 620;  // over the border: cropped with the border replicated
+    d.y = 460;
+    d.width = 60;
+    d.height = 60;
+    dtt_buffer_add_detection(buf, &d, static_cast<guint>(img.cols), static_cast<guint>(img.rows));
+    ASSERT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
+    gst_app_src_end_of_stream(GST_APP_SRC(src));
+    GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink));
+    ASSERT_NE(s, nullptr) << gst_video_format_to_string(f);
+    const auto got = dtt::gst::detections(gst_sample_get_buffer(s));
+    ASSERT_EQ(got.size(), 1u);
+    EXPECT_LT(got[0].score, 90.0) << gst_video_format_to_string(f);
+    gst_sample_unref(s);
+    guint64 verified = 0;
+    g_object_get(byName(pipe, "v"), "verified", &verified, nullptr);
+    EXPECT_EQ(verified, 1u);
+    gst_element_set_state(pipe, GST_STATE_NULL);
+    for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+  }
 }

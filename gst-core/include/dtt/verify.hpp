@@ -12,6 +12,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <string>
 #include <vector>
 
 namespace dtt {
@@ -39,6 +40,13 @@ void validateVerifyOptions(const VerifyOptions& options);
 // ranker on each match's box, in one network call, and returns them best first. Detections of
 // objects the ranker does not know keep their score. Run it after NMS: it costs one network
 // crop a detection (about 2 ms on one core for the committed LM-O ranker).
+// The same for detections known by name, box and score (e.g. read back off a buffer's metas):
+// the verified score of each, in input order; objects the ranker does not know (or empty boxes)
+// keep their score. Applies no threshold.
+std::vector<float> verifiedScores(const std::vector<std::string>& objects, const std::vector<cv::Rect2d>& boxes,
+                                  const std::vector<float>& scores, const Ranker& ranker, const cv::Mat& image,
+                                  const VerifyOptions& options = VerifyOptions(), VerifyStats* stats = nullptr);
+
 std::vector<Match> verifyByRanking(const std::vector<Match>& matches, const Model& model, const Ranker& ranker,
                                    const cv::Mat& image, const VerifyOptions& options = VerifyOptions(),
                                    VerifyStats* stats = nullptr);
