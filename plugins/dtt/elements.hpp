@@ -5,6 +5,7 @@
 
 #include <exception>
 #include <string>
+#include <unordered_set>
 #include <vector>
 
 G_BEGIN_DECLS
@@ -45,6 +46,18 @@ R dttGuard(GstElement* element, R fail, F&& body) {
     GST_ELEMENT_ERROR(element, LIBRARY, FAILED, ("unknown C++ exception"), (nullptr));
   }
   return fail;
+}
+
+// Removes the metas in `drop` from `buffer` (dttnms' suppressed detections, dttverify's dropped ones).
+inline void dttRemoveMetas(GstBuffer* buffer, std::unordered_set<GstMeta*>& drop) {
+  if (drop.empty()) return;
+  gst_buffer_foreach_meta(
+      buffer,
+      [](GstBuffer*, GstMeta** meta, gpointer ud) -> gboolean {
+        if (static_cast<std::unordered_set<GstMeta*>*>(ud)->count(*meta)) *meta = nullptr;  // removes it
+        return TRUE;
+      },
+      &drop);
 }
 
 // Same for vfuncs that cannot report an error (property access): log and go on.

@@ -122,14 +122,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     for (const DttDetection& d : dets) drop.insert(reinterpret_cast<GstMeta*>(d.meta));
     for (size_t i : dtt::nmsKeep(matches, options)) drop.erase(reinterpret_cast<GstMeta*>(dets[i].meta));
     const size_t dropped = drop.size();
-    if (dropped)
-      gst_buffer_foreach_meta(
-          buf,
-          [](GstBuffer*, GstMeta** meta, gpointer ud) -> gboolean {
-            if (static_cast<std::unordered_set<GstMeta*>*>(ud)->count(*meta)) *meta = nullptr;  // removes it
-            return TRUE;
-          },
-          &drop);
+    dttRemoveMetas(buf, drop);
     GST_LOG_OBJECT(trans, "kept %zu of %zu detections", dets.size() - dropped, dets.size());
     return GST_FLOW_OK;
   });

@@ -193,19 +193,8 @@ gboolean start(GstBaseTransform* trans) {
     GST_OBJECT_UNLOCK(trans);
     // Inside dttdetect without a network, the bin makes it a pass-through: nothing to load.
     if (path.empty() && gst_base_transform_is_passthrough(trans)) return TRUE;
-    if (path.empty()) {
-      GST_ELEMENT_ERROR(trans, RESOURCE, NOT_FOUND, ("No ranking network given."),
-                        ("set the \"network\" property to a ranker descriptor (.json, from dtt-rank-train)"));
-      return FALSE;
-    }
-    std::shared_ptr<dtt::Ranker> ranker;
-    try {
-      ranker = std::make_shared<dtt::Ranker>(path);
-    } catch (const std::exception& e) {
-      GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load ranking network \"%s\".", path.c_str()),
-                        ("%s", e.what()));
-      return FALSE;
-    }
+    std::shared_ptr<dtt::Ranker> ranker = dttLoadRanker(GST_ELEMENT(trans), path);
+    if (!ranker) return FALSE;
     const std::vector<std::string> list = splitNames(objects);
     std::string unknown;
     for (const std::string& o : list) {

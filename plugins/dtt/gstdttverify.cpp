@@ -17,6 +17,7 @@
  * ]|
  */
 #include "elements.hpp"
+#include "model_cache.hpp"
 #include "video_mat.hpp"
 
 #include "dtt/defaults.hpp"
@@ -105,19 +106,8 @@ gboolean start(GstBaseTransform* trans) {
     GST_OBJECT_LOCK(trans);
     const std::string path = impl->s.network;
     GST_OBJECT_UNLOCK(trans);
-    if (path.empty()) {
-      GST_ELEMENT_ERROR(trans, RESOURCE, NOT_FOUND, ("No ranking network given."),
-                        ("set the \"network\" property to a ranker descriptor (.json, from dtt-rank-train)"));
-      return FALSE;
-    }
-    std::shared_ptr<dtt::Ranker> ranker;
-    try {
-      ranker = std::make_shared<dtt::Ranker>(path);
-    } catch (const std::exception& e) {
-      GST_ELEMENT_ERROR(trans, RESOURCE, OPEN_READ, ("Could not load ranking network \"%s\".", path.c_str()),
-                        ("%s", e.what()));
-      return FALSE;
-    }
+    std::shared_ptr<dtt::Ranker> ranker = dttLoadRanker(GST_ELEMENT(trans), path);
+    if (!ranker) return FALSE;
     GST_OBJECT_LOCK(trans);
     impl->ranker = std::move(ranker);
     GST_OBJECT_UNLOCK(trans);
@@ -174,18 +164,12 @@ GstFlowReturn transformFrameIp(GstVideoFilter* filter, GstVideoFrame* frame) {
       else
         setScore(dets[i].meta, verified[i]);
     }
-    if (!drop.empty())
-      gst_buffer_foreach_meta(
-          buf,
-          [](GstBuffer*, GstMeta** meta, gpointer ud) -> gboolean {
-            if (static_cast<std::unordered_set<GstMeta*>*>(ud)->count(*meta)) *meta = nullptr;  // removes it
-            return TRUE;
-          },
-          &drop);
+    const size_t dropped = drop.size();
+    dttRemoveMetas(buf, drop);
     impl->verified += static_cast<guint64>(st.crops);
-    impl->dropped += drop.size();
+    impl->dropped += dropped;
     impl->verify_ms = st.ms;
-    GST_LOG_OBJECT(filter, "verified %d detections, dropped %zu (%.1f ms)", st.crops, drop.size(), st.ms);
+    GST_LOG_OBJECT(filter, "verified %d detections, dropped %zu (%.1f ms)", st.crops, dropped, st.ms);
     return GST_FLOW_OK;
   });
 }

@@ -43,3 +43,18 @@ std::shared_ptr<const dtt::Model> dttLoadModelShared(const std::string& path) {
   e.model = model;
   return model;
 }
+
+std::shared_ptr<dtt::Ranker> dttLoadRanker(GstElement* element, const std::string& path) {
+  if (path.empty()) {
+    GST_ELEMENT_ERROR(element, RESOURCE, NOT_FOUND, ("No ranking network given."),
+                      ("set the \"network\" property to a ranker descriptor (.json, from dtt-rank-train)"));
+    return nullptr;
+  }
+  try {
+    return std::make_shared<dtt::Ranker>(path);
+  } catch (const std::exception& e) {
+    GST_ELEMENT_ERROR(element, RESOURCE, OPEN_READ, ("Could not load ranking network \"%s\".", path.c_str()),
+                      ("%s", e.what()));
+    return nullptr;
+  }
+}

@@ -18,6 +18,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <fstream>
+#include <functional>
 #include <tuple>
 
 using namespace dtt::test;
@@ -49,28 +50,42 @@ std::vector<GotRanking> rankingsOf(GstBuffer* buf) {
   return out;
 }
 
-// Pushes `frame` (with ROI metas at `rois`, of type `roi_type`) through "appsrc ! DESC ! appsink"
-// and returns the rankings on the buffer that comes out.
-std::vector<GotRanking> rankThrough(const std::string& desc, const cv::Mat& frame, const std::vector<cv::Rect>& rois,
-                                    const char* roi_type = "box", GstVideoFormat format = GST_VIDEO_FORMAT_BGR) {
+// Pushes `frame`, given its metas by `add`, through "appsrc ! DESC ! appsink" and hands the buffer
+// that comes out (none: a failed test) and the pipeline to `read`.
+void pushThrough(const std::string& desc, const cv::Mat& frame, GstVideoFormat format,
+                 const std::function<void(GstBuffer*)>& add, const std::function<void(GstBuffer*, GstElement*)>& read) {
   GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(format, frame.cols, frame.rows) +
                             "\" ! " + desc + " ! appsink name=sink sync=false");
   GstElement* src = byName(pipe, "src");
   GstElement* sink = byName(pipe, "sink");
   EXPECT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
   GstBuffer* buf = frameBuffer(frame, format);
-  for (const cv::Rect& r : rois)
-    gst_buffer_add_video_region_of_interest_meta(buf, roi_type, r.x, r.y, r.width, r.height);
+  add(buf);
   GST_BUFFER_PTS(buf) = 0;
   EXPECT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
   gst_app_src_end_of_stream(GST_APP_SRC(src));
-  std::vector<GotRanking> got;
   if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
-    got = rankingsOf(gst_sample_get_buffer(s));
+    read(gst_sample_get_buffer(s), pipe);
     gst_sample_unref(s);
+  } else {
+    ADD_FAILURE() << desc << ": no buffer came out";
   }
   gst_element_set_state(pipe, GST_STATE_NULL);
   for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+}
+
+// Pushes `frame` (with ROI metas at `rois`, of type `roi_type`) through "appsrc ! DESC ! appsink"
+// and returns the rankings on the buffer that comes out.
+std::vector<GotRanking> rankThrough(const std::string& desc, const cv::Mat& frame, const std::vector<cv::Rect>& rois,
+                                    const char* roi_type = "box", GstVideoFormat format = GST_VIDEO_FORMAT_BGR) {
+  std::vector<GotRanking> got;
+  pushThrough(
+      desc, frame, format,
+      [&](GstBuffer* buf) {
+        for (const cv::Rect& r : rois)
+          gst_buffer_add_video_region_of_interest_meta(buf, roi_type, r.x, r.y, r.width, r.height);
+      },
+      [&](GstBuffer* out, GstElement*) { got = rankingsOf(out); });
   return got;
 }
 
@@ -317,40 +332,33 @@ struct GotDetection {
 
 // Pushes `frame` with dttmatch-like detections `dets` (object, box, score) and one ROI of another
 // element through "appsrc ! DESC ! appsink"; returns the ROIs on the buffer that comes out.
+void addDetection(GstBuffer* buf, const cv::Mat& frame, const std::string& object, cv::Rect box, double score) {
+  DttDetection d{};
+  d.object = object.c_str();
+  d.object_id = -1;
+  d.score = score;
+  d.confidence = score / 100;
+  d.x = box.x;
+  d.y = box.y;
+  d.width = box.width;
+  d.height = box.height;
+  d.scale = 1;
+  dtt_buffer_add_detection(buf, &d, static_cast<guint>(frame.cols), static_cast<guint>(frame.rows));
+}
+
 std::vector<GotDetection> verifyThrough(const std::string& desc, const cv::Mat& frame,
                                         const std::vector<std::tuple<std::string, cv::Rect, double>>& dets) {
-  GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(GST_VIDEO_FORMAT_BGR, frame.cols, frame.rows) +
-                            "\" ! " + desc + " ! appsink name=sink sync=false");
-  GstElement* src = byName(pipe, "src");
-  GstElement* sink = byName(pipe, "sink");
-  EXPECT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
-  GstBuffer* buf = frameBuffer(frame, GST_VIDEO_FORMAT_BGR);
-  for (const auto& [object, box, score] : dets) {
-    DttDetection d{};
-    d.object = object.c_str();
-    d.object_id = -1;
-    d.score = score;
-    d.confidence = score / 100;
-    d.x = box.x;
-    d.y = box.y;
-    d.width = box.width;
-    d.height = box.height;
-    d.template_id = 0;
-    d.scale = 1;
-    dtt_buffer_add_detection(buf, &d, static_cast<guint>(frame.cols), static_cast<guint>(frame.rows));
-  }
-  gst_buffer_add_video_region_of_interest_meta(buf, "face", 10, 10, 50, 50);
-  GST_BUFFER_PTS(buf) = 0;
-  EXPECT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
-  gst_app_src_end_of_stream(GST_APP_SRC(src));
   std::vector<GotDetection> got;
-  if (GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink))) {
-    for (const DttDetection& d : dtt::gst::detections(gst_sample_get_buffer(s)))
-      got.push_back({d.object ? d.object : "", d.score, d.confidence, static_cast<bool>(d.from_dtt)});
-    gst_sample_unref(s);
-  }
-  gst_element_set_state(pipe, GST_STATE_NULL);
-  for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+  pushThrough(
+      desc, frame, GST_VIDEO_FORMAT_BGR,
+      [&](GstBuffer* buf) {
+        for (const auto& [object, box, score] : dets) addDetection(buf, frame, object, box, score);
+        gst_buffer_add_video_region_of_interest_meta(buf, "face", 10, 10, 50, 50);
+      },
+      [&](GstBuffer* out, GstElement*) {
+        for (const DttDetection& d : dtt::gst::detections(out))
+          got.push_back({d.object ? d.object : "", d.score, d.confidence, static_cast<bool>(d.from_dtt)});
+      });
   return got;
 }
 
@@ -413,34 +421,21 @@ TEST(Verify, RescoresTheDetectionsAsTheEngineDoesAndDropsUnderTheThreshold) {
 TEST(Verify, AfterMatchingOnARealFrameInAnyFormat) {
   const cv::Mat img = lmoFrame();
   for (GstVideoFormat f : {GST_VIDEO_FORMAT_BGR, GST_VIDEO_FORMAT_GRAY8, GST_VIDEO_FORMAT_I420}) {
-    GstElement* pipe = launch("appsrc name=src format=time caps=\"" + rawCaps(f, img.cols, img.rows) +
-                              "\" ! dttverify name=v threshold=0 network=" + kNet + " ! appsink name=sink sync=false");
-    GstElement* src = byName(pipe, "src");
-    GstElement* sink = byName(pipe, "sink");
-    ASSERT_NE(gst_element_set_state(pipe, GST_STATE_PLAYING), GST_STATE_CHANGE_FAILURE);
-    GstBuffer* buf = frameBuffer(img, f);
-    DttDetection d{};
-    d.object = "ape";
-    d.object_id = -1;
-    d.score = 90;
-    d.confidence = 0.9;
-    d.x = 620;  // over the border: cropped with the border replicated
-    d.y = 460;
-    d.width = 60;
-    d.height = 60;
-    dtt_buffer_add_detection(buf, &d, static_cast<guint>(img.cols), static_cast<guint>(img.rows));
-    ASSERT_EQ(gst_app_src_push_buffer(GST_APP_SRC(src), buf), GST_FLOW_OK);
-    gst_app_src_end_of_stream(GST_APP_SRC(src));
-    GstSample* s = gst_app_sink_pull_sample(GST_APP_SINK(sink));
-    ASSERT_NE(s, nullptr) << gst_video_format_to_string(f);
-    const auto got = dtt::gst::detections(gst_sample_get_buffer(s));
-    ASSERT_EQ(got.size(), 1u);
-    EXPECT_LT(got[0].score, 90.0) << gst_video_format_to_string(f);
-    gst_sample_unref(s);
-    guint64 verified = 0;
-    g_object_get(byName(pipe, "v"), "verified", &verified, nullptr);
-    EXPECT_EQ(verified, 1u);
-    gst_element_set_state(pipe, GST_STATE_NULL);
-    for (GstElement* e : {src, sink, pipe}) gst_object_unref(e);
+    bool seen = false;
+    pushThrough(
+        "dttverify name=v threshold=0 network=" + kNet, img, f,
+        [&](GstBuffer* buf) { addDetection(buf, img, "ape", {620, 460, 60, 60}, 90); },  // over the border
+        [&](GstBuffer* out, GstElement* pipe) {
+          const auto got = dtt::gst::detections(out);
+          ASSERT_EQ(got.size(), 1u);
+          EXPECT_LT(got[0].score, 90.0) << gst_video_format_to_string(f);
+          GstElement* v = byName(pipe, "v");
+          guint64 verified = 0;
+          g_object_get(v, "verified", &verified, nullptr);
+          gst_object_unref(v);
+          EXPECT_EQ(verified, 1u);
+          seen = true;
+        });
+    EXPECT_TRUE(seen) << gst_video_format_to_string(f);
   }
 }
