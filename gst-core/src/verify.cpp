@@ -32,7 +32,7 @@ std::vector<float> verifiedScores(const std::vector<std::string>& objects, const
   VerifyStats st;
   for (size_t i = 0; i < objects.size(); ++i) {
     if (std::find(known.begin(), known.end(), objects[i]) == known.end() || !(boxes[i].area() > 0)) {
-      ++st.unknown;
+      ++st.skipped;
       continue;
     }
     seen.push_back(i);

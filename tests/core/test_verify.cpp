@@ -80,7 +80,7 @@ TEST(Verify, RescoresByTheRankersProbabilityOfEachDetectionsObject) {
   const auto out = dtt::verifyByRanking(in, model, ranker, frame, o, &st);
   ASSERT_EQ(out.size(), 3u);
   EXPECT_EQ(st.crops, 2);
-  EXPECT_EQ(st.unknown, 1);
+  EXPECT_EQ(st.skipped, 1);
   EXPECT_EQ(st.dropped, 0);
   const double p_truth = probs[truth].get<double>(), p_worst = probs[worst].get<double>();
   // Best first: the unknown object unchanged, then the one the network sees, then the one it rules out.

@@ -28,7 +28,8 @@ struct VerifyOptions {
 
 struct VerifyStats {
   int crops = 0;          // detections the network saw
-  int unknown = 0;        // detections of objects the ranker has no prototype for (kept unchanged)
+  int skipped = 0;        // detections of objects the ranker has no prototype for, or with empty
+                          // boxes (kept unchanged)
   int dropped = 0;        // verified scores below the threshold
   double ms = 0;          // wall time of the crops and the network
 };
