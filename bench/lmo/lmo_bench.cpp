@@ -15,7 +15,6 @@
 #include "dtt/nms.hpp"
 #include "dtt/pose_refine.hpp"
 #include "dtt/pyramid.hpp"
-#include "dtt/train.hpp"
 #include "dtt/verify.hpp"
 
 #include <nlohmann/json.hpp>
@@ -34,7 +33,6 @@
 #include <fstream>
 #include <map>
 #include <memory>
-#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -184,21 +182,6 @@ std::vector<dtt::Match> postprocess(std::vector<dtt::Match> raw, const Settings&
   for (const dtt::Match& m : kept)
     if (++count[m.object_id] <= s.per_object) out.push_back(m);
   return out;
-}
-
-// The plain LINE-2D template of a training view, as trainFromMesh makes it, added to `plain`
-// (a --dtt run's side-by-side model; its objects are numbered as the DTT model's).
-void addPlainTemplate(dtt::Model& plain, const dtt::TrainingView& v, const dtt::FeatureParams& features) {
-  std::optional<dtt::Template> t = dtt::makeTemplate(v.image.colour, v.image.mask, plain.params, features);
-  if (!t) return;
-  const cv::Point origin = cv::boundingRect(v.image.mask).tl() - t->box.tl();
-  t->object_id = v.tpl->object_id;
-  t->view_id = v.tpl->view_id;
-  t->rotation = v.tpl->rotation;
-  t->scale = v.tpl->scale;
-  t->pose = v.tpl->pose;
-  t->anchor = cv::Point2f(static_cast<float>(v.projection.x - origin.x), static_cast<float>(v.projection.y - origin.y));
-  plain.addTemplate(std::move(*t));
 }
 
 void writeDetections(const fs::path& file, const std::vector<Frame>& frames, const EngineRun& run,
@@ -427,7 +410,9 @@ int main(int argc, char** argv) {
             }
             if (s.dtt && v.tpl) {
               const Template& t = *v.tpl;
-              addPlainTemplate(*plain, v, s.features);
+              // the plain LINE-2D template of the same rendering, for the side-by-side model
+              if (auto p = meshViewTemplate(v.image, v.view, v.projection, id, plain->params, s.features))
+                plain->addTemplate(std::move(*p));
               pending.push_back({v.tpl->id, v.image.colour.clone(), v.image.mask.clone(),
                                  cv::Point(static_cast<int>(std::lround(v.projection.x - t.anchor.x)),
                                            static_cast<int>(std::lround(v.projection.y - t.anchor.y)))});

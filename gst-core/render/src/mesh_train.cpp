@@ -19,6 +19,23 @@ bool sameIntrinsics(const Camera& a, const Camera& b) {
 
 }  // namespace
 
+std::optional<Template> meshViewTemplate(const RenderedView& img, const ViewPose& v, cv::Point2d projection,
+                                         int object_id, const Params& params, const FeatureParams& features) {
+  const cv::Rect bbox = cv::boundingRect(img.mask);
+  if (bbox.area() <= 0) return std::nullopt;
+  std::optional<Template> t = makeTemplate(img.colour, img.mask, params, features);
+  if (!t) return std::nullopt;
+  // makeTemplate gives the box relative to the template origin, so the origin is here:
+  const cv::Point origin = bbox.tl() - t->box.tl();
+  t->object_id = object_id;
+  t->view_id = v.viewpoint;
+  t->rotation = static_cast<float>(v.inplane);
+  t->scale = 1;
+  t->pose = v.pose;
+  t->anchor = cv::Point2f(static_cast<float>(projection.x - origin.x), static_cast<float>(projection.y - origin.y));
+  return t;
+}
+
 Camera viewCanvas(const Camera& camera, double radius, double distance) {
   if (!(distance > radius * 1.02)) throw std::invalid_argument("view distance must exceed the object's radius");
   const double f = std::max(camera.fx, camera.fy);
@@ -64,24 +81,13 @@ MeshTrainStats trainFromMesh(Model& model, int object_id, const Mesh& mesh, cons
     // The model origin lies on the optical axis, so it projects onto the principal point.
     const cv::Point2d projection(canvas.cx, canvas.cy);
     const Template* added = nullptr;
-    const cv::Rect bbox = cv::boundingRect(img.mask);
-    if (bbox.area() > 0) {
-      t0 = Clock::now();
-      std::optional<Template> t = makeTemplate(img.colour, img.mask, model.params, features);
-      st.template_ms += msSince(t0);
-      if (t) {
-        // makeTemplate gives the box relative to the template origin, so the origin is here:
-        const cv::Point origin = bbox.tl() - t->box.tl();
-        t->object_id = object_id;
-        t->view_id = v.viewpoint;
-        t->rotation = static_cast<float>(v.inplane);
-        t->scale = 1;
-        t->pose = v.pose;
-        t->anchor = cv::Point2f(static_cast<float>(projection.x - origin.x), static_cast<float>(projection.y - origin.y));
-        const int id = model.addTemplate(std::move(*t));
-        added = &model.templates[id];
-        ++st.kept;
-      }
+    t0 = Clock::now();
+    std::optional<Template> t = meshViewTemplate(img, v, projection, object_id, model.params, features);
+    st.template_ms += msSince(t0);
+    if (t) {
+      const int id = model.addTemplate(std::move(*t));
+      added = &model.templates[id];
+      ++st.kept;
     }
     if (!added) ++st.rejected_weak;
     if (on_view) on_view(TrainingView{v, img, canvas, projection, added});

@@ -31,6 +31,12 @@ struct TrainingView {
 };
 using TrainingViewFn = std::function<void(const TrainingView&)>;
 
+// The template of one rendered view of object `object_id`, as trainFromMesh adds it: `features`
+// from the rendering, the view's pose, and the anchor where the model origin projects
+// (`projection`, in the rendering's pixels). Nothing when nothing is visible or the view is too weak.
+std::optional<Template> meshViewTemplate(const RenderedView& image, const ViewPose& view, cv::Point2d projection,
+                                         int object_id, const Params& params, const FeatureParams& features);
+
 // Renders every view of `sampling` with the focal lengths of `camera` (the object centred on a
 // canvas just big enough for it), makes a template with `features`, stores its pose and anchor,
 // and adds it to `model` under `object_id`. Sets model.camera to `camera` (it must agree with a
