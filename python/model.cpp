@@ -12,6 +12,7 @@
 #include "dtt/pyramid.hpp"
 #include "dtt/rank.hpp"
 #include "dtt/refine.hpp"
+#include "dtt/verify.hpp"
 #include "dtt/train.hpp"
 #ifdef DTT_HAVE_RENDER
 #include "dtt/mesh_train.hpp"
@@ -307,6 +308,7 @@ struct DetectArgs {
   int top_k = 0;
   double min_score = 0;
   float rank_confidence = dtt::defaults::kRankConfidence;
+  double verify_weight = dtt::VerifyOptions().weight;
 };
 
 void checkRange(double v, double lo, double hi, const char* what) {
@@ -316,7 +318,7 @@ void checkRange(double v, double lo, double hi, const char* what) {
 }
 
 py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a, const py::handle& objects_obj,
-                const py::handle& camera_obj, PyRanker* ranker) {
+                const py::handle& camera_obj, PyRanker* ranker, PyRanker* verifier) {
   // dtt-detect's flags, checked as it checks them.
   checkRange(a.threshold, 0, 100, "threshold");
   checkRange(a.color_check, 0, 1, "color_check");
@@ -324,6 +326,7 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
   checkRange(a.min_fit, 0, 1, "min_fit");
   checkRange(a.min_score, 0, 1, "min_score");
   checkRange(a.rank_confidence, 0, 1, "rank_confidence");
+  checkRange(a.verify_weight, 0, 100, "verify_weight");
   if (a.max_detections < 0 || a.max_detections > 1000000) valueError("max_detections must be 0..1000000");
   if (a.threads < 1 || a.threads > 256) valueError("threads must be 1..256");
   if (a.top_k < 0 || a.top_k > 1000000) valueError("top_k must be 0..1000000");
@@ -387,7 +390,14 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
     auto pyr = builder.build(image.mat);
     std::vector<dtt::Match> raw = dtt::matchRanked(*matcher, *pyr, opt, rankings);
     raw = dtt::refineMatches(image.mat, *model, raw, refine);
-    const std::vector<dtt::Match> dets = dtt::nms(raw, nms_opt, model.get());
+    std::vector<dtt::Match> dets = dtt::nms(raw, nms_opt, model.get());
+    if (verifier) {
+      dtt::VerifyOptions vo;
+      vo.weight = a.verify_weight;
+      vo.threshold = a.threshold;
+      std::lock_guard<std::mutex> lock(verifier->mu);
+      dets = dtt::verifyByRanking(dets, *model, verifier->ranker, image.mat, vo);
+    }
     for (const dtt::Match& m : dets) {
       const dtt::Pose pose = dtt::estimatePose(*model, m, &camera);
       arr.push_back(dtt::toJson(dtt::makeRecord(*model, m, &pose, a.contour)));
@@ -592,7 +602,7 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
              const std::string& nms_overlap, const std::string& refine, float min_fit, bool contour, float color_check,
              int max_detections, const py::object& objects, const std::string& search, PyRanker* ranker, int top_k,
              double min_score, float rank_confidence, int threads, const std::string& method, bool plain_scores,
-             const py::object& camera) {
+             const py::object& camera, PyRanker* verify, double verify_weight) {
             DetectArgs a;
             a.threshold = threshold;
             a.nms = nms;
@@ -610,7 +620,8 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
             a.threads = threads;
             a.method = method;
             a.plain_scores = plain_scores;
-            return detect(self, image, a, objects, camera, ranker);
+            a.verify_weight = verify_weight;
+            return detect(self, image, a, objects, camera, ranker, verify);
           },
           py::arg("image"), py::kw_only(), py::arg("threshold") = shown(dtt::defaults::kThreshold),
           py::arg("nms") = shown(dtt::defaults::kNmsIou), py::arg("nms_mode") = "per-object", py::arg("nms_overlap") = "box",
@@ -619,11 +630,13 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
           py::arg("objects") = py::none(), py::arg("search") = "all", py::arg("ranker") = nullptr,
           py::arg("top_k") = 0, py::arg("min_score") = 0.0,
           py::arg("rank_confidence") = shown(dtt::defaults::kRankConfidence), py::arg("threads") = dtt::defaults::kThreads,
-          py::arg("method") = "auto", py::arg("plain_scores") = false, py::arg("camera") = py::none(), R"doc(
+          py::arg("method") = "auto", py::arg("plain_scores") = false, py::arg("camera") = py::none(),
+          py::arg("verify") = nullptr, py::arg("verify_weight") = dtt::VerifyOptions().weight, R"doc(
 detect(image, *, threshold=80.0, nms=0.4, nms_mode='per-object', nms_overlap='box',
        refine='none', min_fit=0.5, contour=False, color_check=0.0, max_detections=0,
        objects=None, search='all', ranker=None, top_k=0, min_score=0.0, rank_confidence=0.7,
-       threads=1, method='auto', plain_scores=False, camera=None) -> list of dict
+       threads=1, method='auto', plain_scores=False, camera=None, verify=None,
+       verify_weight=2.0) -> list of dict
 
 Finds the model's objects in `image` (HxW grey or HxWx3 BGR uint8) exactly as dtt-detect does,
 with its options and defaults: the result is the "detections" list of dtt-detect's JSON line for
@@ -641,7 +654,9 @@ comma string; None = all); search: 'all', 'first-match' or 'ranked' (needs ranke
 min_score trim its ranking; with 'first-match', a detection ends the search once the objects
 tried hold rank_confidence of the ranking's scores, 0 = at the first); threads: matching threads; method: 'auto' (the model's cascades)
 or 'exhaustive'; plain_scores: ignore calibrated scores; camera: intrinsics (path or dict) for
-the poses, default the model's.
+the poses, default the model's; verify: a gstdtt.Ranker that rescores each detection after NMS
+(score + verify_weight * ln p of its object in its box; those under threshold are dropped), as
+dtt-detect --verify.
 )doc")
       .def_property_readonly(
           "objects",

@@ -643,6 +643,17 @@ class RealData(unittest.TestCase):
                                 rank_confidence=confidence)
             self.assertEqual(mine, line["detections"], (search, confidence))
             self.assertTrue({d["object"] for d in mine} <= {r["object"] for r in ranking[:2]})
+        # Verification after NMS, as dtt-detect --verify; weight 0 changes nothing.
+        out = subprocess.run([detect_tool, "--model", model_path, "--verify", net, "--verify-weight", "3",
+                              "--threshold", "70", frame_path], check=True, capture_output=True, text=True).stdout
+        verified = model.detect(frame, verify=ranker, verify_weight=3, threshold=70)
+        self.assertEqual(verified, json.loads(out)["detections"])
+        plain = model.detect(frame, threshold=70)
+        self.assertEqual(model.detect(frame, verify=ranker, verify_weight=0, threshold=70), plain)
+        self.assertLessEqual(len(verified), len(plain))
+        self.assertTrue(all(d["score"] >= 70 for d in verified))
+        with self.assertRaises(ValueError):
+            model.detect(frame, verify=ranker, verify_weight=-1)
         with self.assertRaises(FileNotFoundError):
             gstdtt.Ranker(os.path.join(self.tmp.name, "none.json"))
         bad = os.path.join(self.tmp.name, "bad-rank.json")
