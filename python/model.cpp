@@ -12,8 +12,8 @@
 #include "dtt/pyramid.hpp"
 #include "dtt/rank.hpp"
 #include "dtt/refine.hpp"
-#include "dtt/verify.hpp"
 #include "dtt/train.hpp"
+#include "dtt/verify.hpp"
 #ifdef DTT_HAVE_RENDER
 #include "dtt/mesh_train.hpp"
 #endif
