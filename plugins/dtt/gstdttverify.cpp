@@ -13,7 +13,7 @@
  *
  * ## Example launch line
  * |[
- * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=lmo.dtt ! dttnms ! dttverify network=lmo-rank.json threshold=85 ! dttjson location=- ! fakesink
+ * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=lmo.dtt threshold=85 ! dttnms ! dttverify network=lmo-rank.json threshold=85 ! dttjson location=- ! fakesink
  * ]|
  */
 #include "elements.hpp"
