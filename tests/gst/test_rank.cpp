@@ -95,10 +95,10 @@ cv::Mat lmoFrame() {
   return img;
 }
 
-// Starting a pipeline with this dttrank setting fails with an error holding `says`.
-void expectStartError(const std::string& settings, const std::string& says) {
-  GstElement* pipe = launch("videotestsrc num-buffers=2 ! video/x-raw,format=BGR,width=64,height=48 ! dttrank " +
-                            settings + " ! fakesink");
+// Starting a pipeline with this `element` (dttrank by default) setting fails with an error holding `says`.
+void expectStartError(const std::string& settings, const std::string& says, const std::string& element = "dttrank") {
+  GstElement* pipe = launch("videotestsrc num-buffers=2 ! video/x-raw,format=BGR,width=64,height=48 ! " + element +
+                            " " + settings + " ! fakesink");
   gst_element_set_state(pipe, GST_STATE_PLAYING);
   const std::string err = runToEos(pipe, 30);
   EXPECT_NE(err.find(says), std::string::npos) << settings << " gave: " << err;
@@ -406,16 +406,8 @@ TEST(Verify, RescoresTheDetectionsAsTheEngineDoesAndDropsUnderTheThreshold) {
   ASSERT_EQ(same.size(), 4u);
   for (size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(same[i].score, scores[i]);
 
-  for (const auto& [settings, says] : std::vector<std::pair<std::string, std::string>>{
-           {"", "No ranking network given"}, {"network=/nonexistent/rank.json", "/nonexistent/rank.json: cannot open"}}) {
-    GstElement* pipe = launch("videotestsrc num-buffers=2 ! video/x-raw,format=BGR,width=64,height=48 ! dttverify " +
-                              settings + " ! fakesink");
-    gst_element_set_state(pipe, GST_STATE_PLAYING);
-    const std::string err = runToEos(pipe, 30);
-    EXPECT_NE(err.find(says), std::string::npos) << settings << " gave: " << err;
-    gst_element_set_state(pipe, GST_STATE_NULL);
-    gst_object_unref(pipe);
-  }
+  expectStartError("", "No ranking network given", "dttverify");
+  expectStartError("network=/nonexistent/rank.json", "/nonexistent/rank.json: cannot open", "dttverify");
 }
 
 // Grey and I420 frames, and a box over the frame's border (its crop replicates the border): the
