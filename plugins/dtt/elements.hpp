@@ -26,7 +26,6 @@ GType gst_dtt_gradient_get_type();
 GType gst_dtt_match_get_type();
 GType gst_dtt_nms_get_type();
 GType gst_dtt_rank_get_type();
-GType gst_dtt_verify_get_type();
 
 // Flags of every property that may change while PLAYING.
 #define DTT_PARAM_PLAYING \

@@ -2,9 +2,8 @@
  * SECTION:element-dttdetect
  * @title: dttdetect
  *
- * A bin of dttrank ! dttgradient ! dttmatch ! dttnms ! dttverify for one-element pipelines; dttrank ranks the
- * objects only when `rank` names a ranking network, and dttverify rescores the detections only when `verify`
- * names one (each passes frames through otherwise; dttverify's threshold is the bin's). The gradient takes its
+ * A bin of dttrank ! dttgradient ! dttmatch ! dttnms for one-element pipelines; dttrank ranks the
+ * objects only when `rank` names a ranking network (it passes frames through otherwise). The gradient takes its
  * pyramid parameters from the model, so the maps always fit it. With a network and a ranked or first-match
  * search (as set when the bin starts) the gradient passes frames through: dttmatch then builds the maps of the
  * part of the frame that the ranked regions' search reads only. With rank-regions=proposals, dttrank
@@ -31,7 +30,6 @@ struct GstDttDetect {
   GstElement* match;
   GstElement* nms;
   GstElement* rank;
-  GstElement* verify;
 };
 struct GstDttDetectClass {
   GstBinClass parent_class;
@@ -47,7 +45,7 @@ namespace {
 // Each bin property forwards to the child property of the same (or the given) name.
 struct Proxy {
   const char* name;
-  int child;  // 0 gradient, 1 match, 2 nms, 3 rank, 4 verify
+  int child;  // 0 gradient, 1 match, 2 nms, 3 rank
   const char* child_name;
 };
 // Every setting of dtt-detect has its property here, with the same default (dtt/defaults.hpp).
@@ -76,13 +74,11 @@ const Proxy kProxies[] = {{"model", 1, "model"},
                           {"rank-regions", 3, "regions"},
                           {"proposals", 3, "proposals"},
                           {"proposal-templates", 3, "proposal-templates"},
-                          {"proposal-threshold", 3, "proposal-threshold"},
-                          {"verify", 4, "network"},
-                          {"verify-weight", 4, "weight"}};
+                          {"proposal-threshold", 3, "proposal-threshold"}};
 constexpr guint kNumProxies = sizeof(kProxies) / sizeof(kProxies[0]);
 
 GstElement* child(GstDttDetect* self, int which) {
-  GstElement* const children[] = {self->gradient, self->match, self->nms, self->rank, self->verify};
+  GstElement* const children[] = {self->gradient, self->match, self->nms, self->rank};
   return children[which];
 }
 
@@ -99,8 +95,6 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     // and the proposals check as dtt-detect's do
     g_object_set(self->rank, "proposal-color-check", static_cast<gdouble>(g_value_get_float(value)), nullptr);
   }
-  if (g_str_equal(p.name, "threshold"))  // verified scores under the detection threshold are dropped
-    g_object_set(self->verify, "threshold", static_cast<gdouble>(g_value_get_float(value)), nullptr);
   if (g_str_equal(p.name, "model")) {
     // The gradient reads its parameters from the model when it starts.
     GstState state = GST_STATE_NULL;
@@ -145,10 +139,6 @@ GstStateChangeReturn changeState(GstElement* element, GstStateChange transition)
     gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self->gradient),
                                        ranking && search != static_cast<gint>(dtt::SearchMode::All));
     g_free(net);
-    gchar* verifier = nullptr;
-    g_object_get(self->verify, "network", &verifier, nullptr);
-    gst_base_transform_set_passthrough(GST_BASE_TRANSFORM(self->verify), verifier == nullptr || *verifier == '\0');
-    g_free(verifier);
   }
   return GST_ELEMENT_CLASS(gst_dtt_detect_parent_class)->change_state(element, transition);
 }
@@ -162,10 +152,10 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
   gobject->get_property = getProperty;
   element->change_state = changeState;
   // Copy the children's property specs (type, range, default, blurb) under the bin's names.
-  const GType types[5] = {gst_dtt_gradient_get_type(), gst_dtt_match_get_type(), gst_dtt_nms_get_type(),
-                          gst_dtt_rank_get_type(), gst_dtt_verify_get_type()};
-  GObjectClass* classes[5] = {};
-  for (int i = 0; i < 5; ++i) classes[i] = G_OBJECT_CLASS(g_type_class_ref(types[i]));
+  const GType types[4] = {gst_dtt_gradient_get_type(), gst_dtt_match_get_type(), gst_dtt_nms_get_type(),
+                          gst_dtt_rank_get_type()};
+  GObjectClass* classes[4] = {};
+  for (int i = 0; i < 4; ++i) classes[i] = G_OBJECT_CLASS(g_type_class_ref(types[i]));
   for (guint i = 0; i < kNumProxies; ++i) {
     GParamSpec* src = g_object_class_find_property(classes[kProxies[i].child], kProxies[i].child_name);
     g_assert(src != nullptr);
@@ -212,7 +202,7 @@ static void gst_dtt_detect_class_init(GstDttDetectClass* klass) {
   gst_element_class_add_pad_template(element, gst_pad_template_new("src", GST_PAD_SRC, GST_PAD_ALWAYS, caps));
   gst_caps_unref(caps);
   gst_element_class_set_static_metadata(element, "DTT detector", "Filter/Analyzer/Video",
-      "dttrank ! dttgradient ! dttmatch ! dttnms ! dttverify in one element. Example: gst-launch-1.0 filesrc location=clip.avi ! decodebin "
+      "dttrank ! dttgradient ! dttmatch ! dttnms in one element. Example: gst-launch-1.0 filesrc location=clip.avi ! decodebin "
       "! videoconvert ! dttdetect model=part.dtt threshold=85 ! dttjson location=- ! fakesink",
       "gst-dtt developers");
 }
@@ -222,11 +212,10 @@ static void gst_dtt_detect_init(GstDttDetect* self) {
   self->match = gst_element_factory_make("dttmatch", "match");
   self->nms = gst_element_factory_make("dttnms", "nms");
   self->rank = gst_element_factory_make("dttrank", "rank");
-  self->verify = gst_element_factory_make("dttverify", "verify");
-  gst_bin_add_many(GST_BIN(self), self->rank, self->gradient, self->match, self->nms, self->verify, nullptr);
-  gst_element_link_many(self->rank, self->gradient, self->match, self->nms, self->verify, nullptr);
+  gst_bin_add_many(GST_BIN(self), self->rank, self->gradient, self->match, self->nms, nullptr);
+  gst_element_link_many(self->rank, self->gradient, self->match, self->nms, nullptr);
   GstPad* sink = gst_element_get_static_pad(self->rank, "sink");
-  GstPad* src = gst_element_get_static_pad(self->verify, "src");
+  GstPad* src = gst_element_get_static_pad(self->nms, "src");
   GstElementClass* klass = GST_ELEMENT_GET_CLASS(self);
   gst_element_add_pad(GST_ELEMENT(self), gst_ghost_pad_new_from_template(
                                              "sink", sink, gst_element_class_get_pad_template(klass, "sink")));

@@ -106,8 +106,6 @@ gboolean start(GstBaseTransform* trans) {
     GST_OBJECT_LOCK(trans);
     const std::string path = impl->s.network;
     GST_OBJECT_UNLOCK(trans);
-    // Inside dttdetect without a network, the bin makes it a pass-through: nothing to load.
-    if (path.empty() && gst_base_transform_is_passthrough(trans)) return TRUE;
     std::shared_ptr<dtt::Ranker> ranker = dttLoadRanker(GST_ELEMENT(trans), path);
     if (!ranker) return FALSE;
     GST_OBJECT_LOCK(trans);

@@ -328,7 +328,6 @@ struct GotDetection {
   std::string object;
   double score = 0, confidence = 0;
   bool from_dtt = false;
-  cv::Rect box;
 };
 
 // Pushes `frame` with dttmatch-like detections `dets` (object, box, score) and one ROI of another
@@ -358,8 +357,7 @@ std::vector<GotDetection> verifyThrough(const std::string& desc, const cv::Mat& 
       },
       [&](GstBuffer* out, GstElement*) {
         for (const DttDetection& d : dtt::gst::detections(out))
-          got.push_back({d.object ? d.object : "", d.score, d.confidence, static_cast<bool>(d.from_dtt),
-                         cv::Rect(d.x, d.y, d.width, d.height)});
+          got.push_back({d.object ? d.object : "", d.score, d.confidence, static_cast<bool>(d.from_dtt)});
       });
   return got;
 }
@@ -432,44 +430,4 @@ TEST(Verify, AfterMatchingOnARealFrameInAnyFormat) {
         });
     EXPECT_TRUE(seen) << gst_video_format_to_string(f);
   }
-}
-
-// dttdetect verify=NET: the bin's detections rescored as the engine rescores them, those under
-// the bin's threshold gone; without a network the verifier passes frames through.
-TEST(Verify, DttdetectVerifiesWhenGivenANetwork) {
-  dtt::Model m = dtt::loadModel(makeModel(scratchDir() + "/verify-arrow.dtt", {0}));
-  m.objects[0].name = "duck";  // a name the network knows
-  const std::string model = scratchDir() + "/verify-duck.dtt";
-  dtt::saveModel(m, model);
-  const cv::Mat frame = makeFrame({320, 240}, {{100, 80}, {200, 150}}, 5);
-  const auto plain = verifyThrough("dttdetect threshold=60 model=" + model, frame, {});
-  ASSERT_GE(plain.size(), 2u) << "the synthetic frame's detections (and the test's own ROI)";
-  std::vector<std::string> objects;
-  std::vector<cv::Rect2d> boxes;
-  std::vector<float> scores;
-  for (const GotDetection& d : plain)
-    if (d.from_dtt) {
-      objects.push_back(d.object);
-      boxes.emplace_back(d.box);
-      scores.push_back(static_cast<float>(d.score));
-    }
-  dtt::VerifyOptions o;
-  o.weight = 3;
-  const std::vector<float> want = dtt::verifiedScores(objects, boxes, scores, dtt::Ranker(kNet), frame, o);
-  std::vector<float> kept;
-  for (float w : want)
-    if (w >= 60) kept.push_back(w);
-  const auto verified = verifyThrough("dttdetect threshold=60 verify-weight=3 verify=" + kNet + " model=" + model, frame, {});
-  std::vector<float> got;
-  for (const GotDetection& d : verified)
-    if (d.from_dtt) got.push_back(static_cast<float>(d.score));
-  ASSERT_EQ(got.size(), kept.size());
-  for (size_t i = 0; i < got.size(); ++i) EXPECT_NEAR(got[i], kept[i], 1e-3);
-  EXPECT_LT(want[0], scores[0]) << "the network's doubt lowers the score";
-  GstElement* d = gst_element_factory_make("dttdetect", nullptr);
-  gdouble w = 0;
-  g_object_set(d, "verify-weight", 5.0, nullptr);
-  g_object_get(d, "verify-weight", &w, nullptr);
-  EXPECT_DOUBLE_EQ(w, 5.0);
-  gst_object_unref(d);
 }
