@@ -74,7 +74,7 @@ struct Settings {
   bool dtt_opt = false;
   int clusters = 12;
   bool calibrate = false;
-  std::string verify;          // object ranker descriptor: also score our engines verified by it (dtt/verify.hpp)
+  std::vector<std::string> verify;  // object ranker descriptors: also score our engines verified by each (dtt/verify.hpp)
   double verify_weight = dtt::VerifyOptions().weight;
   std::vector<double> verify_sweep;  // more weights, for the last of our engines only (NAME+verify@W)
   bool refine_pose = false;    // also score our detections with 6D-refined poses (render/pose_refine.hpp)
@@ -124,10 +124,11 @@ void help() {
       "  --clusters K          clusters per object for --dtt-opt (default 12)\n"
       "  --dtt-tune r          with --dtt: tune each template's feature count within --features +-r\n"
       "  --calibrate           calibrated scores for our exhaustive engine too (dtt-opt always has them)\n"
-      "  --verify RANKER       also score each of our engines with its detections verified by the object\n"
-      "                        ranker RANKER (e.g. models/rank/lmo-rank.json): engines NAME+verify\n"
+      "  --verify RANKER[,R2..] also score each of our engines with its detections verified by the object\n"
+      "                        ranker RANKER (e.g. models/rank/lmo-rank.json): engines NAME+verify; each\n"
+      "                        further ranker R gives engines NAME+verify:STEM (R's file name, no .json)\n"
       "  --verify-weight W     score points per nat of the ranker's probability (default the library's)\n"
-      "  --verify-sweep W1,W2  also score the last of our engines verified at each of these weights\n"
+      "  --verify-sweep W1,W2  also score the last of our engines verified (first ranker) at these weights\n"
       "  --refine-pose         also score our detections with their 6D poses refined on the frame's edges\n"
       "                        (engine line2d+pose)\n"
       "  --pose-starts N       starts per detection: its template's pose and its NMS-suppressed\n"
@@ -278,7 +279,13 @@ int main(int argc, char** argv) {
   s.dtt_opt = args.has("dtt-opt");
   s.calibrate = args.has("calibrate");
   s.refine_pose = args.has("refine-pose");
-  s.verify = args.get("verify", "");
+  if (args.has("verify")) {
+    std::stringstream ss(args.get("verify"));
+    std::string r;
+    while (std::getline(ss, r, ','))
+      if (!r.empty()) s.verify.push_back(r);
+    if (s.verify.empty()) return cli::usageError(kTool, "--verify takes ranker descriptors joined by commas");
+  }
   s.verify_weight = args.number("verify-weight", s.verify_weight, 0, 100);
   if (args.has("verify-sweep")) {
     std::stringstream ss(args.get("verify-sweep"));
@@ -620,7 +627,8 @@ int main(int argc, char** argv) {
     std::vector<EngineRun> verified;
     nlohmann::json verify_stats = nlohmann::json::object();
     if (!s.verify.empty()) {
-      const Ranker ranker(s.verify);
+      std::vector<std::unique_ptr<Ranker>> rankers;
+      for (const std::string& r : s.verify) rankers.push_back(std::make_unique<Ranker>(r));
       VerifyOptions vo;
       vo.weight = s.verify_weight;
       vo.threshold = s.threshold;
@@ -628,17 +636,22 @@ int main(int argc, char** argv) {
       std::vector<std::pair<const EngineRun*, const Model*>> sources = {{&ours, model.get()}};
       if (plain) sources.insert(sources.begin(), {&base, plain.get()});
       if (s.dtt_opt) sources.push_back({&cascade, model.get()});
-      struct Job { const EngineRun* run; const Model* mdl; double weight; std::string name; };
+      struct Job { const EngineRun* run; const Model* mdl; const Ranker* ranker; double weight; std::string name; };
       std::vector<Job> jobs;
-      for (const auto& [run, mdl] : sources) jobs.push_back({run, mdl, s.verify_weight, run->name + "+verify"});
+      for (size_t r = 0; r < rankers.size(); ++r) {
+        const std::string suffix = r == 0 ? "+verify" : "+verify:" + fs::path(s.verify[r]).stem().string();
+        for (const auto& [run, mdl] : sources)
+          jobs.push_back({run, mdl, rankers[r].get(), s.verify_weight, run->name + suffix});
+      }
       for (double w : s.verify_sweep) {
         char name[64];
         std::snprintf(name, sizeof name, "+verify@%g", w);
-        jobs.push_back({sources.back().first, sources.back().second, w, sources.back().first->name + name});
+        jobs.push_back({sources.back().first, sources.back().second, rankers[0].get(), w, sources.back().first->name + name});
       }
       for (const Job& job : jobs) {
         const EngineRun* run = job.run;
         const Model* mdl = job.mdl;
+        const Ranker& ranker = *job.ranker;
         vo.weight = job.weight;
         EngineRun v{job.name, {}, 0, 0, run->templates, run->train_s, {}};
         double ms = 0;
@@ -662,7 +675,8 @@ int main(int argc, char** argv) {
         v.ms_all = run->ms_all + ms_all / frames.size();
         std::fprintf(stderr, "%s: %s: %d crops, %.2f ms each, %.1f ms per frame; %d dropped below %.0f\n", kTool,
                      v.name.c_str(), crops, crops ? ms / crops : 0.0, ms / frames.size(), dropped, s.threshold);
-        verify_stats[v.name] = {{"weight", job.weight}, {"crops", crops}, {"ms_per_crop", crops ? ms / crops : 0.0},
+        verify_stats[v.name] = {{"ranker", ranker.description().path},
+                                {"weight", job.weight}, {"crops", crops}, {"ms_per_crop", crops ? ms / crops : 0.0},
                                 {"ms_per_frame", ms / frames.size()},
                                 {"ms_per_frame_all_threads", ms_all / frames.size()}, {"dropped", dropped}};
         fs::create_directories(out / v.name);
@@ -772,7 +786,7 @@ int main(int argc, char** argv) {
                    cascade_ratios.empty() ? 0.0 : cascade_ratios[cascade_ratios.size() / 2]);
     }
     if (!s.verify.empty())
-      summary["verification"] = {{"ranker", s.verify}, {"weight", s.verify_weight}, {"engines", verify_stats}};
+      summary["verification"] = {{"rankers", s.verify}, {"weight", s.verify_weight}, {"engines", verify_stats}};
     if (s.refine_pose)
       summary["pose_refinement"] = {
           {"starts", s.pose_starts},

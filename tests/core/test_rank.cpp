@@ -195,12 +195,14 @@ TEST(Ranker, BadDescriptorsGiveErrorsNamingTheFile) {
             std::string::npos);
 }
 
-// The committed network through cv::dnn gives PyTorch's embeddings (the training script's
-// reference, lmo-rank.check.json) on the committed real crops, and the committed accuracy.
-TEST(Ranker, CommittedNetworkMatchesPyTorchAndItsAccuracy) {
-  const dtt::Ranker ranker(kRankDir + "/lmo-rank.json");
-  std::ifstream cf(kRankDir + "/lmo-rank.check.json");
-  ASSERT_TRUE(cf) << "models/rank/lmo-rank.check.json";
+// A committed network (models/rank/PREFIX.json) through cv::dnn gives PyTorch's embeddings (the
+// training script's reference, PREFIX.check.json) on the committed real crops, and the committed
+// accuracy. A network of a smaller input gets the 96 px tiles resized as rankingCrop would.
+static void expectCommittedNetworkMatchesPyTorch(const std::string& prefix) {
+  SCOPED_TRACE(prefix);
+  const dtt::Ranker ranker(kRankDir + "/" + prefix + ".json");
+  std::ifstream cf(kRankDir + "/" + prefix + ".check.json");
+  ASSERT_TRUE(cf) << "models/rank/" << prefix << ".check.json";
   const nlohmann::json check = nlohmann::json::parse(cf);
   std::ifstream lf(kRankDir + "/lmo-crops.json");
   const nlohmann::json crops = nlohmann::json::parse(lf);
@@ -228,6 +230,9 @@ TEST(Ranker, CommittedNetworkMatchesPyTorchAndItsAccuracy) {
     EXPECT_EQ(cv::norm(dtt::rankingCrop(frame, box, ranker.description().context, tile), tiles[i], cv::NORM_INF), 0)
         << "crop " << i;
   }
+  const int input = ranker.description().input_size;
+  if (input != tile)
+    for (cv::Mat& t : tiles) t = dtt::rankingCrop(t, cv::Rect2d(0, 0, tile, tile), 1.0, input);
   const cv::Mat e = ranker.embed(tiles);
   ASSERT_EQ(e.cols, ranker.description().embedding);
   const double tol = check["tolerance"].get<double>();
@@ -255,3 +260,6 @@ TEST(Ranker, CommittedNetworkMatchesPyTorchAndItsAccuracy) {
   EXPECT_LE(two[0].size(), 2u);
   EXPECT_EQ(ranker.score({tiles[0]}, {"unicorn"})[0].size(), 0u);
 }
+
+TEST(Ranker, CommittedNetworkMatchesPyTorchAndItsAccuracy) { expectCommittedNetworkMatchesPyTorch("lmo-rank"); }
+TEST(Ranker, CommittedFastNetworkMatchesPyTorchAndItsAccuracy) { expectCommittedNetworkMatchesPyTorch("lmo-rank-fast"); }

@@ -23,8 +23,10 @@ set -e
   --mesh ape="$m/obj_000001.ply" --mesh duck="$m/obj_000009.ply" --mesh cat="$m/obj_000006.ply" 2>/dev/null
 test "$(cat "$work/cut/objects.txt" | tr '\n' ' ')" = "ape duck cat "
 "$py" "$root/tools/dtt-rank-train/train_rank.py" train --tiny --cutouts "$work/cut" --out "$work/tiny" \
-  --steps 5 --batch 8 --val 16 --threads 2 --workers 0 --no-real-eval --data "$data"
+  --steps 5 --batch 8 --val 16 --threads 2 --workers 0 --no-real-eval --data "$data" --size 64
 for f in tiny.onnx tiny.json; do test -s "$work/$f" || { echo "rank_train_tiny: $f missing" >&2; exit 1; }; done
+# --size sets the network's input, and the descriptor says so (dtt-rank below cuts its crops to it).
+"$py" -c 'import json,sys; s = json.load(open(sys.argv[1]))["input"]["size"]; assert s == 64, s' "$work/tiny.json"
 out=$("$rank_bin" --net "$work/tiny.json" "$data/lmo/test/000002/rgb/000017.png")
 echo "$out"
 # One line, the three objects, scores summing to 1.

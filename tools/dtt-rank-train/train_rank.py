@@ -136,8 +136,10 @@ def read_image(path, flags=None):
 # ---------------------------------------------------------------------------
 # The crop (bit-identical to the C++ side)
 # ---------------------------------------------------------------------------
-def crop_square(img, box, context=CONTEXT, size=SIZE):
-    """img: HxWx3 BGR uint8; box (x, y, w, h). Returns size x size BGR uint8."""
+def crop_square(img, box, context=CONTEXT, size=None):
+    """img: HxWx3 BGR uint8; box (x, y, w, h). Returns size x size (default: the network's
+    input, SIZE) BGR uint8."""
+    size = size or SIZE
     x, y, w, h = box
     cx = x + w / 2.0
     cy = y + h / 2.0
@@ -689,7 +691,8 @@ def cmd_train(a):
         f"{sum(len(v) for v in tr_views.values())} training / {sum(len(v) for v in va_views.values())} "
         f"validation views; backgrounds: {len(tr_bg)} training / {len(va_bg)} validation")
 
-    cfg = {"widths": a.widths, "blocks": a.blocks, "dim": a.dim, "classes": len(names)}
+    global SIZE
+    cfg = {"widths": a.widths, "blocks": a.blocks, "dim": a.dim, "classes": len(names), "size": a.size}
     init = None
     if a.init:
         try:
@@ -701,10 +704,11 @@ def cmd_train(a):
         if init.get("names") != names:
             raise Failure(f"{a.init}: trained for objects {init.get('names')}, not {names}")
         cfg = init["config"]
+    SIZE = int(cfg.get("size", 96))  # the input side is part of the network (checkpoints before it: 96)
     net = build_net(cfg)
     if init:
         net.load_state_dict(init["state"])
-    log(f"network: widths {cfg['widths']} blocks {cfg['blocks']} embedding {cfg['dim']}, "
+    log(f"network: input {SIZE}, widths {cfg['widths']} blocks {cfg['blocks']} embedding {cfg['dim']}, "
         f"{sum(p.numel() for p in net.parameters())} parameters, "
         f"{count_macs(cfg) / 1e6:.1f} M multiply-adds per crop")
 
@@ -916,11 +920,15 @@ def cmd_reference(a):
         ck = torch.load(pt, map_location="cpu")
     except FileNotFoundError:
         raise Failure(f"{pt}: PyTorch model not found (pass --pt)")
+    global SIZE
+    SIZE = int(ck["config"].get("size", 96))
     net = build_net(ck["config"])
     net.load_state_dict(ck["state"])
     net.eval()
     names = [o["name"] for o in desc["objects"]]
     meta, tiles = load_tiles(a.crops)
+    if tiles.shape[1] != SIZE:  # as rankingCrop(tile, whole tile, context 1, SIZE) would cut them
+        tiles = np.asarray([crop_square(t, (0, 0, t.shape[1], t.shape[0]), 1.0, SIZE) for t in tiles])
     emb = embed_torch(net, tiles)
     protos = np.asarray([o["prototype"] for o in desc["objects"]], np.float64)
     sc = scores_from_emb(emb.astype(np.float64), protos, float(desc["scale"]))
@@ -952,9 +960,15 @@ def cmd_reference(a):
 # prototype
 # ---------------------------------------------------------------------------
 def open_descriptor(path):
+    """Reads a descriptor; composites are cut at its network's input side from then on."""
+    global SIZE
     desc = read_json(path, "ranker descriptor")
     if desc.get("format") != "dtt-ranker":
         raise Failure(f"{path}: not a dtt-ranker descriptor (format {desc.get('format')!r})")
+    try:
+        SIZE = int(desc["input"]["size"])
+    except (KeyError, TypeError, ValueError):
+        raise Failure(f"{path}: no integer input.size")
     onnx_path = os.path.join(os.path.dirname(os.path.abspath(path)), desc["network"])
     if not os.path.isfile(onnx_path):
         raise Failure(f"{onnx_path}: network named by {path} not found")
@@ -1092,6 +1106,7 @@ def main(argv=None):
     t.add_argument("--widths", type=int_list, default=[32, 64, 128, 192], help="stage widths")
     t.add_argument("--blocks", type=int_list, default=[1, 1, 1, 1], help="basic blocks per stage")
     t.add_argument("--dim", type=positive, default=128, help="embedding size D")
+    t.add_argument("--size", type=positive, default=96, help="input side in pixels (ignored with --init)")
     t.add_argument("--val", type=positive, default=800, help="validation composites")
     t.add_argument("--seed", type=int, default=1)
     t.add_argument("--threads", type=positive, default=2, help="torch threads")
