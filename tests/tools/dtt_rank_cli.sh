@@ -78,9 +78,11 @@ set -e
 # dropped under the threshold; "pin" (no prototype) keeps its score; weight 0 changes nothing.
 pin=$root/examples/data/pin/train.png
 "$detect" --model "$work/m.dtt" --threshold 70 "$pin" "$frame" > "$work/v0.jsonl"
-"$detect" --model "$work/m.dtt" --threshold 70 --verify "$net" "$pin" "$frame" > "$work/v1.jsonl"
 "$detect" --model "$work/m.dtt" --threshold 70 --verify "$net" --verify-weight 0 "$pin" "$frame" > "$work/v2.jsonl"
 cmp -s "$work/v0.jsonl" "$work/v2.jsonl" || fail "--verify-weight 0 changed the detections"
+# Both committed networks: the 96 px one and lmo-rank-fast (64 px), made for verification.
+for n in "$net" "$root/models/rank/lmo-rank-fast.json"; do
+"$detect" --model "$work/m.dtt" --threshold 70 --verify "$n" "$pin" "$frame" > "$work/v1.jsonl"
 "$py" - "$work/v0.jsonl" "$work/v1.jsonl" <<'PY'
 import json, sys
 plain = [json.loads(l)["detections"] for l in open(sys.argv[1])]
@@ -103,4 +105,5 @@ for p, v in zip(plain, ver):
 assert sum(d["object"] == "duck" for p in plain for d in p) > 0, "no duck detection to verify"
 assert lowered > 0 or sum(len(v) for v in ver) < sum(len(p) for p in plain), "verification changed nothing"
 PY
+done
 echo "dtt_rank_cli: ok"
