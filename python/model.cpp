@@ -302,6 +302,7 @@ struct DetectArgs {
   bool contour = false;
   float color_check = dtt::defaults::kColorCheck;
   int max_detections = dtt::defaults::kMaxDetections;
+  int max_per_object = 0;
   std::string search = "all", method = "auto";
   int threads = dtt::defaults::kThreads;
   bool plain_scores = false;
@@ -328,6 +329,7 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
   checkRange(a.rank_confidence, 0, 1, "rank_confidence");
   checkRange(a.verify_weight, 0, 100, "verify_weight");
   if (a.max_detections < 0 || a.max_detections > 1000000) valueError("max_detections must be 0..1000000");
+  if (a.max_per_object < 0 || a.max_per_object > 1000000) valueError("max_per_object must be 0..1000000");
   if (a.threads < 1 || a.threads > 256) valueError("threads must be 1..256");
   if (a.top_k < 0 || a.top_k > 1000000) valueError("top_k must be 0..1000000");
   dtt::MatchOptions opt;
@@ -347,6 +349,7 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
   dtt::NmsOptions nms_opt;
   nms_opt.iou = a.nms;
   nms_opt.max_detections = a.max_detections;
+  nms_opt.max_per_object = a.max_per_object;
   if (!dtt::parseNmsMode(a.nms_mode, nms_opt.mode))
     valueError("nms_mode must be 'per-object', 'across-objects' or 'largest-wins'");
   if (!dtt::parseNmsOverlap(a.nms_overlap, nms_opt.overlap)) valueError("nms_overlap must be 'box', 'rbox' or 'mask'");
@@ -602,7 +605,7 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
              const std::string& nms_overlap, const std::string& refine, float min_fit, bool contour, float color_check,
              int max_detections, const py::object& objects, const std::string& search, PyRanker* ranker, int top_k,
              double min_score, float rank_confidence, int threads, const std::string& method, bool plain_scores,
-             const py::object& camera, PyRanker* verify, double verify_weight) {
+             const py::object& camera, PyRanker* verify, double verify_weight, int max_per_object) {
             DetectArgs a;
             a.threshold = threshold;
             a.nms = nms;
@@ -621,6 +624,7 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
             a.method = method;
             a.plain_scores = plain_scores;
             a.verify_weight = verify_weight;
+            a.max_per_object = max_per_object;
             return detect(self, image, a, objects, camera, ranker, verify);
           },
           py::arg("image"), py::kw_only(), py::arg("threshold") = shown(dtt::defaults::kThreshold),
@@ -631,12 +635,13 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
           py::arg("top_k") = 0, py::arg("min_score") = 0.0,
           py::arg("rank_confidence") = shown(dtt::defaults::kRankConfidence), py::arg("threads") = dtt::defaults::kThreads,
           py::arg("method") = "auto", py::arg("plain_scores") = false, py::arg("camera") = py::none(),
-          py::arg("verify") = nullptr, py::arg("verify_weight") = dtt::VerifyOptions().weight, R"doc(
+          py::arg("verify") = nullptr, py::arg("verify_weight") = dtt::VerifyOptions().weight,
+          py::arg("max_per_object") = 0, R"doc(
 detect(image, *, threshold=80.0, nms=0.4, nms_mode='per-object', nms_overlap='box',
        refine='none', min_fit=0.5, contour=False, color_check=0.0, max_detections=0,
        objects=None, search='all', ranker=None, top_k=0, min_score=0.0, rank_confidence=0.7,
        threads=1, method='auto', plain_scores=False, camera=None, verify=None,
-       verify_weight=2.0) -> list of dict
+       verify_weight=2.0, max_per_object=0) -> list of dict
 
 Finds the model's objects in `image` (HxW grey or HxWx3 BGR uint8) exactly as dtt-detect does,
 with its options and defaults: the result is the "detections" list of dtt-detect's JSON line for
@@ -649,7 +654,8 @@ threshold: minimum score in percent; nms: IoU above which the weaker detection g
 nms_mode: 'per-object', 'across-objects' or 'largest-wins'; nms_overlap: 'box', 'rbox' or
 'mask'; refine: 'none', 'fast' or 'full' sub-pixel refinement of image-learnt parts, dropping
 those that fit under min_fit; contour: add each outline; color_check: minimum colour agreement
-0..1 (0 = off); max_detections: keep the best N (0 = all); objects: names to look for (list or
+0..1 (0 = off); max_detections: keep the best N (0 = all); max_per_object: keep the best N of
+each object (0 = all; bounds verify's crops); objects: names to look for (list or
 comma string; None = all); search: 'all', 'first-match' or 'ranked' (needs ranker; top_k and
 min_score trim its ranking; with 'first-match', a detection ends the search once the objects
 tried hold rank_confidence of the ranking's scores, 0 = at the first); threads: matching threads; method: 'auto' (the model's cascades)

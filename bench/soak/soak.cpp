@@ -392,6 +392,8 @@ std::vector<Knob> knobTable() {
   t.push_back({"nms", "iou-threshold", {"1", "0.1", "0.3", "0.4", "0.7"}, {}});
   t.push_back({"nms", "mode", {"per-object", "across-objects", "largest-wins"}, {}});
   t.push_back({"nms", "max-detections", {"0", "1", "3", "10"}, {}});
+  t.push_back({"nms", "max-per-object", {"0", "1", "3"}, {}});
+  t.push_back({"detect", "max-per-object", {"0", "1", "3"}, {}});
   t.push_back({"nms", "overlap", {"mask", "box", "rbox"}, {}});
   t.push_back({"overlay", "draw", {"box+rbox+contour+label+features+pose", "box", "rbox+label", "contour+rbox+label"}, {}});
   t.push_back({"overlay", "thickness", {"8", "1", "2", "4"}, {}});

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <map>
 #include <optional>
 
 namespace dtt {
@@ -178,10 +179,12 @@ std::vector<size_t> nmsKeep(const std::vector<Match>& m, const NmsOptions& o, co
   }
   const size_t cap = o.max_detections > 0 ? static_cast<size_t>(o.max_detections) : order.size();
   std::vector<size_t> kept;
+  std::vector<size_t> survivors;  // every NMS survivor, capped per object or not: they all suppress
+  std::map<int, int> per_object;
   for (size_t c : order) {
     if (kept.size() == cap) break;
     bool suppressed = false;
-    for (size_t k : kept) {
+    for (size_t k : survivors) {
       if (o.mode == NmsMode::PerObject && m[k].object_id != m[c].object_id) continue;
       // Cheap reject first: regions that cannot meet.
       if (o.overlap != NmsOverlap::Box && (m[k].rbox.boundingRect() & m[c].rbox.boundingRect()).area() == 0 &&
@@ -189,7 +192,9 @@ std::vector<size_t> nmsKeep(const std::vector<Match>& m, const NmsOptions& o, co
         continue;
       if (overlap(k, c) > o.iou) { suppressed = true; break; }
     }
-    if (!suppressed) kept.push_back(c);
+    if (suppressed) continue;
+    survivors.push_back(c);
+    if (o.max_per_object <= 0 || per_object[m[c].object_id]++ < o.max_per_object) kept.push_back(c);
   }
   return kept;
 }

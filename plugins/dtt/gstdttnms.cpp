@@ -40,7 +40,7 @@ G_DEFINE_TYPE(GstDttNms, gst_dtt_nms, GST_TYPE_BASE_TRANSFORM)
 
 GST_ELEMENT_REGISTER_DEFINE(dttnms, "dttnms", GST_RANK_NONE, gst_dtt_nms_get_type())
 
-enum { PROP_0, PROP_IOU, PROP_MODE, PROP_MAX_DETECTIONS, PROP_OVERLAP };
+enum { PROP_0, PROP_IOU, PROP_MODE, PROP_MAX_DETECTIONS, PROP_OVERLAP, PROP_MAX_PER_OBJECT };
 
 namespace {
 
@@ -79,6 +79,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
     case PROP_IOU: self->options.iou = g_value_get_float(value); break;
     case PROP_MODE: self->options.mode = static_cast<dtt::NmsMode>(g_value_get_enum(value)); break;
     case PROP_MAX_DETECTIONS: self->options.max_detections = g_value_get_int(value); break;
+    case PROP_MAX_PER_OBJECT: self->options.max_per_object = g_value_get_int(value); break;
     case PROP_OVERLAP: self->options.overlap = static_cast<dtt::NmsOverlap>(g_value_get_enum(value)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
@@ -92,6 +93,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_IOU: g_value_set_float(value, self->options.iou); break;
     case PROP_MODE: g_value_set_enum(value, static_cast<gint>(self->options.mode)); break;
     case PROP_MAX_DETECTIONS: g_value_set_int(value, self->options.max_detections); break;
+    case PROP_MAX_PER_OBJECT: g_value_set_int(value, self->options.max_per_object); break;
     case PROP_OVERLAP: g_value_set_enum(value, static_cast<gint>(self->options.overlap)); break;
     default: G_OBJECT_WARN_INVALID_PROPERTY_ID(object, id, pspec); break;
   }
@@ -149,6 +151,10 @@ static void gst_dtt_nms_class_init(GstDttNmsClass* klass) {
   g_object_class_install_property(gobject, PROP_MAX_DETECTIONS,
       g_param_spec_int("max-detections", "Max detections", "Keep the best N detections after NMS (0 = all)", 0,
                        G_MAXINT, d.max_detections, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_MAX_PER_OBJECT,
+      g_param_spec_int("max-per-object", "Max per object",
+                       "Keep the best N detections of each object after NMS (0 = all); bounds dttverify's crops",
+                       0, G_MAXINT, d.max_per_object, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_OVERLAP,
       g_param_spec_enum("overlap", "Overlap",
                         "How overlap is measured: box, rbox (rotated boxes: elongated parts at any angle) or mask "

@@ -112,11 +112,37 @@ TEST(Nms, KeptIndicesPointIntoTheInputAndTheCapComesAfterSuppression) {
   EXPECT_EQ(kept[1].score, 85);
 }
 
+TEST(Nms, PerObjectCapKeepsTheBestOfEachAndTheCappedStillSuppress) {
+  // Object 0: 90, 85 (apart), 80 (apart); object 1: 88 on top of object 0's 90, and 70 apart.
+  const std::vector<dtt::Match> in = {det(0, 90, {0, 0, 10, 10}),  det(0, 85, {50, 0, 10, 10}),
+                                      det(0, 80, {100, 0, 10, 10}), det(1, 88, {1, 0, 10, 10}),
+                                      det(1, 70, {200, 0, 10, 10}), det(0, 60, {150, 0, 10, 10})};
+  dtt::NmsOptions o;
+  o.iou = 0.5f;
+  o.max_per_object = 1;
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{0, 3})) << "the best of each object";
+  o.max_per_object = 2;
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{0, 3, 1, 4}));
+  o.max_detections = 3;  // both caps: the frame's comes after the object's
+  EXPECT_EQ(dtt::nmsKeep(in, o), (std::vector<size_t>{0, 3, 1}));
+  o.max_detections = 0;
+  o.max_per_object = 0;
+  EXPECT_EQ(dtt::nmsKeep(in, o).size(), 6u) << "0: no cap";
+  // Across objects, object 0's 90 suppresses object 1's 88. Capped at one per object, object 1's
+  // 88 is still suppressed: the cap comes after NMS, as when it is applied to NMS's output.
+  const std::vector<dtt::Match> across = {det(0, 95, {60, 0, 10, 10}), det(0, 90, {0, 0, 10, 10}),
+                                          det(1, 88, {1, 0, 10, 10}), det(1, 70, {200, 0, 10, 10})};
+  o.mode = dtt::NmsMode::AcrossObjects;
+  o.max_per_object = 1;
+  EXPECT_EQ(dtt::nmsKeep(across, o), (std::vector<size_t>{0, 3}));
+}
+
 TEST(Nms, DefaultsAreTheSharedOnes) {
   const dtt::NmsOptions o;
   EXPECT_EQ(o.iou, dtt::defaults::kNmsIou);
   EXPECT_EQ(o.mode, dtt::NmsMode::PerObject);
   EXPECT_EQ(o.max_detections, dtt::defaults::kMaxDetections);
+  EXPECT_EQ(o.max_per_object, 0);
 }
 
 TEST(Nms, ModeNames) {

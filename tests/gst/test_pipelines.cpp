@@ -623,7 +623,9 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
       {model, "--refine fast --min-fit 0 --nms-overlap rbox --contour", "refine=fast min-fit=0 nms-overlap=rbox contour=true"},
       {opt_model, "--search first-match", "search=first-match"},
       // The ranking network in front (the pin is none of its objects: ranked after them, still found).
-      {opt_model, "--search first-match --top-k 2 --rank " + rank_net, "search=first-match top-k=2 rank=" + rank_net}};
+      {opt_model, "--search first-match --top-k 2 --rank " + rank_net, "search=first-match top-k=2 rank=" + rank_net},
+      // The cap per object (bounds dttverify's crops).
+      {model, "--threshold 60 --max-per-object 2", "threshold=60 max-per-object=2"}};
   std::vector<std::vector<nlohmann::json>> results;
   for (const Setting& s : settings) {
     SCOPED_TRACE((s.model == model ? "LINE-2D model, " : "DTT-OPT model, ") +
@@ -653,7 +655,7 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
     results.push_back(tool);
   }
   // Exhaustive matching with plain scores ignores the new chunks: the LINE-2D model's detections.
-  ASSERT_EQ(results.size(), 8u);
+  ASSERT_EQ(results.size(), 9u);
   // Refined detections say so, carry a fit, a rotated box and sub-pixel placements; contours when asked.
   for (int r : {4, 5})
     for (int i = 0; i < kFrames; ++i)
@@ -670,5 +672,11 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
   // One object: first-match search is best-match search.
   for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[6][i]["detections"], results[2][i]["detections"]) << "frame " << i;
   for (int i = 0; i < kFrames; ++i) EXPECT_EQ(results[7][i]["detections"], results[2][i]["detections"]) << "frame " << i;
+  size_t capped = 0;  // frames where the cap binds: the piles of pins hold more than two
+  for (int i = 0; i < kFrames; ++i) {
+    EXPECT_LE(results[8][i]["detections"].size(), 2u) << "frame " << i;
+    capped += results[8][i]["detections"].size() == 2u;
+  }
+  EXPECT_GE(capped, 1u);
 }
 

@@ -141,6 +141,9 @@ class SyntheticPart(unittest.TestCase):
     def test_detect_options(self):
         frame = scene(480, 640, [(40, 60), (380, 250)])
         self.assertEqual(len(self.model.detect(frame, max_detections=1)), 1)
+        self.assertEqual(len(self.model.detect(frame, max_per_object=1)), 1)  # the scene holds one object, twice
+        with self.assertRaises(ValueError):
+            self.model.detect(frame, max_per_object=-1)
         self.assertEqual(self.model.detect(frame, objects=["part"]), self.model.detect(frame))
         self.assertEqual(self.model.detect(frame, threads=2), self.model.detect(frame))
         refined = self.model.detect(frame, refine="full", contour=True)
@@ -548,6 +551,7 @@ class RealData(unittest.TestCase):
               "--threads", "2", "--max-detections", "5"],
              {"threshold": 70, "nms": 0.3, "refine": "full", "contour": True, "nms_overlap": "rbox",
               "threads": 2, "max_detections": 5}),
+            (["--threshold", "70", "--max-per-object", "2"], {"threshold": 70, "max_per_object": 2}),
         ]
         total = 0
         for args, kw in option_sets:

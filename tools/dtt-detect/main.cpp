@@ -54,6 +54,8 @@ void help() {
       "                        fewer than MIN (0..1) of them (default 0 = off; needs colour images and a\n"
       "                        model learnt from colour images or meshes)\n"
       "  --max-detections N    keep the best N per image after NMS (default 0 = all)\n"
+      "  --max-per-object N    keep the best N of each object after NMS (default 0 = all); bounds\n"
+      "                        --verify's crops\n"
       "  --objects A,B         only look for these objects (with --search first-match: in this order)\n"
       "  --search S            all (default: every object's detections), first-match (the objects\n"
       "                        one after the other, stopping at the first with a detection; in the\n"
@@ -123,7 +125,7 @@ int main(int argc, char** argv) {
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   using namespace dtt;
   cli::Args args(argc, argv,
-                 {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "objects", "threads", "annotate", "repeat",
+                 {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "max-per-object", "objects", "threads", "annotate", "repeat",
                   "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence",
                   "proposals", "proposal-templates", "proposal-threshold", "verify", "verify-weight"},
                  {"help", "plain-scores", "contour"});
@@ -137,6 +139,7 @@ int main(int argc, char** argv) {
   NmsOptions nms_opt;
   nms_opt.iou = static_cast<float>(args.number("nms", nms_opt.iou, 0, 1));
   nms_opt.max_detections = args.integer("max-detections", nms_opt.max_detections, 0, 1000000);
+  nms_opt.max_per_object = args.integer("max-per-object", nms_opt.max_per_object, 0, 1000000);
   opt.threads = args.integer("threads", opt.threads, 1, 256);
   const int repeat = args.integer("repeat", 1, 1, 100000);
   opt.calibrated = !args.has("plain-scores");

@@ -29,6 +29,9 @@ struct NmsOptions {
   NmsMode mode = NmsMode::PerObject;
   NmsOverlap overlap = NmsOverlap::Box;
   int max_detections = defaults::kMaxDetections;  // keep the best N after NMS (0 = all)
+  // Keep the best N of each object after NMS (0 = all). The ones beyond still suppress others,
+  // as in NMS followed by a cap. Bounds the work of what follows (dttverify: a crop each).
+  int max_per_object = 0;
 };
 
 // "per-object", "across-objects" or "largest-wins"; false otherwise.
@@ -44,7 +47,8 @@ float rotatedIou(const cv::RotatedRect& a, const cv::RotatedRect& b);
 struct Model;
 
 // Indices into `matches` of the kept detections, best first (by score; by area then score for
-// LargestWins), at most options.max_detections of them when that is set. `model` gives the
+// LargestWins), at most options.max_detections of them and options.max_per_object of each
+// object when those are set. `model` gives the
 // outlines for NmsOverlap::Mask (without it Mask measures rotated boxes).
 std::vector<size_t> nmsKeep(const std::vector<Match>& matches, const NmsOptions& options,
                             const Model* model = nullptr);
