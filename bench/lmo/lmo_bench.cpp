@@ -31,7 +31,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <memory>
 #include <sstream>
 #include <thread>
@@ -175,14 +174,11 @@ std::vector<Frame> loadFrames(const fs::path& rgb, int limit) {
   return frames;
 }
 
-// NMS and the per-object cap, the same for both engines.
-std::vector<dtt::Match> postprocess(std::vector<dtt::Match> raw, const Settings& s) {
-  std::vector<dtt::Match> kept = dtt::nms(raw, s.nms);
-  std::map<int, int> count;
-  std::vector<dtt::Match> out;
-  for (const dtt::Match& m : kept)
-    if (++count[m.object_id] <= s.per_object) out.push_back(m);
-  return out;
+// NMS and the per-object cap (the library's, as dttnms max-per-object), the same for both engines.
+std::vector<dtt::Match> postprocess(const std::vector<dtt::Match>& raw, const Settings& s) {
+  dtt::NmsOptions o = s.nms;
+  o.max_per_object = s.per_object;
+  return dtt::nms(raw, o);
 }
 
 void writeDetections(const fs::path& file, const std::vector<Frame>& frames, const EngineRun& run,
