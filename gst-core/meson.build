@@ -28,6 +28,7 @@ core_sources = files(
   'src/online.cpp',
   'src/regions.cpp',
   'src/rank.cpp',
+  'src/area_resize.cpp',
   'src/verify.cpp',
   'src/proposals.cpp',
   'src/learn/negatives.cpp',

@@ -1,5 +1,7 @@
 #include "dtt/rank.hpp"
 
+#include "area_resize.hpp"
+
 #include <nlohmann/json.hpp>
 #include <opencv2/dnn.hpp>
 #include <opencv2/imgproc.hpp>
@@ -151,7 +153,7 @@ cv::Mat rankingCrop(const cv::Mat& image, const cv::Rect2d& box, double context,
     cv::remap(bgr, square, mx, my, cv::INTER_NEAREST, cv::BORDER_REPLICATE);
   }
   cv::Mat out;
-  cv::resize(square, out, cv::Size(size, size), 0, 0, cv::INTER_AREA);
+  resizeArea8UC3(square, cv::Size(size, size), out);  // cv::resize(INTER_AREA), bit for bit
   return out;
 }
 

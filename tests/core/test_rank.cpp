@@ -16,11 +16,22 @@ namespace {
 
 const std::string kRankDir = std::string(DTT_SOURCE_ROOT) + "/models/rank";
 
+fs::path scratchDir() { return fs::temp_directory_path() / ("dtt-test-rank-" + std::to_string(::getpid())); }
+
 std::string scratch(const std::string& name) {
-  const fs::path d = fs::temp_directory_path() / ("dtt-test-rank-" + std::to_string(::getpid()));
-  fs::create_directories(d);
-  return (d / name).string();
+  fs::create_directories(scratchDir());
+  return (scratchDir() / name).string();
 }
+
+// The scratch folder goes when the tests end, passed or not.
+class RemoveScratch : public ::testing::Environment {
+ public:
+  void TearDown() override {
+    std::error_code ec;
+    fs::remove_all(scratchDir(), ec);
+  }
+};
+[[maybe_unused]] ::testing::Environment* const kRemoveScratch = ::testing::AddGlobalTestEnvironment(new RemoveScratch);
 
 void writeText(const std::string& path, const std::string& text) {
   std::ofstream(path, std::ios::binary) << text;
@@ -67,6 +78,31 @@ TEST(RankingCrop, CentresASquareOfTheContextAndResizesByArea) {
   cv::resize(img(cv::Rect(90, 30, 60, 60)), want, cv::Size(30, 30), 0, 0, cv::INTER_AREA);
   ASSERT_EQ(crop.size(), cv::Size(30, 30));
   EXPECT_EQ(cv::norm(crop, want, cv::NORM_INF), 0);
+}
+
+// rankingCrop has its own area reduction (OpenCV's general one costs as much as a small
+// network's pass): it must give cv::resize's pixels exactly, at every ratio, or the networks no
+// longer see what they were trained on.
+TEST(RankingCrop, AreaReductionEqualsOpenCVsAtEveryRatio) {
+  cv::Mat img(480, 640, CV_8UC3);
+  cv::randu(img, 0, 256);
+  cv::GaussianBlur(img, img, cv::Size(0, 0), 1.5);  // smooth and random pixels: both kinds of rounding
+  cv::Mat noise(480, 640, CV_8UC3);
+  cv::randu(noise, 0, 256);
+  img(cv::Rect(0, 0, 320, 480)) = noise(cv::Rect(0, 0, 320, 480)) + 0;
+  cv::RNG rng(11);
+  int checked = 0;
+  for (int side = 1; side <= 400; ++side)
+    for (int size : {30, 48, 64, 96}) {
+      const int x = rng.uniform(0, 640 - side + 1), y = rng.uniform(0, 480 - side + 1);
+      const cv::Mat crop = dtt::rankingCrop(img, cv::Rect2d(x, y, side, side), 1.0, size);
+      cv::Mat want;
+      cv::resize(img(cv::Rect(x, y, side, side)), want, cv::Size(size, size), 0, 0, cv::INTER_AREA);
+      ASSERT_EQ(crop.size(), want.size());
+      EXPECT_EQ(cv::norm(crop, want, cv::NORM_INF), 0) << side << " px to " << size;
+      ++checked;
+    }
+  EXPECT_EQ(checked, 1600);
 }
 
 TEST(RankingCrop, ReplicatesTheBorderOutsideTheImage) {
