@@ -32,6 +32,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <numeric>
 #include <sstream>
 #include <thread>
 
@@ -96,6 +97,7 @@ struct EngineRun {
   int templates = 0;
   double train_s = 0;
   std::vector<std::vector<dtt::Pose>> poses;  // per detection when refined, else estimatePose's
+  std::vector<double> frame_ms;                // the one-thread pass, per frame
 };
 
 double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
@@ -465,15 +467,15 @@ int main(int argc, char** argv) {
     // One-thread pass, frame by frame in turns (ours, then cv::linemod), so the machine's noise
     // hits both alike; these detections are scored. Then the all-threads passes.
     EngineRun ours{s.dtt ? "dtt" : "line2d", {}, 0, 0, static_cast<int>(model->templates.size()),
-                   train_s - lm_train_ms / 1000 - cascade_ms / 1000, {}};
-    EngineRun cascade{"dtt-opt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000, {}};
+                   train_s - lm_train_ms / 1000 - cascade_ms / 1000, {}, {}};
+    EngineRun cascade{"dtt-opt", {}, 0, 0, static_cast<int>(model->templates.size()), train_s - lm_train_ms / 1000, {}, {}};
     std::vector<double> cascade_ratios;
     MatchTimings cascade_counts;
     std::vector<std::vector<Match>> cascade_only;  // cascades without the calibration, per frame
     double cascade_only_ms = 0;
-    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000, {}};
+    EngineRun theirs{"linemod", {}, 0, 0, lm.templates(), lm_train_ms / 1000, {}, {}};
     // Its training time is not told apart from the DTT templates' (same renderings): 0.
-    EngineRun base{"line2d", {}, 0, 0, plain ? static_cast<int>(plain->templates.size()) : 0, 0, {}};
+    EngineRun base{"line2d", {}, 0, 0, plain ? static_cast<int>(plain->templates.size()) : 0, 0, {}, {}};
     const Matcher matcher(model);
     const std::unique_ptr<Matcher> plain_matcher = plain ? std::make_unique<Matcher>(plain) : nullptr;
     PyramidBuilder builder(model->params);
@@ -498,30 +500,76 @@ int main(int argc, char** argv) {
       cascade_counts.addCounts(mt);
       return r;
     };
+    // --verify: each engine's one-thread detections rescored by the object ranker, on one thread,
+    // in the same frame-by-frame turns as the matching (so the VM's drift hits all alike); what
+    // falls below the detection threshold is dropped, as dtt-detect --verify does.
+    std::vector<std::unique_ptr<Ranker>> rankers;
+    for (const std::string& r : s.verify) rankers.push_back(std::make_unique<Ranker>(r));
+    struct Job {
+      EngineRun* run;
+      const Model* mdl;
+      const Ranker* ranker;
+      double weight;
+      std::string name;
+      std::vector<std::vector<Match>> detections;
+      std::vector<double> frame_ms;  // the verification alone
+      int crops = 0, dropped = 0;
+    };
+    std::vector<Job> jobs;
+    if (!s.verify.empty()) {
+      std::vector<std::pair<EngineRun*, const Model*>> sources = {{&ours, model.get()}};
+      if (plain) sources.insert(sources.begin(), {&base, plain.get()});
+      if (s.dtt_opt) sources.push_back({&cascade, model.get()});
+      for (size_t r = 0; r < rankers.size(); ++r) {
+        const std::string suffix = r == 0 ? "+verify" : "+verify:" + fs::path(s.verify[r]).stem().string();
+        for (const auto& [run, mdl] : sources)
+          jobs.push_back({run, mdl, rankers[r].get(), s.verify_weight, run->name + suffix, {}, {}});
+      }
+      for (double w : s.verify_sweep) {
+        char name[64];
+        std::snprintf(name, sizeof name, "+verify@%g", w);
+        jobs.push_back({sources.back().first, sources.back().second, rankers[0].get(), w,
+                        sources.back().first->name + name, {}, {}});
+      }
+    }
+    VerifyOptions vo;
+    vo.threshold = s.threshold;
     std::vector<double> ratios;
     {
       opt.threads = 1;
       cv::setNumThreads(1);
       double t_ours = 0, t_lm = 0;
-      for (const Frame& f : frames) {
+      for (size_t fi = 0; fi < frames.size(); ++fi) {
+        const Frame& f = frames[fi];
         auto t0 = Clock::now();
         ours.detections.push_back(ourFrame(f));
         const double a = msSince(t0);
         t_ours += a;
+        ours.frame_ms.push_back(a);
         if (plain) {
           t0 = Clock::now();
           base.detections.push_back(baseFrame(f));
-          base.ms_1 += msSince(t0) / frames.size();
+          base.frame_ms.push_back(msSince(t0));
+          base.ms_1 += base.frame_ms.back() / frames.size();
         }
         if (s.dtt_opt) {
           t0 = Clock::now();
           cascade.detections.push_back(cascadeFrame(f));
           const double c = msSince(t0);
+          cascade.frame_ms.push_back(c);
           cascade.ms_1 += c / frames.size();
           cascade_ratios.push_back(a / std::max(c, 1e-6));
           t0 = Clock::now();
           cascade_only.push_back(cascadeFrame(f, true));
           cascade_only_ms += msSince(t0) / frames.size();
+        }
+        for (Job& job : jobs) {
+          vo.weight = job.weight;
+          VerifyStats vs;
+          job.detections.push_back(verifyByRanking(job.run->detections[fi], *job.mdl, *job.ranker, f.image, vo, &vs));
+          job.frame_ms.push_back(vs.ms);
+          job.crops += vs.crops;
+          job.dropped += vs.dropped;
         }
         if (!s.linemod) continue;
         t0 = Clock::now();
@@ -577,7 +625,7 @@ int main(int argc, char** argv) {
     struct PoseStats { double ms = 0; int ok = 0, n = 0; };
     auto refinePoses = [&](const EngineRun& run, const Model& mdl,
                            const std::function<std::vector<Match>(const Frame&)>& raw_of, PoseStats& st) {
-      EngineRun r{run.name + "+pose", run.detections, 0, 0, run.templates, run.train_s, {}};
+      EngineRun r{run.name + "+pose", run.detections, 0, 0, run.templates, run.train_s, {}, {}};
       Renderer renderer;
       for (size_t i = 0; i < frames.size(); ++i) {
         cv::Mat gray;
@@ -618,69 +666,46 @@ int main(int argc, char** argv) {
       fs::create_directories(out / cascade.name);
       writeDetections(out / cascade.name / "detections.jsonl", frames, cascade, *model);
     }
-    // --verify: each engine's one-thread detections rescored by the object ranker, on one thread;
-    // what falls below the detection threshold is dropped, as dtt-detect --verify does.
+    // --verify: the one-thread results came from the pass in turns; here the network on all threads.
     std::vector<EngineRun> verified;
     nlohmann::json verify_stats = nlohmann::json::object();
-    if (!s.verify.empty()) {
-      std::vector<std::unique_ptr<Ranker>> rankers;
-      for (const std::string& r : s.verify) rankers.push_back(std::make_unique<Ranker>(r));
-      VerifyOptions vo;
-      vo.weight = s.verify_weight;
-      vo.threshold = s.threshold;
+    for (Job& job : jobs) {
+      const EngineRun* run = job.run;
+      EngineRun v{job.name, std::move(job.detections), 0, 0, run->templates, run->train_s, {}, {}};
+      const double ms = std::accumulate(job.frame_ms.begin(), job.frame_ms.end(), 0.0);
+      v.ms_1 = run->ms_1 + ms / frames.size();
+      // Against line2d, frame by frame: (the engine's matching + its verification) / line2d's matching.
+      // line2d is `base` beside DTT templates, else `ours`.
+      const EngineRun* line2d = plain ? &base : (!s.dtt ? &ours : nullptr);
+      std::vector<double> against;
+      for (size_t i = 0; line2d && i < frames.size(); ++i)
+        against.push_back((run->frame_ms[i] + job.frame_ms[i]) / std::max(line2d->frame_ms[i], 1e-6));
+      vo.weight = job.weight;
+      cv::setNumThreads(s.threads);  // the network on all threads, timed alone
+      double ms_all = 0;
+      for (size_t i = 0; i < frames.size(); ++i) {
+        VerifyStats vs;
+        verifyByRanking(run->detections[i], *job.mdl, *job.ranker, frames[i].image, vo, &vs);
+        ms_all += vs.ms;
+      }
       cv::setNumThreads(1);
-      std::vector<std::pair<const EngineRun*, const Model*>> sources = {{&ours, model.get()}};
-      if (plain) sources.insert(sources.begin(), {&base, plain.get()});
-      if (s.dtt_opt) sources.push_back({&cascade, model.get()});
-      struct Job { const EngineRun* run; const Model* mdl; const Ranker* ranker; double weight; std::string name; };
-      std::vector<Job> jobs;
-      for (size_t r = 0; r < rankers.size(); ++r) {
-        const std::string suffix = r == 0 ? "+verify" : "+verify:" + fs::path(s.verify[r]).stem().string();
-        for (const auto& [run, mdl] : sources)
-          jobs.push_back({run, mdl, rankers[r].get(), s.verify_weight, run->name + suffix});
-      }
-      for (double w : s.verify_sweep) {
-        char name[64];
-        std::snprintf(name, sizeof name, "+verify@%g", w);
-        jobs.push_back({sources.back().first, sources.back().second, rankers[0].get(), w, sources.back().first->name + name});
-      }
-      for (const Job& job : jobs) {
-        const EngineRun* run = job.run;
-        const Model* mdl = job.mdl;
-        const Ranker& ranker = *job.ranker;
-        vo.weight = job.weight;
-        EngineRun v{job.name, {}, 0, 0, run->templates, run->train_s, {}};
-        double ms = 0;
-        int crops = 0, dropped = 0;
-        for (size_t i = 0; i < frames.size(); ++i) {
-          VerifyStats vs;
-          v.detections.push_back(verifyByRanking(run->detections[i], *mdl, ranker, frames[i].image, vo, &vs));
-          ms += vs.ms;
-          crops += vs.crops;
-          dropped += vs.dropped;
-        }
-        v.ms_1 = run->ms_1 + ms / frames.size();
-        cv::setNumThreads(s.threads);  // the network on all threads, timed alone
-        double ms_all = 0;
-        for (size_t i = 0; i < frames.size(); ++i) {
-          VerifyStats vs;
-          verifyByRanking(run->detections[i], *mdl, ranker, frames[i].image, vo, &vs);
-          ms_all += vs.ms;
-        }
-        cv::setNumThreads(1);
-        v.ms_all = run->ms_all + ms_all / frames.size();
-        std::fprintf(stderr, "%s: %s: %d crops, %.2f ms each, %.1f ms per frame; %d dropped below %.0f\n", kTool,
-                     v.name.c_str(), crops, crops ? ms / crops : 0.0, ms / frames.size(), dropped, s.threshold);
-        verify_stats[v.name] = {{"ranker", ranker.description().path},
-                                {"weight", job.weight}, {"crops", crops}, {"ms_per_crop", crops ? ms / crops : 0.0},
-                                {"ms_per_frame", ms / frames.size()},
-                                {"ms_per_frame_all_threads", ms_all / frames.size()}, {"dropped", dropped}};
-        fs::create_directories(out / v.name);
-        writeDetections(out / v.name / "detections.jsonl", frames, v, *mdl);
-        verified.push_back(std::move(v));
-      }
-      cv::setNumThreads(s.threads);
+      v.ms_all = run->ms_all + ms_all / frames.size();
+      std::sort(against.begin(), against.end());
+      const double against_median = against.empty() ? NAN : against[against.size() / 2];
+      std::fprintf(stderr, "%s: %s: %d crops, %.2f ms each, %.1f ms per frame (%.3fx line2d, median per frame); %d dropped below %.0f\n",
+                   kTool, v.name.c_str(), job.crops, job.crops ? ms / job.crops : 0.0, ms / frames.size(),
+                   against_median, job.dropped, s.threshold);
+      verify_stats[v.name] = {{"ranker", job.ranker->description().path},
+                              {"weight", job.weight}, {"crops", job.crops},
+                              {"ms_per_crop", job.crops ? ms / job.crops : 0.0},
+                              {"ms_per_frame", ms / frames.size()},
+                              {"ms_per_frame_all_threads", ms_all / frames.size()}, {"dropped", job.dropped}};
+      if (!against.empty()) verify_stats[v.name]["against_line2d_median_per_frame"] = against_median;
+      fs::create_directories(out / v.name);
+      writeDetections(out / v.name / "detections.jsonl", frames, v, *job.mdl);
+      verified.push_back(std::move(v));
     }
+    cv::setNumThreads(s.threads);
     if (s.linemod) {
       cv::setNumThreads(s.threads);
       const size_t n = std::min(frames.size(), static_cast<size_t>(s.linemod_timing_frames));

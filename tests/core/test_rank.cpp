@@ -299,3 +299,4 @@ static void expectCommittedNetworkMatchesPyTorch(const std::string& prefix) {
 
 TEST(Ranker, CommittedNetworkMatchesPyTorchAndItsAccuracy) { expectCommittedNetworkMatchesPyTorch("lmo-rank"); }
 TEST(Ranker, CommittedFastNetworkMatchesPyTorchAndItsAccuracy) { expectCommittedNetworkMatchesPyTorch("lmo-rank-fast"); }
+TEST(Ranker, Committed48pxNetworkMatchesPyTorchAndItsAccuracy) { expectCommittedNetworkMatchesPyTorch("lmo-rank-48"); }

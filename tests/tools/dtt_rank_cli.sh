@@ -80,8 +80,8 @@ pin=$root/examples/data/pin/train.png
 "$detect" --model "$work/m.dtt" --threshold 70 "$pin" "$frame" > "$work/v0.jsonl"
 "$detect" --model "$work/m.dtt" --threshold 70 --verify "$net" --verify-weight 0 "$pin" "$frame" > "$work/v2.jsonl"
 cmp -s "$work/v0.jsonl" "$work/v2.jsonl" || fail "--verify-weight 0 changed the detections"
-# Both committed networks: the 96 px one and lmo-rank-fast (64 px), made for verification.
-for n in "$net" "$root/models/rank/lmo-rank-fast.json"; do
+# Every committed network: the 96 px one, and lmo-rank-fast (64 px) and lmo-rank-48, made for verification.
+for n in "$net" "$root/models/rank/lmo-rank-fast.json" "$root/models/rank/lmo-rank-48.json"; do
 "$detect" --model "$work/m.dtt" --threshold 70 --verify "$n" "$pin" "$frame" > "$work/v1.jsonl"
 "$py" - "$work/v0.jsonl" "$work/v1.jsonl" <<'PY'
 import json, sys
