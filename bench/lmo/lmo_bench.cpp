@@ -283,6 +283,12 @@ int main(int argc, char** argv) {
     while (std::getline(ss, r, ','))
       if (!r.empty()) s.verify.push_back(r);
     if (s.verify.empty()) return cli::usageError(kTool, "--verify takes ranker descriptors joined by commas");
+    // Engines are named after the file names (NAME+verify:STEM): two alike would overwrite each other.
+    for (size_t i = 1; i < s.verify.size(); ++i)
+      for (size_t j = 1; j < i; ++j)
+        if (fs::path(s.verify[i]).stem() == fs::path(s.verify[j]).stem())
+          return cli::usageError(kTool, "--verify: " + s.verify[j] + " and " + s.verify[i] +
+                                            " have the same file name, and their engines would share a name");
   }
   s.verify_weight = args.number("verify-weight", s.verify_weight, 0, 100);
   if (args.has("verify-sweep")) {
