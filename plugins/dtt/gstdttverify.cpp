@@ -7,15 +7,16 @@
  * detection's object in a crop around its box, and the detections that fall under `threshold`
  * lose their region-of-interest meta. The network sees colour and texture, which sparse gradient
  * templates do not: on LM-O it lifts DTT-OPT's mean AP@0.5 from 0.198 to 0.274 (docs/DTT.md). It
- * costs one network crop per detection, so put it after dttnms, on the few detections left. The
- * small network made for this, lmo-rank-fast.json, takes about 0.3 ms a crop on one core (the
- * 96 px lmo-rank.json 1.2-1.4 ms) for nearly the same AP (models/rank/README.md). Detections
+ * costs one network crop per detection, so put it after dttnms, on the few detections left
+ * (dttnms max-per-object=3 bounds them). The small networks made for this, lmo-rank-48.json
+ * and lmo-rank-fast.json, take about 0.14 and 0.26 ms a crop on one core (the 96 px
+ * lmo-rank.json 1.2-1.4 ms) for nearly the same AP (models/rank/README.md). Detections
  * of objects the network has no prototype for, and ROIs of other elements, are left alone. The
  * scores change in place: the metas keep their order.
  *
  * ## Example launch line
  * |[
- * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=lmo.dtt threshold=85 ! dttnms ! dttverify network=lmo-rank-fast.json threshold=85 ! dttjson location=- ! fakesink
+ * gst-launch-1.0 filesrc location=clip.avi ! decodebin ! videoconvert ! dttgradient ! dttmatch model=lmo.dtt threshold=85 ! dttnms max-per-object=3 ! dttverify network=lmo-rank-48.json threshold=85 ! dttjson location=- ! fakesink
  * ]|
  */
 #include "elements.hpp"
@@ -223,7 +224,7 @@ static void gst_dtt_verify_class_init(GstDttVerifyClass* klass) {
   gst_element_class_set_static_metadata(element, "DTT verification", "Filter/Analyzer/Video",
       "Rescores dtt detections by the object ranker's probability of their object in their box and removes those "
       "that fall under the threshold. Example: gst-launch-1.0 ... ! dttmatch model=lmo.dtt ! dttnms ! dttverify "
-      "network=lmo-rank-fast.json ! fakesink",
+      "network=lmo-rank-48.json ! fakesink",
       "gst-dtt developers");
   trans->start = start;
   trans->stop = stop;
