@@ -366,43 +366,48 @@ std::vector<GotDetection> verifyThrough(const std::string& desc, const cv::Mat& 
 
 // dttverify: the engine's verified scores on the ROI metas, those under the threshold removed,
 // unknown objects and other elements' ROIs left alone; weight 0 changes nothing; clear errors.
+// With every committed network: the 96 px one and the two made for verification.
 TEST(Verify, RescoresTheDetectionsAsTheEngineDoesAndDropsUnderTheThreshold) {
-  const cv::Mat img = lmoFrame();
-  const std::vector<std::tuple<std::string, cv::Rect, double>> dets = {
-      {"duck", {300, 180, 60, 70}, 92}, {"cat", {100, 220, 90, 80}, 91}, {"pin", {400, 300, 50, 40}, 90}};
-  const dtt::Ranker ranker(kNet);
-  std::vector<std::string> objects;
-  std::vector<cv::Rect2d> boxes;
-  std::vector<float> scores;
-  for (const auto& [o, b, s] : dets) {
-    objects.push_back(o);
-    boxes.emplace_back(b);
-    scores.push_back(static_cast<float>(s));
+  for (const char* name : {"lmo-rank", "lmo-rank-fast", "lmo-rank-48"}) {
+    SCOPED_TRACE(name);
+    const std::string net = std::string(DTT_SOURCE_ROOT) + "/models/rank/" + name + ".json";
+    const cv::Mat img = lmoFrame();
+    const std::vector<std::tuple<std::string, cv::Rect, double>> dets = {
+        {"duck", {300, 180, 60, 70}, 92}, {"cat", {100, 220, 90, 80}, 91}, {"pin", {400, 300, 50, 40}, 90}};
+    const dtt::Ranker ranker(net);
+    std::vector<std::string> objects;
+    std::vector<cv::Rect2d> boxes;
+    std::vector<float> scores;
+    for (const auto& [o, b, s] : dets) {
+      objects.push_back(o);
+      boxes.emplace_back(b);
+      scores.push_back(static_cast<float>(s));
+    }
+    const std::vector<float> want = dtt::verifiedScores(objects, boxes, scores, ranker, img);
+    ASSERT_NE(want[0], want[1]);
+    EXPECT_FLOAT_EQ(want[2], 90.f) << "pin has no prototype";
+
+    const auto got = verifyThrough("dttverify threshold=0 network=" + net, img, dets);
+    ASSERT_EQ(got.size(), 4u);
+    for (size_t i = 0; i < 3; ++i) {
+      EXPECT_EQ(got[i].object, objects[i]);
+      EXPECT_NEAR(got[i].score, want[i], 1e-3) << objects[i];
+      EXPECT_NEAR(got[i].confidence, want[i] / 100, 1e-5) << objects[i];
+      EXPECT_LE(got[i].score, scores[i] + 1e-3);
+    }
+    EXPECT_FALSE(got[3].from_dtt) << "the other element's ROI is kept as it was";
+
+    // A threshold between the two verified scores removes the weaker one only.
+    const double mid = 0.5 * (want[0] + want[1]);
+    const auto kept = verifyThrough("dttverify threshold=" + std::to_string(mid) + " network=" + net, img, dets);
+    ASSERT_EQ(kept.size(), 3u);
+    const std::string gone = want[0] < want[1] ? "duck" : "cat";
+    for (const GotDetection& d : kept) EXPECT_NE(d.object, gone);
+
+    const auto same = verifyThrough("dttverify weight=0 network=" + net, img, dets);
+    ASSERT_EQ(same.size(), 4u);
+    for (size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(same[i].score, scores[i]);
   }
-  const std::vector<float> want = dtt::verifiedScores(objects, boxes, scores, ranker, img);
-  ASSERT_NE(want[0], want[1]);
-  EXPECT_FLOAT_EQ(want[2], 90.f) << "pin has no prototype";
-
-  const auto got = verifyThrough("dttverify threshold=0 network=" + kNet, img, dets);
-  ASSERT_EQ(got.size(), 4u);
-  for (size_t i = 0; i < 3; ++i) {
-    EXPECT_EQ(got[i].object, objects[i]);
-    EXPECT_NEAR(got[i].score, want[i], 1e-3) << objects[i];
-    EXPECT_NEAR(got[i].confidence, want[i] / 100, 1e-5) << objects[i];
-    EXPECT_LE(got[i].score, scores[i] + 1e-3);
-  }
-  EXPECT_FALSE(got[3].from_dtt) << "the other element's ROI is kept as it was";
-
-  // A threshold between the two verified scores removes the weaker one only.
-  const double mid = 0.5 * (want[0] + want[1]);
-  const auto kept = verifyThrough("dttverify threshold=" + std::to_string(mid) + " network=" + kNet, img, dets);
-  ASSERT_EQ(kept.size(), 3u);
-  const std::string gone = want[0] < want[1] ? "duck" : "cat";
-  for (const GotDetection& d : kept) EXPECT_NE(d.object, gone);
-
-  const auto same = verifyThrough("dttverify weight=0 network=" + kNet, img, dets);
-  ASSERT_EQ(same.size(), 4u);
-  for (size_t i = 0; i < 3; ++i) EXPECT_DOUBLE_EQ(same[i].score, scores[i]);
 
   expectStartError("", "No ranking network given", "dttverify");
   expectStartError("network=/nonexistent/rank.json", "/nonexistent/rank.json: cannot open", "dttverify");
