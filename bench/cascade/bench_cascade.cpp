@@ -61,11 +61,16 @@ void help() {
       "  --per-cluster N       templates per cluster, per object (default 150: 12 for 1,800)\n"
       "  --bag-acceptance F    share of training bags the cascades must keep (default 1)\n"
       "  --rounds N            boosting rounds per cluster (default 24)\n"
+      "  --cascade-best K      per window that passes a cascade, only the K members that score best\n"
+      "                        there go on to the finer levels (default 0: all)\n"
       "  --bootstrap           retrain each cluster with the pool windows its first cascade passes\n"
       "  --negatives DIR       negative images (default: opencv-doc's)\n"
       "  --cache DIR           negative pool cache (default the user's cache folder)\n"
       "  --test-every K        recall frames (default 10; held out from cutting)\n"
       "  --repeat N            timing turns (default 9)\n"
+      "  --save-models PREFIX  write each count's models to PREFIX-N-exhaustive.dttm and PREFIX-N-dtt-opt.dttm\n"
+      "  --load-models PREFIX  time and score models written by --save-models instead of building them\n"
+      "                        (build times are then not measured)\n"
       "  --json FILE           write the figures\n");
 }
 
@@ -73,9 +78,10 @@ void help() {
 
 int main(int argc, char** argv) {
   using namespace dtt;
-  std::string data, json_out, negatives = learn::defaultNegativeFolder(), cache = learn::defaultCacheFolder();
+  std::string data, json_out, save_prefix, load_prefix, negatives = learn::defaultNegativeFolder(), cache = learn::defaultCacheFolder();
   std::vector<int> counts = {1000, 4000, 8000, 16000, 30000};
   float threshold = 80;
+  int cascade_best = 0;
   int per_cluster = 150, test_every = 10, repeat = 9, rounds = learn::BoostOptions().rounds;
   double bag_acceptance = 1.0;
   bool bootstrap = false;
@@ -97,11 +103,14 @@ int main(int argc, char** argv) {
       else if (a == "--negatives") negatives = next();
       else if (a == "--bag-acceptance") bag_acceptance = std::stod(next());
       else if (a == "--bootstrap") bootstrap = true;
+      else if (a == "--cascade-best") cascade_best = std::max(0, std::stoi(next()));
       else if (a == "--rounds") rounds = std::max(1, std::stoi(next()));
       else if (a == "--cache") cache = next();
       else if (a == "--test-every") test_every = std::max(2, std::stoi(next()));
       else if (a == "--repeat") repeat = std::max(1, std::stoi(next()));
       else if (a == "--json") json_out = next();
+      else if (a == "--save-models") save_prefix = next();
+      else if (a == "--load-models") load_prefix = next();
       else if (a == "--pyramid") {
         if (!Params::parseSpreading(next(), pyramid)) throw std::invalid_argument("bad --pyramid");
       } else if (a == "--help" || a == "-h") {
@@ -125,17 +134,19 @@ int main(int argc, char** argv) {
     all.params.T = pyramid;
     if (const std::string e = all.params.validate(); !e.empty()) throw std::invalid_argument("--pyramid: " + e);
     std::map<int, learn::PositiveView> views;
-    const auto t_cut = Clock::now();
-    bench::cutLmoTemplates(all, cut, *std::max_element(counts.begin(), counts.end()),
-                           [&](const Template& t, const cv::Mat& v, cv::Point o0) {
-                             views[t.id] = learn::positiveFromImage(t, v, o0, all.params);
-                           });
-    std::fprintf(stderr, "dtt-bench-cascade: cut %zu templates (%.1f s)\n", all.templates.size(), ms(t_cut) / 1000);
-    std::string note;
-    const learn::NegativePool pool =
-        learn::cachedNegativePool({negatives}, all.params, learn::NegativeOptions(), cache, nullptr, &note);
-    std::fprintf(stderr, "dtt-bench-cascade: negative pool %zu images, %zu windows (%s)\n", pool.images(),
-                 pool.windows.size(), note.c_str());
+    learn::NegativePool pool;
+    if (load_prefix.empty()) {
+      const auto t_cut = Clock::now();
+      bench::cutLmoTemplates(all, cut, *std::max_element(counts.begin(), counts.end()),
+                             [&](const Template& t, const cv::Mat& v, cv::Point o0) {
+                               views[t.id] = learn::positiveFromImage(t, v, o0, all.params);
+                             });
+      std::fprintf(stderr, "dtt-bench-cascade: cut %zu templates (%.1f s)\n", all.templates.size(), ms(t_cut) / 1000);
+      std::string note;
+      pool = learn::cachedNegativePool({negatives}, all.params, learn::NegativeOptions(), cache, nullptr, &note);
+      std::fprintf(stderr, "dtt-bench-cascade: negative pool %zu images, %zu windows (%s)\n", pool.images(),
+                   pool.windows.size(), note.c_str());
+    }
     std::vector<int> order(all.templates.size());
     for (size_t i = 0; i < order.size(); ++i) order[i] = static_cast<int>(i);
     std::shuffle(order.begin(), order.end(), std::mt19937(1));
@@ -144,41 +155,56 @@ int main(int argc, char** argv) {
     for (const auto& f : test) test_images.push_back(cv::imread(f.path, cv::IMREAD_COLOR));
 
     nlohmann::json report = {{"frame", test[0].path}, {"threshold", threshold}, {"pyramid", pyramid},
-                             {"per_cluster", per_cluster}, {"bag_acceptance", bag_acceptance}, {"bootstrap", bootstrap}, {"rounds", rounds}, {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
+                             {"per_cluster", per_cluster}, {"bag_acceptance", bag_acceptance}, {"bootstrap", bootstrap}, {"rounds", rounds}, {"cascade_best", cascade_best}, {"test_frames", test.size()}, {"rows", nlohmann::json::array()}};
     std::printf("| templates | clusters | build s | exhaustive ms | cascades ms | dtt-opt ms | speed-up cascades | dtt-opt |"
                 " exhaustive 2 thr | dtt-opt 2 thr | recall exhaustive | cascades | dtt-opt | detections kept | windows passing |\n");
     std::printf("|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n");
     for (int n : counts) {
-      n = std::min<int>(n, static_cast<int>(order.size()));
-      auto exh = std::make_shared<Model>();
-      exh->params = all.params;
-      exh->objects = all.objects;
-      std::vector<learn::PositiveView> pos;
-      for (int i = 0; i < n; ++i) {
-        const int id = exh->addTemplate(all.templates[order[i]]);
-        auto it = views.find(order[i]);
-        if (it == views.end()) continue;
-        pos.push_back(it->second);
-        pos.back().template_id = id;
+      const std::string prefix_n = "-" + std::to_string(n);
+      std::shared_ptr<Model> exh, opt_model;
+      double build_s = 0, cascades_s = 0, worst_object_s = 0;
+      if (!load_prefix.empty()) {
+        exh = std::make_shared<Model>(loadModel(load_prefix + prefix_n + "-exhaustive.dttm"));
+        opt_model = std::make_shared<Model>(loadModel(load_prefix + prefix_n + "-dtt-opt.dttm"));
+        if (!exh->params.sameMaps(opt_model->params) || exh->templates.size() != opt_model->templates.size())
+          throw std::invalid_argument(load_prefix + prefix_n + ": the two models do not hold the same templates");
+        all.params = exh->params;
+      } else {  // cut, build and calibrate
+        n = std::min<int>(n, static_cast<int>(order.size()));
+        exh = std::make_shared<Model>();
+        exh->params = all.params;
+        exh->objects = all.objects;
+        exh->shapes = all.shapes;
+        std::vector<learn::PositiveView> pos;
+        for (int i = 0; i < n; ++i) {
+          const int id = exh->addTemplate(all.templates[order[i]]);
+          auto it = views.find(order[i]);
+          if (it == views.end()) continue;
+          pos.push_back(it->second);
+          pos.back().template_id = id;
+        }
+        opt_model = std::make_shared<Model>(*exh);
+        const auto t_build = Clock::now();
+        for (size_t o = 0; o < opt_model->objects.size(); ++o) {
+          const int count = opt_model->templateCount(static_cast<int>(o));
+          if (count == 0) continue;
+          learn::DttOptOptions oo;
+          oo.cluster.clusters = std::max(1, (count + per_cluster / 2) / per_cluster);
+          oo.bag_acceptance = bag_acceptance;
+          oo.bootstrap = bootstrap;
+          oo.boost.rounds = rounds;
+          learn::CascadeStats cs;
+          learn::setCascades(*opt_model, static_cast<int>(o), learn::buildCascades(*opt_model, static_cast<int>(o), pos, pool, oo, &cs));
+          worst_object_s = std::max(worst_object_s, cs.total_ms / 1000);
+        }
+        cascades_s = ms(t_build) / 1000;
+        learn::calibrateScores(*opt_model, pool);
+        build_s = ms(t_build) / 1000;
+        if (!save_prefix.empty()) {
+          saveModel(*exh, save_prefix + prefix_n + "-exhaustive.dttm");
+          saveModel(*opt_model, save_prefix + prefix_n + "-dtt-opt.dttm");
+        }
       }
-      auto opt_model = std::make_shared<Model>(*exh);
-      const auto t_build = Clock::now();
-      double worst_object_s = 0;
-      for (size_t o = 0; o < opt_model->objects.size(); ++o) {
-        const int count = opt_model->templateCount(static_cast<int>(o));
-        if (count == 0) continue;
-        learn::DttOptOptions oo;
-        oo.cluster.clusters = std::max(1, (count + per_cluster / 2) / per_cluster);
-        oo.bag_acceptance = bag_acceptance;
-        oo.bootstrap = bootstrap;
-        oo.boost.rounds = rounds;
-        learn::CascadeStats cs;
-        learn::setCascades(*opt_model, static_cast<int>(o), learn::buildCascades(*opt_model, static_cast<int>(o), pos, pool, oo, &cs));
-        worst_object_s = std::max(worst_object_s, cs.total_ms / 1000);
-      }
-      const double cascades_s = ms(t_build) / 1000;
-      learn::calibrateScores(*opt_model, pool);
-      const double build_s = ms(t_build) / 1000;
       const Matcher me(exh), mc(opt_model);
       PyramidBuilder builder(all.params);
       MatchOptions o1;
@@ -187,6 +213,7 @@ int main(int argc, char** argv) {
       MatchOptions c1 = o1;  // the cascades alone: plain scores
       c1.method = MatchMethod::Auto;
       c1.calibrated = false;
+      c1.cascade_best = cascade_best;
       MatchOptions d1 = c1;  // DTT-OPT: cascades and calibrated scores
       d1.calibrated = true;
       std::vector<double> te, tc, td, ratio, ratio_d;

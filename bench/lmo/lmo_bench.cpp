@@ -65,6 +65,7 @@ struct Settings {
   // cheaper than two (BENCHMARKS.md). cv::linemod keeps getDefaultLINE's 5,8.
   std::vector<int> pyramid = {5, 8, 8};
   float coarse_threshold = -1;  // our engine's coarse gate (negative: automatic, 50 + threshold/2)
+  int cascade_best = 0;         // DTT-OPT: members a passing window sends on (0 = all)
   // DTT (docs/DTT.md): our templates learnt with dtt_candidates times the features, then the
   // feature SVM keeps `features` of them against the negative pool.
   bool dtt = false;
@@ -139,6 +140,8 @@ void help() {
       "  --calibration-quantile Q  the clutter quantile calibration equalises (default the library's)\n"
       "  --calibration-windows N   pool windows per template for it (default the library's)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
+      "  --cascade-best K      DTT-OPT: per window that passes a cascade, only the K members that\n"
+      "                        score best there go on to the finer levels (default 0: all)\n"
       "  --coarse-threshold PCT  our engine's gate on the coarser levels (default automatic,\n"
       "                        50 + threshold/2, cv::linemod's mapping); higher is faster\n"
       "  --features N          features per template of our engine (default 63; linemod keeps its 63)\n"
@@ -248,7 +251,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
-                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "negatives", "clusters", "dtt-tune", "calibration-quantile",
+                  "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "cascade-best", "negatives", "clusters", "dtt-tune", "calibration-quantile",
                   "calibration-windows", "pose-starts", "verify", "verify-weight", "verify-sweep"},
                  {"no-linemod", "dtt", "dtt-opt", "calibrate", "refine-pose", "help"});
   if (args.has("help")) { help(); return 0; }
@@ -275,6 +278,7 @@ int main(int argc, char** argv) {
   s.linemod = !args.has("no-linemod");
   s.color_check = static_cast<float>(args.number("color-check", s.color_check, 0, 1));
   s.coarse_threshold = static_cast<float>(args.number("coarse-threshold", s.coarse_threshold, -1, 100));
+  s.cascade_best = args.integer("cascade-best", s.cascade_best, 0, 64);
   s.dtt = args.has("dtt");
   s.dtt_opt = args.has("dtt-opt");
   s.calibrate = args.has("calibrate");
@@ -502,6 +506,7 @@ int main(int argc, char** argv) {
       MatchOptions o = opt;
       o.method = MatchMethod::Auto;
       o.calibrated = !plain || s.calibrate;
+      o.cascade_best = s.cascade_best;
       MatchTimings mt;
       auto r = postprocess(matcher.match(*builder.build(f.image), o, &mt), s);
       if (!plain) return r;  // counted once a frame, on the one-thread pass of the cascades alone
@@ -756,6 +761,7 @@ int main(int argc, char** argv) {
                            {"threshold", s.threshold},
                            {"color_check", s.color_check},
                            {"coarse_threshold", s.coarse_threshold},
+                           {"cascade_best", s.cascade_best},
                            {"pyramid", s.pyramid},
                            {"nms", {{"mode", nmsModeName(s.nms.mode)}, {"iou", s.nms.iou}}},
                            {"per_object", s.per_object},

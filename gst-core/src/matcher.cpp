@@ -37,9 +37,11 @@ struct LevelView {
 
 }  // namespace
 
-// Every template's features copied into one block in model order, whatever order the model's
-// vectors were allocated in: templates are visited in that order, so the block streams through
-// the cache (and the TLB) instead of hopping over the heap.
+// Every template's features copied into one block in the order the matcher visits templates
+// (each cascade's members, then the other templates in model order), whatever order the model's
+// vectors were allocated in, and the coarsest levels ahead of the finer ones: every template's
+// coarsest level is scored each frame, the finer ones only for candidates. The block then streams
+// through the cache (and the TLB) instead of hopping over the heap.
 struct PackedTemplates {
   std::vector<Feature> features;
   std::vector<LevelView> views;     // per template its levels, consecutive
@@ -50,36 +52,54 @@ struct PackedTemplates {
   std::vector<cv::Point> anchor_cells;   // anchorCells() of each template
 
   explicit PackedTemplates(const Model& m) {
+    in_cascade.assign(m.templates.size(), 0);
+    std::vector<int> order;  // visit order (validateCascades: every member once)
+    order.reserve(m.templates.size());
+    for (const Cascade& c : m.cascades)
+      for (int id : c.members)
+        if (!in_cascade[id]) {
+          in_cascade[id] = 1;
+          order.push_back(id);
+        }
+    for (size_t i = 0; i < m.templates.size(); ++i)
+      if (!in_cascade[i]) order.push_back(static_cast<int>(i));
     size_t total = 0, levels = 0;
     for (const Template& t : m.templates) {
       levels += t.levels.size();
       for (const TemplateLevel& l : t.levels) total += l.features.size();
     }
     features.reserve(total);
-    views.reserve(levels);
-    first_view.reserve(m.templates.size());
-    for (const Template& t : m.templates) {
-      first_view.push_back(views.size());
-      object_id.push_back(t.object_id);
-      level_count.push_back(static_cast<int>(t.levels.size()));
-      for (const TemplateLevel& l : t.levels) {
-        LevelView v;
-        v.features.p = features.data() + features.size();  // reserved: no reallocation
-        v.features.n = l.features.size();
-        v.width = l.width;
-        v.height = l.height;
-        features.insert(features.end(), l.features.begin(), l.features.end());
-        views.push_back(v);
-      }
+    views.resize(levels);
+    first_view.resize(m.templates.size());
+    object_id.resize(m.templates.size());
+    level_count.resize(m.templates.size());
+    size_t next_view = 0;
+    for (int id : order) {
+      const Template& t = m.templates[id];
+      first_view[id] = next_view;
+      next_view += t.levels.size();
+      object_id[id] = t.object_id;
+      level_count[id] = static_cast<int>(t.levels.size());
     }
-    in_cascade.assign(m.templates.size(), 0);
-    for (const Cascade& c : m.cascades)
-      for (int id : c.members) in_cascade[id] = 1;
+    auto pack = [&](int id, size_t l) {
+      const TemplateLevel& tl = m.templates[id].levels[l];
+      LevelView& v = views[first_view[id] + l];
+      v.features.p = features.data() + features.size();  // reserved: no reallocation
+      v.features.n = tl.features.size();
+      v.width = tl.width;
+      v.height = tl.height;
+      features.insert(features.end(), tl.features.begin(), tl.features.end());
+    };
+    for (int id : order)
+      for (size_t l = 0; l < m.templates[id].levels.size(); ++l) pack(id, l);
     for (const Template& t : m.templates) anchor_cells.push_back(anchorCells(t, m.params));
   }
 };
 
 namespace {
+
+// MatchOptions::cascade_best's largest value (a window's count is a byte).
+constexpr int kMaxCascadeBest = 64;
 
 // Final candidates kept per template (the best grid scores), so a very low threshold cannot
 // explode the pixel refinement.
@@ -91,6 +111,14 @@ constexpr size_t kGroupSize = 64;
 constexpr size_t kScratchPad = 16;
 
 using Span = simd::Span;  // grid row y and its columns x0..x1
+
+// A cascade member's coarsest-level candidate, by the window its anchor falls in.
+struct WindowCandidate {
+  float margin;     // coarse score over the member's coarse gate, points
+  uint32_t member;  // index into the cascade's members
+  cv::Point cell;   // the candidate, coarsest-level pixels
+  int raw;          // its raw coarse score
+};
 
 struct Scratch {
   std::vector<uint16_t> window;
@@ -125,11 +153,17 @@ struct Scratch {
   std::vector<std::pair<cv::Point, int>> coarse;  // a group's coarsest-level candidates, template after template
   std::vector<size_t> coarse_end;                 // where each template's end in `coarse`
   std::vector<Match> out;
-  // Cascades: the windows alive (x, y) and their partial scores, the survivors' bitmap, and the
-  // counts per stage (MatchTimings).
+  // Cascades: the windows alive (x, y) and their partial scores, the bitmap of windows near a
+  // passing one, and the counts per stage (MatchTimings). With MatchOptions::cascade_best: the
+  // best candidates of each window and how many it holds, then those candidates member by member
+  // (member i's at [member_start[i], member_start[i + 1]) of by_member).
   std::vector<cv::Point> alive;
-  std::vector<uint8_t> survivors;
   std::vector<float> partial;
+  std::vector<uint8_t> near_survivor;
+  std::vector<WindowCandidate> window_candidates;
+  std::vector<uint8_t> window_held;
+  std::vector<size_t> member_start, member_fill;
+  std::vector<std::pair<cv::Point, int>> by_member;
   MatchTimings counts;
 };
 
@@ -283,8 +317,9 @@ void basePointers(const LevelView& t, const LevelMaps& lev, Scratch& s, bool spr
 }
 
 // Scores the spans of `t` with the linearized memories: cell (x, y) gets the raw score of the
-// template's origin at (x*T, y*T) of the level.
-void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s) {
+// template's origin at (x*T, y*T) of the level, exact where it reaches `gate` (0: everywhere)
+// and below `gate` elsewhere.
+void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k, Scratch& s, uint16_t gate = 0) {
   const int gw = lev.grid_w;
   const size_t n = t.features.size();
   // Levels without response memories (level 0 of a deeper pyramid) look responses up from the
@@ -309,7 +344,8 @@ void scoreSpans(const LevelView& t, const LevelMaps& lev, const simd::Kernels& k
   }
   for (const Span* sp = s.spans.data(); sp != s.spans.data() + s.span_count; ++sp) {
     const size_t off = static_cast<size_t>(sp->y) * gw + sp->x0;
-    k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp->x1 - sp->x0 + 1));
+    if (gate) k.sumRowsGated(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp->x1 - sp->x0 + 1), gate);
+    else k.sumRowsPadded(s.scoreAt(off), s.base.data(), n, off, static_cast<size_t>(sp->x1 - sp->x0 + 1));
   }
 }
 
@@ -330,9 +366,10 @@ void collectSpans(int gy0, int gy1, int gw, const simd::Kernels& k, Scratch& s) 
 // candidates merge, so a level where nothing prunes costs one dense pass, not one per candidate.
 // Level 0 keeps its local maxima within `margin` of the threshold. One level per call: `s.cells`
 // holds the coarser level's candidates on entry (none for the coarsest) and this level's on exit;
-// false when none are left.
+// false when none are left. The coarsest level is scored on the grid's rows dense_y0..dense_y1
+// only (clipped to the grid).
 bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float threshold, float coarse, float margin,
-               const simd::Kernels& k, Scratch& s) {
+               const simd::Kernels& k, Scratch& s, int dense_y0 = 0, int dense_y1 = INT_MAX) {
   const int L = static_cast<int>(pyr.levels.size());
   {
     const LevelView& tl = tpl[l];
@@ -347,11 +384,15 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
     s.row_lo.assign(lev.grid_h, INT32_MAX);
     s.row_hi.assign(lev.grid_h, -1);
     const bool dense = l == L - 1;
-    int gy0 = 0, gy1 = g.gy_max;
+    int gy0 = std::max(0, dense_y0), gy1 = std::min(g.gy_max, dense_y1);
     if (dense) {
+      if (gy0 > gy1) {
+        s.cells.clear();
+        return false;
+      }
       // Rows are contiguous in the linearized memories: one span over all of them (the cells past
       // gx_max are scored too, cheaper than a short span per row, and skipped below).
-      s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
+      s.setSpans({Span{gy0, 0, (gy1 - gy0 + 1) * gw - 1}});
     } else {
       // A coarser cell at c (its pixels) holds the best position within T1/2 of it, that is
       // within T1 + 1 of 2c here; the nearest cell of this grid is within T/2 more.
@@ -379,9 +420,9 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
       if (gy1 < 0) return false;
       collectSpans(gy0, gy1, gw, k, s);
     }
-    scoreSpans(tl, lev, k, s);
     const float gate = l == 0 ? std::max(0.0f, threshold - margin) : coarse;
     const uint16_t thr = static_cast<uint16_t>(std::max(1, rawThreshold(gate, tl.features.size())));
+    scoreSpans(tl, lev, k, s, thr);  // only the cells at the gate need their exact scores
     // The cells at the gate, all spans in one call; on level 0 only the local maxima among the
     // scored cells within simd::kPeakRadius (ties go to the first position): the kernel drops those
     // a neighbour in their span beats, keepPeaks tests the rest. The dense grid is scanned row by
@@ -389,10 +430,10 @@ bool levelPass(const LevelView* tpl, const FeaturePyramid& pyr, int l, float thr
     const Span* scan = s.spans.data();
     size_t scans = s.span_count, cells = 0;
     if (dense) {
-      if (s.rows.size() < static_cast<size_t>(g.gy_max) + 1) s.rows.resize(static_cast<size_t>(g.gy_max) + 1);
-      for (int y = 0; y <= g.gy_max; ++y) s.rows[y] = Span{y, 0, g.gx_max};
+      scans = static_cast<size_t>(gy1 - gy0) + 1;
+      if (s.rows.size() < scans) s.rows.resize(scans);
+      for (int y = gy0; y <= gy1; ++y) s.rows[y - gy0] = Span{y, 0, g.gx_max};
       scan = s.rows.data();
-      scans = static_cast<size_t>(g.gy_max) + 1;
       cells = scans * static_cast<size_t>(g.gx_max + 1);
     } else {
       for (size_t i = 0; i < scans; ++i) cells += static_cast<size_t>(scan[i].x1 - scan[i].x0 + 1);
@@ -460,12 +501,14 @@ void prefetchFeatures(const LevelView& tl) {
 // Best score first, then template id, row and column: a deterministic order whatever the
 // threads did. Sorted as packed integer keys (scores are non-negative, so their bits order like
 // them), which moves a third of the bytes of the matches and compares without branches on floats.
-void sortMatches(std::vector<Match>& all) {
-  struct Key {
-    uint64_t hi, lo;
-    uint32_t index;
-  };
-  std::vector<Key> keys(all.size());
+struct SortKey {
+  uint64_t hi, lo;
+  uint32_t index;
+};
+// `all` sorted into `sorted` (its first `limit`; 0 = all). The buffers of `keys` and `all` are the
+// caller's to keep: a frame's matches run to megabytes, and fresh ones cost a page fault per 4 kB.
+void sortMatches(const std::vector<Match>& all, size_t limit, std::vector<SortKey>& keys, std::vector<Match>& sorted) {
+  keys.resize(all.size());
   for (size_t i = 0; i < all.size(); ++i) {
     const Match& m = all[i];
     uint32_t bits;
@@ -474,10 +517,13 @@ void sortMatches(std::vector<Match>& all) {
                (static_cast<uint64_t>(static_cast<uint32_t>(m.y)) << 32) | static_cast<uint32_t>(m.x),
                static_cast<uint32_t>(i)};
   }
-  std::sort(keys.begin(), keys.end(), [](const Key& a, const Key& b) { return a.hi != b.hi ? a.hi < b.hi : a.lo < b.lo; });
-  std::vector<Match> sorted(all.size());
-  for (size_t i = 0; i < keys.size(); ++i) sorted[i] = all[keys[i].index];
-  all.swap(sorted);
+  const size_t n = limit > 0 ? std::min(limit, keys.size()) : keys.size();
+  auto before = [](const SortKey& a, const SortKey& b) { return a.hi != b.hi ? a.hi < b.hi : a.lo < b.lo; };
+  if (n < keys.size()) std::partial_sort(keys.begin(), keys.begin() + n, keys.end(), before);
+  else std::sort(keys.begin(), keys.end(), before);
+  sorted.clear();
+  sorted.reserve(n);
+  for (size_t i = 0; i < n; ++i) sorted.push_back(all[keys[i].index]);
 }
 
 // A template to match and its levels in the packed block (same count as the pyramid's).
@@ -615,12 +661,12 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
     const cv::Point d = p.anchor_cells[st.template_id];
     const Grid g = gridOf(tl, lev);
     n.stage_in[si] += s.alive.size();
+    const int thr = std::max(0, rawThreshold(st.tau, tl.features.size()));
     if (g.fits()) {
       newMarks(s, static_cast<size_t>(gw) * lev.grid_h);
       s.setSpans({Span{0, 0, (g.gy_max + 1) * gw - 1}});
-      scoreSpans(tl, lev, k, s);
+      scoreSpans(tl, lev, k, s, static_cast<uint16_t>(std::min(thr, 65535)));  // only "at least tau" counts
     }
-    const int thr = std::max(0, rawThreshold(st.tau, tl.features.size()));
     size_t kept = 0;
     for (size_t i = 0; i < s.alive.size(); ++i) {
       const cv::Point w = s.alive[i];
@@ -639,21 +685,90 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
   }
   n.windows_passed += s.alive.size();
   if (s.alive.empty()) return;
-  // The surviving windows as a bitmap over the window range.
+  // The windows within kSeedRadius of a passing one, as a bitmap over the window range, and the
+  // rows it has any in.
   const int ww = x1 - x0 + 1, wh = y1 - y0 + 1;
-  s.survivors.assign(static_cast<size_t>(ww) * wh, 0);
-  for (const cv::Point& w : s.alive) s.survivors[static_cast<size_t>(w.y - y0) * ww + (w.x - x0)] = 1;
-  auto nearSurvivor = [&](int wx, int wy) {
-    for (int y = std::max(y0, wy - kSeedRadius); y <= std::min(y1, wy + kSeedRadius); ++y)
-      for (int x = std::max(x0, wx - kSeedRadius); x <= std::min(x1, wx + kSeedRadius); ++x)
-        if (s.survivors[static_cast<size_t>(y - y0) * ww + (x - x0)]) return true;
-    return false;
-  };
+  const size_t windows = static_cast<size_t>(ww) * wh;
+  std::vector<uint8_t>& near = s.near_survivor;
+  near.assign(windows, 0);
+  int ny0 = wh, ny1 = -1;
+  for (const cv::Point& w : s.alive)
+    for (int y = std::max(y0, w.y - kSeedRadius); y <= std::min(y1, w.y + kSeedRadius); ++y) {
+      for (int x = std::max(x0, w.x - kSeedRadius); x <= std::min(x1, w.x + kSeedRadius); ++x)
+        near[static_cast<size_t>(y - y0) * ww + (x - x0)] = 1;
+      ny0 = std::min(ny0, y - y0);
+      ny1 = std::max(ny1, y - y0);
+    }
   const int T = lev.T;
-  matchGroup(members, pyr, opt, k, s, [&](size_t i, cv::Point cell) {
-    const cv::Point d = p.anchor_cells[members[i].tpl->id];
-    return nearSurvivor(cell.x / T + d.x, cell.y / T + d.y);
-  });
+  // A member's coarsest-level candidate at `cell` (that level's pixels): its window's index, or
+  // -1 where that window is not near a passing one.
+  auto windowOf = [&](const cv::Point& d, cv::Point cell) -> long {
+    const int wx = cell.x / T + d.x - x0, wy = cell.y / T + d.y - y0;
+    if (wx < 0 || wy < 0 || wx >= ww || wy >= wh) return -1;
+    const size_t w = static_cast<size_t>(wy) * ww + wx;
+    return near[w] ? static_cast<long>(w) : -1;
+  };
+  if (opt.cascade_best <= 0 || opt.coarse_only) {
+    matchGroup(members, pyr, opt, k, s,
+               [&](size_t i, cv::Point cell) { return windowOf(p.anchor_cells[members[i].tpl->id], cell) >= 0; });
+    return;
+  }
+  // The members' coarsest-level candidates near passing windows, by the window of their anchor;
+  // per window the best `cascade_best` (by their margin over their coarse gate) go on.
+  const size_t K = static_cast<size_t>(opt.cascade_best);
+  std::vector<WindowCandidate>& best = s.window_candidates;  // K a window, best first
+  std::vector<uint8_t>& held = s.window_held;
+  best.resize(windows * K);
+  held.assign(windows, 0);
+  const bool coarsest_only = top > 0;  // a one-level pyramid's level 0 is scored whole (its peaks)
+  for (size_t i = 0; i < members.size(); ++i) {
+    const Item& t = members[i];
+    if (i + 1 < members.size()) prefetchFeatures(members[i + 1].levels[top]);
+    const cv::Point d = p.anchor_cells[t.tpl->id];
+    s.cells.clear();
+    // Only the rows whose windows may pass: the member's origin row is its window's less d.y.
+    if (coarsest_only) levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s, y0 + ny0 - d.y, y0 + ny1 - d.y);
+    else levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s);
+    const size_t n = t.levels[top].features.size();
+    for (const auto& c : s.cells) {
+      const long w = windowOf(d, c.first);
+      if (w < 0 || !mayReachRegion(*t.tpl, c.first, pyr, opt)) continue;
+      const WindowCandidate wc{percentOf(c.second, n) - t.coarse, static_cast<uint32_t>(i), c.first, c.second};
+      WindowCandidate* list = &best[static_cast<size_t>(w) * K];
+      size_t j = held[w];
+      if (j == K) {  // full: replaces the last if better (an earlier member wins a tie)
+        if (!(wc.margin > list[K - 1].margin)) continue;
+        --j;
+      } else {
+        ++held[w];
+      }
+      for (; j > 0 && wc.margin > list[j - 1].margin; --j) list[j] = list[j - 1];
+      list[j] = wc;
+    }
+  }
+  // The kept candidates member by member (a counting sort), each member's finer levels once.
+  std::vector<size_t>& start = s.member_start;
+  start.assign(members.size() + 1, 0);
+  for (size_t w = 0; w < windows; ++w)
+    for (size_t j = 0; j < held[w]; ++j) ++start[best[w * K + j].member + 1];
+  for (size_t i = 0; i < members.size(); ++i) start[i + 1] += start[i];
+  std::vector<std::pair<cv::Point, int>>& by_member = s.by_member;
+  by_member.resize(start.back());
+  {
+    std::vector<size_t>& fill = s.member_fill;
+    fill.assign(start.begin(), start.end() - 1);
+    for (size_t w = 0; w < windows; ++w)
+      for (size_t j = 0; j < held[w]; ++j) {
+        const WindowCandidate& c = best[w * K + j];
+        by_member[fill[c.member]++] = {c.cell, c.raw};
+      }
+  }
+  for (size_t i = 0; i < members.size(); ++i) {
+    if (start[i] == start[i + 1]) continue;
+    s.cells.assign(by_member.begin() + static_cast<std::ptrdiff_t>(start[i]),
+                   by_member.begin() + static_cast<std::ptrdiff_t>(start[i + 1]));
+    finishTemplate(members[i], pyr, opt, k, s);
+  }
 }
 
 }  // namespace
@@ -697,6 +812,8 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     throw std::invalid_argument("coarse threshold must be 0..100, or negative for automatic");
   if (!(opt.grid_margin >= 0 && opt.grid_margin <= 100)) throw std::invalid_argument("grid margin must be 0..100");
   if (!(opt.color_check >= 0 && opt.color_check <= 1)) throw std::invalid_argument("colour check must be 0..1");
+  if (opt.cascade_best < 0 || opt.cascade_best > kMaxCascadeBest)
+    throw std::invalid_argument("cascade best must be 0..64");
   if (opt.color_check > 0 && (pyr.color_map.type() != CV_8U || pyr.color_map.size() != pyr.size()))
     throw std::invalid_argument("the colour check needs a pyramid built with its colour map from a colour frame");
 
@@ -739,9 +856,10 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     tasks.push_back({nullptr, std::vector<Item>(todo.begin() + g, todo.begin() + std::min(todo.size(), g + kGroupSize))});
 
   const simd::Kernels& k = simd::kernels();
-  std::vector<Match> all;
   // Scratch buffers live per thread across calls: fresh ones every frame cost page faults.
   thread_local Scratch scratch;
+  thread_local std::vector<Match> merged;  // the threads' matches, unsorted
+  thread_local std::vector<SortKey> keys;
   auto runTask = [&](const Task& t, Scratch& s) {
     if (t.cascade) runCascade(*t.cascade, t.items, p, pyr, opt, k, s);
     else matchGroup(t.items, pyr, opt, k, s, [](size_t, cv::Point) { return true; });
@@ -751,43 +869,46 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     s.counts = MatchTimings();
   };
   MatchTimings counts;
+  std::vector<Match>* found = &scratch.out;
   if (opt.threads <= 1) {
     reset(scratch);
     for (const Task& t : tasks) runTask(t, scratch);
-    all.swap(scratch.out);
     counts.addCounts(scratch.counts);
   } else {
+    // Copied out of the worker's scratch at once: once the task ends, the worker may run another
+    // call's tasks on it.
     struct Found {
       std::vector<Match> matches;
       MatchTimings counts;
     };
-    tbb::enumerable_thread_specific<Found> found;
+    tbb::enumerable_thread_specific<Found> per_thread;
     tbb::task_arena arena(opt.threads);
     arena.execute([&] {
       tbb::parallel_for(tbb::blocked_range<size_t>(0, tasks.size(), 1), [&](const tbb::blocked_range<size_t>& r) {
         Scratch& s = scratch;
         reset(s);
         for (size_t ti = r.begin(); ti != r.end(); ++ti) runTask(tasks[ti], s);
-        Found& mine = found.local();
+        Found& mine = per_thread.local();
         mine.matches.insert(mine.matches.end(), s.out.begin(), s.out.end());
         mine.counts.addCounts(s.counts);
       });
     });
-    for (const auto& v : found) {
-      all.insert(all.end(), v.matches.begin(), v.matches.end());
+    merged.clear();
+    for (const Found& v : per_thread) {
+      merged.insert(merged.end(), v.matches.begin(), v.matches.end());
       counts.addCounts(v.counts);
     }
+    found = &merged;
   }
   if (!options.regions.empty())  // in the frame's coordinates: shifting fractional regions could round
-    all.erase(std::remove_if(all.begin(), all.end(),
-                             [&](const Match& mt) {
-                               return std::none_of(options.regions.begin(), options.regions.end(),
-                                                   [&](const cv::Rect2d& r) { return inRegion(mt.box + pyr.origin, r); });
-                             }),
-              all.end());
-  sortMatches(all);
-  if (opt.max_detections > 0 && all.size() > static_cast<size_t>(opt.max_detections))
-    all.resize(opt.max_detections);
+    found->erase(std::remove_if(found->begin(), found->end(),
+                                [&](const Match& mt) {
+                                  return std::none_of(options.regions.begin(), options.regions.end(),
+                                                      [&](const cv::Rect2d& r) { return inRegion(mt.box + pyr.origin, r); });
+                                }),
+                 found->end());
+  std::vector<Match> all;
+  sortMatches(*found, opt.max_detections > 0 ? static_cast<size_t>(opt.max_detections) : 0, keys, all);
   for (Match& m : all) {
     m.x += pyr.origin.x;
     m.y += pyr.origin.y;

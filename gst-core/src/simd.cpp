@@ -56,6 +56,7 @@ void setActive(Level level) {
   [] {                                                         \
     Kernels k{};                                               \
     k.sumRowsPadded = detail::sumRowsPadded##ISA;              \
+    k.sumRowsGated = detail::sumRowsGated##ISA;                \
     k.sumSpreadWindow16 = detail::sumSpreadWindow16##ISA;      \
     k.sumSpreadWindow8 = detail::sumSpreadWindow8##ISA;        \
     k.sumSpreadRuns8 = detail::sumSpreadRuns8##ISA;            \

@@ -99,6 +99,7 @@ struct DttMatchImpl {
   dtt::SearchMode search = dtt::SearchMode::All;
   float rank_confidence = dtt::defaults::kRankConfidence;
   bool calibrated = true;
+  int cascade_best = dtt::defaults::kCascadeBest;
   dtt::RefineOptions refine;
   bool contour = false;
   std::string objects;           // comma list of names, empty = all
@@ -138,7 +139,8 @@ GST_ELEMENT_REGISTER_DEFINE(dttmatch, "dttmatch", GST_RANK_NONE, gst_dtt_match_g
 enum {
   PROP_0, PROP_MODEL, PROP_THRESHOLD, PROP_COLOR_CHECK, PROP_MAX_DETECTIONS, PROP_INTERVAL, PROP_THREADS, PROP_OBJECTS,
   PROP_OWN_PYRAMIDS, PROP_SHARED_PYRAMIDS, PROP_SWAPS, PROP_METHOD, PROP_CALIBRATED, PROP_REFINE, PROP_MIN_FIT,
-  PROP_CONTOUR, PROP_SEARCH, PROP_RANK_CONFIDENCE, PROP_OBJECTS_MATCHED, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES
+  PROP_CONTOUR, PROP_SEARCH, PROP_RANK_CONFIDENCE, PROP_OBJECTS_MATCHED, PROP_WATCH_MODEL, PROP_WATCH_INTERVAL, PROP_RELOAD_FAILURES,
+  PROP_CASCADE_BEST
 };
 
 namespace {
@@ -311,6 +313,7 @@ void setProperty(GObject* object, guint id, const GValue* value, GParamSpec* psp
       case PROP_SEARCH: impl->search = static_cast<dtt::SearchMode>(g_value_get_enum(value)); break;
       case PROP_RANK_CONFIDENCE: impl->rank_confidence = g_value_get_float(value); break;
       case PROP_CALIBRATED: impl->calibrated = g_value_get_boolean(value); break;
+      case PROP_CASCADE_BEST: impl->cascade_best = g_value_get_int(value); break;
       case PROP_REFINE: impl->refine.mode = static_cast<dtt::RefineMode>(g_value_get_enum(value)); break;
       case PROP_MIN_FIT: impl->refine.min_fit = g_value_get_float(value); break;
       case PROP_CONTOUR: impl->contour = g_value_get_boolean(value); break;
@@ -353,6 +356,7 @@ void getProperty(GObject* object, guint id, GValue* value, GParamSpec* pspec) {
     case PROP_SEARCH: g_value_set_enum(value, static_cast<gint>(impl->search)); break;
     case PROP_RANK_CONFIDENCE: g_value_set_float(value, impl->rank_confidence); break;
     case PROP_CALIBRATED: g_value_set_boolean(value, impl->calibrated); break;
+    case PROP_CASCADE_BEST: g_value_set_int(value, impl->cascade_best); break;
     case PROP_REFINE: g_value_set_enum(value, static_cast<gint>(impl->refine.mode)); break;
     case PROP_MIN_FIT: g_value_set_float(value, impl->refine.min_fit); break;
     case PROP_CONTOUR: g_value_set_boolean(value, impl->contour); break;
@@ -469,6 +473,7 @@ GstFlowReturn transformIp(GstBaseTransform* trans, GstBuffer* buf) {
     opt.search = impl->search;
     opt.rank_confidence = impl->rank_confidence;
     opt.calibrated = impl->calibrated;
+    opt.cascade_best = impl->cascade_best;
     opt.objects = impl->object_ids;
     const dtt::RefineOptions refine = impl->refine;
     const bool contour = impl->contour;
@@ -607,6 +612,12 @@ static void gst_dtt_match_class_init(GstDttMatchClass* klass) {
                            "Use the model's calibrated scores (dtt-train --method dtt-opt or --upgrade) where it has "
                            "them: the threshold applies to them and detections carry them",
                            TRUE, DTT_PARAM_PLAYING));
+  g_object_class_install_property(gobject, PROP_CASCADE_BEST,
+      g_param_spec_int("cascade-best", "Cascade best",
+                       "method=auto: per window that passes a DTT-OPT cascade, only this many of the cluster's "
+                       "templates that score best there go on to the finer levels (fewer detections, faster at "
+                       "many templates); 0 = every template near a passing window",
+                       0, 64, dtt::defaults::kCascadeBest, DTT_PARAM_PLAYING));
   g_object_class_install_property(gobject, PROP_REFINE,
       g_param_spec_enum("refine", "Refine",
                         "Sub-pixel, sub-degree position, angle and scale of parts learnt from images: duplicates of a "

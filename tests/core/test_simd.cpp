@@ -146,6 +146,40 @@ TEST(Simd, SumRowsPaddedEqualsTheSumsUpToTheNextMultipleOf16) {
   }
 }
 
+// sumRowsGated: the exact sum wherever it reaches the gate, some value below the gate elsewhere,
+// nothing written past round_up(n, 16); blocks of clutter (low responses) next to blocks that
+// reach the gate late, the gate from none to every position.
+TEST(Simd, SumRowsGatedIsExactWhereTheSumReachesTheGate) {
+  std::mt19937 rng(12);
+  std::uniform_int_distribution<int> low(0, 2), high(2, 4);
+  for (Level lev : allLevels()) {
+    const auto& k = dtt::simd::kernels(lev);
+    for (size_t rows : {1, 15, 16, 17, 40, 63, 64, 100, 200}) {
+      for (size_t n : {1, 17, 64, 100, 128, 200, 300}) {
+        const size_t m = (n + 15) / 16 * 16;
+        std::vector<std::vector<uint8_t>> data(rows, std::vector<uint8_t>(m));
+        std::vector<const uint8_t*> ptrs;
+        for (auto& r : data) {
+          for (size_t i = 0; i < m; ++i) r[i] = static_cast<uint8_t>((i / 32) % 3 == 1 ? high(rng) : low(rng));
+          ptrs.push_back(r.data());
+        }
+        std::vector<unsigned> exact(m, 0);
+        for (size_t i = 0; i < m; ++i)
+          for (size_t r = 0; r < rows; ++r) exact[i] += ptrs[r][i];
+        for (unsigned gate : {1u, unsigned(rows), unsigned(2 * rows), unsigned(3 * rows), unsigned(4 * rows), 65535u}) {
+          std::vector<uint16_t> b(m + 1, 0xBEEF);
+          k.sumRowsGated(b.data(), ptrs.data(), rows, 0, n, static_cast<uint16_t>(gate));
+          for (size_t i = 0; i < m; ++i) {
+            if (exact[i] >= gate) ASSERT_EQ(b[i], exact[i]) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n << " i=" << i;
+            else ASSERT_LT(b[i], gate) << dtt::simd::name(lev) << " rows=" << rows << " n=" << n << " i=" << i;
+          }
+          ASSERT_EQ(b[m], 0xBEEF) << "written past the padded span";
+        }
+      }
+    }
+  }
+}
+
 // Random spread bitmasks for `feats` rows of `bytes` each, with random labels and the responses
 // they give; the first `own` bytes of every row hold the row's own label's bit (all 4s, the worst
 // case for 8-bit chunks).
@@ -750,7 +784,8 @@ TEST(Simd, DttSimdAndSetActiveChooseTheTable) {
   // Every table is complete, and the SIMD ones point at other code than the scalar one.
   for (Level l : allLevels()) {
     const auto& k = dtt::simd::kernels(l);
-    const void* entries[] = {reinterpret_cast<const void*>(k.sumRowsPadded), reinterpret_cast<const void*>(k.sumSpreadWindow16),
+    const void* entries[] = {reinterpret_cast<const void*>(k.sumRowsPadded), reinterpret_cast<const void*>(k.sumRowsGated),
+                             reinterpret_cast<const void*>(k.sumSpreadWindow16),
                              reinterpret_cast<const void*>(k.sumSpreadWindow8), reinterpret_cast<const void*>(k.sumSpreadRuns8),
                              reinterpret_cast<const void*>(k.responses), reinterpret_cast<const void*>(k.cellsAtGate),
                              reinterpret_cast<const void*>(k.markedRuns),

@@ -237,6 +237,55 @@ TEST(Cascades, MatchLikeExhaustiveMatchingWhereWindowsPass) {
   }
 }
 
+// With cascade_best, only the best members of each passing window go on: every match is one of
+// the cascades' own (same template, within the pixel search's reach, scoring no more), scored as
+// exhaustive matching scores it, fewer of them, and the arrows are still found.
+TEST(Cascades, BestMembersPerWindowKeepTheObjectsWithFewerMatches) {
+  const auto model = std::make_shared<Model>(withCascades());
+  cv::Mat scene = test::clutter({400, 320}, 77);
+  test::drawArrow(scene, {200, 160}, 30, 1.0f, 80);
+  test::drawArrow(scene, {90, 80}, -120, 0.9f, 80);
+  const auto pyr = buildPyramid(scene, model->params);
+  const Matcher matcher(model);
+  MatchOptions all;
+  all.threshold = 70;
+  const auto every = matcher.match(*pyr, all);
+  ASSERT_FALSE(every.empty());
+  size_t previous = 0;
+  for (int best : {1, 2, 4}) {
+    MatchOptions o = all;
+    o.cascade_best = best;
+    const auto kept = matcher.match(*pyr, o);
+    if (best == 1) {
+      EXPECT_LT(kept.size(), every.size()) << "one member a window prunes matches";
+    }
+    EXPECT_LE(kept.size(), every.size()) << "cascade_best " << best;
+    EXPECT_GE(kept.size(), previous) << "more members a window keep more matches";
+    previous = kept.size();
+    for (const Match& c : kept) {
+      EXPECT_FLOAT_EQ(c.score, Matcher::scoreAt(model->templates[c.template_id].levels[0], pyr->levels[0], c.x, c.y));
+      bool found = false;
+      for (const Match& e : every)
+        found = found || (e.template_id == c.template_id && std::abs(e.x - c.x) <= 4 && std::abs(e.y - c.y) <= 4 &&
+                          e.score >= c.score);
+      EXPECT_TRUE(found) << "cascade_best " << best << ": template " << c.template_id << " at " << c.x << "," << c.y;
+    }
+    for (const cv::Point2f centre : {cv::Point2f(200, 160), cv::Point2f(90, 80)}) {
+      bool hit = false;
+      for (const Match& c : kept) {
+        const cv::Point2f mc(c.box.x + c.box.width / 2.0f, c.box.y + c.box.height / 2.0f);
+        hit = hit || cv::norm(mc - centre) < 10;
+      }
+      EXPECT_TRUE(hit) << "cascade_best " << best << ": the arrow at " << centre.x << "," << centre.y;
+    }
+  }
+  for (int bad : {-1, 65}) {
+    MatchOptions o = all;
+    o.cascade_best = bad;
+    EXPECT_THROW(matcher.match(*pyr, o), std::invalid_argument) << bad;
+  }
+}
+
 // Cascades read other members at each window: a pyramid of the regions' search area only
 // still gives the whole frame's cascade matches in the regions.
 TEST(Cascades, ASearchAreaPyramidGivesTheWholeFramesMatchesInTheRegions) {

@@ -84,6 +84,8 @@ void help() {
       "  --threads N           matching threads (default %d)\n"
       "  --method M            auto (default: the model's DTT-OPT cascades where it has them) or\n"
       "                        exhaustive (every template everywhere)\n"
+      "  --cascade-best K      --method auto: per window that passes a cascade, only the K templates\n"
+      "                        of its cluster that score best there go on (default %d: all)\n"
       "  --plain-scores        ignore the model's calibrated scores (the threshold then applies to\n"
       "                        the templates' own scores)\n"
       "  --camera FILE         intrinsics JSON for the poses (default: the model's own camera)\n"
@@ -95,7 +97,7 @@ void help() {
       "  -h, --help            this help\n\n"
       "Exit codes: 0 ok, 1 failure (unreadable model or image), 2 usage error.\n",
       dtt::defaults::kThreshold, nms.iou, dtt::nmsModeName(nms.mode), dtt::nmsOverlapName(nms.overlap),
-      dtt::RefineOptions().min_fit, dtt::VerifyOptions().weight, dtt::defaults::kThreads);
+      dtt::RefineOptions().min_fit, dtt::VerifyOptions().weight, dtt::defaults::kThreads, dtt::defaults::kCascadeBest);
 }
 
 double median(std::vector<double> v) {
@@ -126,7 +128,7 @@ int main(int argc, char** argv) {
   using namespace dtt;
   cli::Args args(argc, argv,
                  {"model", "threshold", "color-check", "nms", "nms-mode", "max-detections", "max-per-object", "objects", "threads", "annotate", "repeat",
-                  "camera", "method", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence",
+                  "camera", "method", "cascade-best", "nms-overlap", "refine", "min-fit", "draw", "search", "rank", "top-k", "min-score", "rank-confidence",
                   "proposals", "proposal-templates", "proposal-threshold", "verify", "verify-weight"},
                  {"help", "plain-scores", "contour"});
   if (args.has("help")) { help(); return cli::kOk; }
@@ -143,6 +145,7 @@ int main(int argc, char** argv) {
   opt.threads = args.integer("threads", opt.threads, 1, 256);
   const int repeat = args.integer("repeat", 1, 1, 100000);
   opt.calibrated = !args.has("plain-scores");
+  opt.cascade_best = args.integer("cascade-best", opt.cascade_best, 0, 64);
   if (args.has("method")) {
     const std::string m = args.get("method");
     if (m != "auto" && m != "exhaustive") return cli::usageError(kTool, "--method must be auto or exhaustive");

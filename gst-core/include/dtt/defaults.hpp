@@ -23,5 +23,8 @@ constexpr int kThreads = 1;
 // a false positive of a wrongly ranked object ends the search; 0.7 is the smallest tenth that
 // keeps it within 2 points on every set and model there (bench/rank, docs/RANKING.md).
 constexpr float kRankConfidence = 0.7f;
+// DTT-OPT (MatchOptions::cascade_best): every member of a cascade whose candidates lie near a
+// passing window goes on (0); see docs/DTT.md for what fewer members a window buy and cost.
+constexpr int kCascadeBest = 0;
 
 }  // namespace dtt::defaults

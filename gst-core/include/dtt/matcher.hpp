@@ -61,6 +61,12 @@ struct MatchOptions {
   // level's grid (T_top * 2^top frame pixels apart, so up to half that off) with their coarse
   // scores (plain, not calibrated); no colour check. The class-agnostic pass of dtt/proposals.hpp.
   bool coarse_only = false;
+  // Cascades (MatchMethod::Auto): per window that reaches a cascade's end, only the members that
+  // score best there on the coarsest level (by their margin over their coarse gate) go on to the
+  // finer levels, at most this many (0..64); 0 = every member's candidates near a passing window.
+  // The window's best members are where the object most likely is: far fewer candidates reach
+  // the pixel search, which at many templates is most of the time.
+  int cascade_best = defaults::kCascadeBest;
 
   float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }
 };

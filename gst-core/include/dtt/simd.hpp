@@ -40,6 +40,11 @@ struct Kernels {
   // (the caller makes them readable and writable). Sums up to 63 rows in 8 bits in registers
   // (63 * 4 <= 255), then widens to 16 bits, saturating: the coarse levels' hot loop.
   void (*sumRowsPadded)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n);
+  // The same where the sum reaches `gate`; elsewhere dst[i] is some value below `gate`. A block
+  // of positions may stop adding rows once none of them can reach it any more (each row adds at
+  // most kMaxResponse): on a coarse level most blocks of clutter cannot after half the rows.
+  void (*sumRowsGated)(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n,
+                       uint16_t gate);
   // dst[j*16 + i] = sum over r < nsrc of responseOf(labels[r], src[r][j*stride + i]), i < 16,
   // j < rows: a window of 16-wide rows of spread bitmasks, the responses looked up on the fly
   // (SIMD shuffles), every row pointer read once (the pixel search). For levels whose eight

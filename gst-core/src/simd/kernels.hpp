@@ -42,6 +42,7 @@ template <typename Pointer>
 using KernelOf = std::remove_pointer_t<Pointer>;
 #define DTT_DECLARE_KERNEL(entry) \
   KernelOf<decltype(Kernels::entry)> entry##Scalar, entry##SSE, entry##AVX2
+DTT_DECLARE_KERNEL(sumRowsGated);
 DTT_DECLARE_KERNEL(cellsAtGate);
 DTT_DECLARE_KERNEL(markedRuns);
 DTT_DECLARE_KERNEL(keepPeaks);
@@ -54,6 +55,7 @@ DTT_DECLARE_KERNEL(voteRow);
 #undef DTT_DECLARE_KERNEL
 
 // Rows per 8-bit chunk: 63 responses of at most 4 fit in a byte.
+constexpr size_t kRowMax = 4;  // a response's largest value (dtt::kMaxResponse)
 constexpr size_t kChunkRows = 63;
 void responsesSSE(const uint8_t* spread, size_t n, uint8_t* const out[8]);
 void responsesAVX2(const uint8_t* spread, size_t n, uint8_t* const out[8]);

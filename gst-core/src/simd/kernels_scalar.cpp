@@ -49,6 +49,11 @@ void sumRowsPaddedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, 
   }
 }
 
+// The reference adds every row: its sums are exact everywhere, which the gate allows.
+void sumRowsGatedScalar(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n, uint16_t) {
+  sumRowsPaddedScalar(dst, src, nsrc, offset, n);
+}
+
 void sumSpreadWindow16Scalar(uint16_t* dst, const uint8_t* const* src, const uint8_t* labels, size_t nsrc,
                              size_t stride, size_t rows) {
   for (size_t j = 0; j < rows; ++j)

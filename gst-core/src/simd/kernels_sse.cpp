@@ -28,6 +28,11 @@ void sumRowsPaddedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, siz
   }
 }
 
+// SSE adds every row (exact sums; the gate allows them): only AVX2 stops early.
+void sumRowsGatedSSE(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n, uint16_t) {
+  sumRowsPaddedSSE(dst, src, nsrc, offset, n);
+}
+
 namespace {
 
 // Responses of 16 spread bitmasks to orientation o: the two nibbles through o's tables.
