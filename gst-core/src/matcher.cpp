@@ -534,6 +534,19 @@ struct Item {
   // calibration (null = none).
   float threshold = 0, coarse = 0;
   const ScoreCalibration* calibration = nullptr;
+  // anchorCells() of the template: here, as cascades read it for every member each frame and
+  // the Template itself is far out of cache by then.
+  cv::Point anchor;
+};
+
+// A task's templates: a run of the call's items.
+struct Items {
+  const Item* p = nullptr;
+  size_t n = 0;
+  size_t size() const { return n; }
+  const Item& operator[](size_t i) const { return p[i]; }
+  const Item* begin() const { return p; }
+  const Item* end() const { return p + n; }
 };
 
 // Below the coarsest level: `s.cells` holds the template's coarsest-level candidates.
@@ -570,7 +583,7 @@ bool mayReachRegion(const Template& tpl, cv::Point cell, const FeaturePyramid& p
 // Every template of the group. `keep(i, cell)` (optional) drops template i's coarsest-level
 // candidates outside a cascade's surviving windows.
 template <typename Keep>
-void matchGroup(const std::vector<Item>& group, const FeaturePyramid& pyr, const MatchOptions& opt,
+void matchGroup(const Items& group, const FeaturePyramid& pyr, const MatchOptions& opt,
                 const simd::Kernels& k, Scratch& s, Keep keep) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
   // The coarsest level of the whole group first: its memories then stay in cache from template to
@@ -629,7 +642,7 @@ constexpr int kSeedRadius = 1;
 // dropped. The members go on only from their candidates near a window that reached the end, and
 // not at all when none did. The coarsest grid is small (300 cells for VGA at 5,8,8): scoring it
 // whole is cheaper than scoring scattered cells, so stages and members score it densely.
-void runCascade(const Cascade& c, const std::vector<Item>& members, const PackedTemplates& p,
+void runCascade(const Cascade& c, const Items& members, const PackedTemplates& p,
                 const FeaturePyramid& pyr, const MatchOptions& opt, const simd::Kernels& k, Scratch& s) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
   const LevelMaps& lev = pyr.levels[top];
@@ -638,7 +651,7 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
   for (const Item& it : members) {
     const Grid g = gridOf(it.levels[top], lev);
     if (!g.fits()) continue;
-    const cv::Point d = p.anchor_cells[it.tpl->id];
+    const cv::Point d = it.anchor;
     x0 = std::min(x0, d.x);
     y0 = std::min(y0, d.y);
     x1 = std::max(x1, g.gx_max + d.x);
@@ -710,7 +723,7 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
   };
   if (opt.cascade_best <= 0 || opt.coarse_only) {
     matchGroup(members, pyr, opt, k, s,
-               [&](size_t i, cv::Point cell) { return windowOf(p.anchor_cells[members[i].tpl->id], cell) >= 0; });
+               [&](size_t i, cv::Point cell) { return windowOf(members[i].anchor, cell) >= 0; });
     return;
   }
   // The members' coarsest-level candidates near passing windows, by the window of their anchor;
@@ -724,7 +737,7 @@ void runCascade(const Cascade& c, const std::vector<Item>& members, const Packed
   for (size_t i = 0; i < members.size(); ++i) {
     const Item& t = members[i];
     if (i + 1 < members.size()) prefetchFeatures(members[i + 1].levels[top]);
-    const cv::Point d = p.anchor_cells[t.tpl->id];
+    const cv::Point d = t.anchor;
     s.cells.clear();
     // Only the rows whose windows may pass: the member's origin row is its window's less d.y.
     if (coarsest_only) levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s, y0 + ny0 - d.y, y0 + ny1 - d.y);
@@ -827,7 +840,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   const bool cascades = opt.method == MatchMethod::Auto && !m.cascades.empty();
   const bool calibrated = opt.calibrated && !m.calibration.empty();
   auto item = [&](size_t i) {
-    Item it{&m.templates[i], &p.views[p.first_view[i]], opt.threshold, opt.coarseGate(), nullptr};
+    Item it{&m.templates[i], &p.views[p.first_view[i]], opt.threshold, opt.coarseGate(), nullptr, p.anchor_cells[i]};
     if (calibrated) {
       it.calibration = &m.calibration[i];
       it.threshold = std::min(100.0f, std::max(0.0f, it.calibration->invert(opt.threshold)));
@@ -835,25 +848,33 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
     }
     return it;
   };
-  std::vector<Item> todo;
-  todo.reserve(m.templates.size());
-  for (size_t i = 0; i < m.templates.size(); ++i)
-    if (wanted(i) && !(cascades && p.in_cascade[i])) todo.push_back(item(i));
-  // Tasks: first the cascades (the larger ones), then groups of the other templates.
+  // Tasks: first the cascades (the larger ones), then groups of the other templates, each a run
+  // of one list of items. The lists are the thread's, kept from call to call: a model of many
+  // templates would otherwise allocate (and fault in) megabytes of them every frame.
   struct Task {
     const Cascade* cascade;
-    std::vector<Item> items;
+    size_t begin, end;  // in `items`
   };
-  std::vector<Task> tasks;
+  // Named through references: in the workers' lambdas below, the thread_locals themselves would
+  // be each worker's own.
+  thread_local std::vector<Item> call_items;
+  thread_local std::vector<Task> call_tasks;
+  std::vector<Item>& items = call_items;
+  std::vector<Task>& tasks = call_tasks;
+  items.clear();
+  tasks.clear();
   if (cascades)
     for (const Cascade& c : m.cascades) {
-      Task t{&c, {}};
+      const size_t begin = items.size();
       for (int id : c.members)
-        if (wanted(static_cast<size_t>(id))) t.items.push_back(item(static_cast<size_t>(id)));
-      if (!t.items.empty()) tasks.push_back(std::move(t));
+        if (wanted(static_cast<size_t>(id))) items.push_back(item(static_cast<size_t>(id)));
+      if (items.size() > begin) tasks.push_back({&c, begin, items.size()});
     }
-  for (size_t g = 0; g < todo.size(); g += kGroupSize)
-    tasks.push_back({nullptr, std::vector<Item>(todo.begin() + g, todo.begin() + std::min(todo.size(), g + kGroupSize))});
+  const size_t plain = items.size();
+  for (size_t i = 0; i < m.templates.size(); ++i)
+    if (wanted(i) && !(cascades && p.in_cascade[i])) items.push_back(item(i));
+  for (size_t g = plain; g < items.size(); g += kGroupSize)
+    tasks.push_back({nullptr, g, std::min(items.size(), g + kGroupSize)});
 
   const simd::Kernels& k = simd::kernels();
   // Scratch buffers live per thread across calls: fresh ones every frame cost page faults.
@@ -861,8 +882,9 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   thread_local std::vector<Match> merged;  // the threads' matches, unsorted
   thread_local std::vector<SortKey> keys;
   auto runTask = [&](const Task& t, Scratch& s) {
-    if (t.cascade) runCascade(*t.cascade, t.items, p, pyr, opt, k, s);
-    else matchGroup(t.items, pyr, opt, k, s, [](size_t, cv::Point) { return true; });
+    const Items run{items.data() + t.begin, t.end - t.begin};
+    if (t.cascade) runCascade(*t.cascade, run, p, pyr, opt, k, s);
+    else matchGroup(run, pyr, opt, k, s, [](size_t, cv::Point) { return true; });
   };
   auto reset = [](Scratch& s) {
     s.out.clear();
