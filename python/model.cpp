@@ -310,6 +310,7 @@ struct DetectArgs {
   double min_score = 0;
   float rank_confidence = dtt::defaults::kRankConfidence;
   double verify_weight = dtt::VerifyOptions().weight;
+  int cascade_best = dtt::defaults::kCascadeBest;
 };
 
 void checkRange(double v, double lo, double hi, const char* what) {
@@ -332,12 +333,14 @@ py::list detect(PyModel& self, const py::handle& image_obj, const DetectArgs& a,
   if (a.max_per_object < 0 || a.max_per_object > 1000000) valueError("max_per_object must be 0..1000000");
   if (a.threads < 1 || a.threads > 256) valueError("threads must be 1..256");
   if (a.top_k < 0 || a.top_k > 1000000) valueError("top_k must be 0..1000000");
+  if (a.cascade_best < 0 || a.cascade_best > 64) valueError("cascade_best must be 0..64");
   dtt::MatchOptions opt;
   opt.threshold = a.threshold;
   opt.color_check = a.color_check;
   opt.threads = a.threads;
   opt.calibrated = !a.plain_scores;
   opt.rank_confidence = a.rank_confidence;
+  opt.cascade_best = a.cascade_best;
   if (a.method != "auto" && a.method != "exhaustive") valueError("method must be 'auto' or 'exhaustive'");
   opt.method = a.method == "auto" ? dtt::MatchMethod::Auto : dtt::MatchMethod::Exhaustive;
   if (a.search != "all" && a.search != "first-match" && a.search != "ranked")
@@ -605,7 +608,7 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
              const std::string& nms_overlap, const std::string& refine, float min_fit, bool contour, float color_check,
              int max_detections, const py::object& objects, const std::string& search, PyRanker* ranker, int top_k,
              double min_score, float rank_confidence, int threads, const std::string& method, bool plain_scores,
-             const py::object& camera, PyRanker* verify, double verify_weight, int max_per_object) {
+             const py::object& camera, PyRanker* verify, double verify_weight, int max_per_object, int cascade_best) {
             DetectArgs a;
             a.threshold = threshold;
             a.nms = nms;
@@ -625,6 +628,7 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
             a.plain_scores = plain_scores;
             a.verify_weight = verify_weight;
             a.max_per_object = max_per_object;
+            a.cascade_best = cascade_best;
             return detect(self, image, a, objects, camera, ranker, verify);
           },
           py::arg("image"), py::kw_only(), py::arg("threshold") = shown(dtt::defaults::kThreshold),
@@ -636,12 +640,12 @@ CameraError naming a bad file, FileNotFoundError for a missing one.
           py::arg("rank_confidence") = shown(dtt::defaults::kRankConfidence), py::arg("threads") = dtt::defaults::kThreads,
           py::arg("method") = "auto", py::arg("plain_scores") = false, py::arg("camera") = py::none(),
           py::arg("verify") = nullptr, py::arg("verify_weight") = dtt::VerifyOptions().weight,
-          py::arg("max_per_object") = 0, R"doc(
+          py::arg("max_per_object") = 0, py::arg("cascade_best") = dtt::defaults::kCascadeBest, R"doc(
 detect(image, *, threshold=80.0, nms=0.4, nms_mode='per-object', nms_overlap='box',
        refine='none', min_fit=0.5, contour=False, color_check=0.0, max_detections=0,
        objects=None, search='all', ranker=None, top_k=0, min_score=0.0, rank_confidence=0.7,
        threads=1, method='auto', plain_scores=False, camera=None, verify=None,
-       verify_weight=2.0, max_per_object=0) -> list of dict
+       verify_weight=2.0, max_per_object=0, cascade_best=0) -> list of dict
 
 Finds the model's objects in `image` (HxW grey or HxWx3 BGR uint8) exactly as dtt-detect does,
 with its options and defaults: the result is the "detections" list of dtt-detect's JSON line for
@@ -659,7 +663,8 @@ each object (0 = all; bounds verify's crops); objects: names to look for (list o
 comma string; None = all); search: 'all', 'first-match' or 'ranked' (needs ranker; top_k and
 min_score trim its ranking; with 'first-match', a detection ends the search once the objects
 tried hold rank_confidence of the ranking's scores, 0 = at the first); threads: matching threads; method: 'auto' (the model's cascades)
-or 'exhaustive'; plain_scores: ignore calibrated scores; camera: intrinsics (path or dict) for
+or 'exhaustive'; cascade_best: with 'auto', only the K templates of a cluster that score best at
+a window passing its cascade go on (0 = all); plain_scores: ignore calibrated scores; camera: intrinsics (path or dict) for
 the poses, default the model's; verify: a gstdtt.Ranker that rescores each detection after NMS
 (score + verify_weight * ln p of its object in its box; those under threshold are dropped), as
 dtt-detect --verify.

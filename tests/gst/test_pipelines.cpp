@@ -625,7 +625,9 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
       // The ranking network in front (the pin is none of its objects: ranked after them, still found).
       {opt_model, "--search first-match --top-k 2 --rank " + rank_net, "search=first-match top-k=2 rank=" + rank_net},
       // The cap per object (bounds dttverify's crops).
-      {model, "--threshold 60 --max-per-object 2", "threshold=60 max-per-object=2"}};
+      {model, "--threshold 60 --max-per-object 2", "threshold=60 max-per-object=2"},
+      // A passing window's best member only (DTT-OPT at many templates).
+      {opt_model, "--cascade-best 1", "cascade-best=1"}};
   std::vector<std::vector<nlohmann::json>> results;
   for (const Setting& s : settings) {
     SCOPED_TRACE((s.model == model ? "LINE-2D model, " : "DTT-OPT model, ") +
@@ -655,7 +657,7 @@ TEST(Pipeline, DetectToolAndBinGiveTheSameDetections) {
     results.push_back(tool);
   }
   // Exhaustive matching with plain scores ignores the new chunks: the LINE-2D model's detections.
-  ASSERT_EQ(results.size(), 9u);
+  ASSERT_EQ(results.size(), 10u);
   // Refined detections say so, carry a fit, a rotated box and sub-pixel placements; contours when asked.
   for (int r : {4, 5})
     for (int i = 0; i < kFrames; ++i)

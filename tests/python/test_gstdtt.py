@@ -156,7 +156,8 @@ class SyntheticPart(unittest.TestCase):
             self.model.detect(frame, objects="nothing")
         for kw in ({"threshold": 101}, {"nms": -0.1}, {"threads": 0}, {"search": "best"},
                    {"nms_mode": "x"}, {"nms_overlap": "x"}, {"refine": "x"}, {"method": "x"},
-                   {"search": "ranked"}, {"rank_confidence": 1.5}, {"rank_confidence": -1}):
+                   {"search": "ranked"}, {"rank_confidence": 1.5}, {"rank_confidence": -1},
+                   {"cascade_best": -1}, {"cascade_best": 65}):
             with self.assertRaises(ValueError, msg=str(kw)):
                 self.model.detect(frame, **kw)
 
