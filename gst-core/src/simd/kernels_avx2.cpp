@@ -6,40 +6,60 @@
 
 namespace dtt::simd::detail {
 
+namespace {
+
+// Sums of 64 positions, 16 bits each: rows are added in 8 bits in registers (up to kChunkRows of
+// them), then widened.
+struct RowSums64 {
+  __m256i w0 = _mm256_setzero_si256(), w1 = w0, w2 = w0, w3 = w0;
+  // Rows r0..r1 (at most kChunkRows) at position `at` of each.
+  void add(const uint8_t* const* src, size_t r0, size_t r1, size_t at) {
+    __m256i a0 = _mm256_setzero_si256(), a1 = a0, b0 = a0, b1 = a0;
+    size_t r = r0;
+    for (; r + 2 <= r1; r += 2) {
+      const uint8_t* p = src[r] + at;
+      const uint8_t* q = src[r + 1] + at;
+      a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+      a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
+      b0 = _mm256_add_epi8(b0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q)));
+      b1 = _mm256_add_epi8(b1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q + 32)));
+    }
+    if (r < r1) {
+      const uint8_t* p = src[r] + at;
+      a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
+      a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
+    }
+    a0 = _mm256_add_epi8(a0, b0);  // at most 63 rows of 4: no 8-bit overflow
+    a1 = _mm256_add_epi8(a1, b1);
+    w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a0)));
+    w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a0, 1)));
+    w2 = _mm256_adds_epu16(w2, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a1)));
+    w3 = _mm256_adds_epu16(w3, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a1, 1)));
+  }
+  // Whether any position holds at least `need`.
+  bool any(uint16_t need) const {
+    const __m256i v = _mm256_set1_epi16(static_cast<short>(need));
+    const __m256i best = _mm256_max_epu16(_mm256_max_epu16(w0, w1), _mm256_max_epu16(w2, w3));
+    return _mm256_movemask_epi8(_mm256_cmpeq_epi16(_mm256_max_epu16(best, v), best)) != 0;
+  }
+  void store(uint16_t* dst) const {
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst), w0);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 16), w1);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 32), w2);
+    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + 48), w3);
+  }
+};
+
+}  // namespace
+
 void sumRowsPaddedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, size_t offset, size_t n) {
   const size_t m = roundUp16(n);
   size_t i = 0;
   // 64 positions at a time: one pointer load feeds two row loads (the coarse pass is one long span).
   for (; i + 64 <= m; i += 64) {
-    __m256i w0 = _mm256_setzero_si256(), w1 = w0, w2 = w0, w3 = w0;
-    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) {
-      const size_t r1 = r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc;
-      __m256i a0 = _mm256_setzero_si256(), a1 = a0, b0 = a0, b1 = a0;
-      size_t r = r0;
-      for (; r + 2 <= r1; r += 2) {
-        const uint8_t* p = src[r] + offset + i;
-        const uint8_t* q = src[r + 1] + offset + i;
-        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
-        b0 = _mm256_add_epi8(b0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q)));
-        b1 = _mm256_add_epi8(b1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q + 32)));
-      }
-      if (r < r1) {
-        const uint8_t* p = src[r] + offset + i;
-        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
-      }
-      a0 = _mm256_add_epi8(a0, b0);  // at most 63 rows of 4: no 8-bit overflow
-      a1 = _mm256_add_epi8(a1, b1);
-      w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a0)));
-      w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a0, 1)));
-      w2 = _mm256_adds_epu16(w2, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a1)));
-      w3 = _mm256_adds_epu16(w3, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a1, 1)));
-    }
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i), w0);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 16), w1);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 32), w2);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 48), w3);
+    RowSums64 w;
+    for (size_t r0 = 0; r0 < nsrc; r0 += kChunkRows) w.add(src, r0, r0 + kChunkRows < nsrc ? r0 + kChunkRows : nsrc, offset + i);
+    w.store(dst + i);
   }
   for (; i + 32 <= m; i += 32) {
     __m256i lo = _mm256_setzero_si256(), hi = lo;
@@ -71,42 +91,15 @@ void sumRowsGatedAVX2(uint16_t* dst, const uint8_t* const* src, size_t nsrc, siz
   const size_t m = roundUp16(n);
   size_t i = 0;
   for (; i + 64 <= m; i += 64) {
-    __m256i w0 = _mm256_setzero_si256(), w1 = w0, w2 = w0, w3 = w0;
+    RowSums64 w;
     for (size_t r0 = 0; r0 < nsrc; r0 += kGateRows) {
       const size_t r1 = r0 + kGateRows < nsrc ? r0 + kGateRows : nsrc;
-      __m256i a0 = _mm256_setzero_si256(), a1 = a0, b0 = a0, b1 = a0;
-      size_t r = r0;
-      for (; r + 2 <= r1; r += 2) {
-        const uint8_t* p = src[r] + offset + i;
-        const uint8_t* q = src[r + 1] + offset + i;
-        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
-        b0 = _mm256_add_epi8(b0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q)));
-        b1 = _mm256_add_epi8(b1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q + 32)));
-      }
-      if (r < r1) {
-        const uint8_t* p = src[r] + offset + i;
-        a0 = _mm256_add_epi8(a0, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p)));
-        a1 = _mm256_add_epi8(a1, _mm256_loadu_si256(reinterpret_cast<const __m256i*>(p + 32)));
-      }
-      a0 = _mm256_add_epi8(a0, b0);  // 16 rows of 4: no 8-bit overflow
-      a1 = _mm256_add_epi8(a1, b1);
-      w0 = _mm256_adds_epu16(w0, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a0)));
-      w1 = _mm256_adds_epu16(w1, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a0, 1)));
-      w2 = _mm256_adds_epu16(w2, _mm256_cvtepu8_epi16(_mm256_castsi256_si128(a1)));
-      w3 = _mm256_adds_epu16(w3, _mm256_cvtepu8_epi16(_mm256_extracti128_si256(a1, 1)));
+      w.add(src, r0, r1, offset + i);
       // Stop when no position can reach the gate with every remaining row at its maximum.
       const size_t left = (nsrc - r1) * kRowMax;
-      if (r1 < nsrc && left < gate) {
-        const __m256i need = _mm256_set1_epi16(static_cast<short>(gate - left));
-        const __m256i best = _mm256_max_epu16(_mm256_max_epu16(w0, w1), _mm256_max_epu16(w2, w3));
-        if (_mm256_movemask_epi8(_mm256_cmpeq_epi16(_mm256_max_epu16(best, need), best)) == 0) break;
-      }
+      if (r1 < nsrc && left < gate && !w.any(static_cast<uint16_t>(gate - left))) break;
     }
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i), w0);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 16), w1);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 32), w2);
-    _mm256_storeu_si256(reinterpret_cast<__m256i*>(dst + i + 48), w3);
+    w.store(dst + i);
   }
   if (i < m) sumRowsPaddedAVX2(dst + i, src, nsrc, offset + i, m - i);
 }
