@@ -580,11 +580,16 @@ bool mayReachRegion(const Template& tpl, cv::Point cell, const FeaturePyramid& p
   return false;
 }
 
-// Every template of the group. `keep(i, cell)` (optional) drops template i's coarsest-level
-// candidates outside a cascade's surviving windows.
-template <typename Keep>
+// Rows of the coarsest grid to score (clipped to the grid; the default is all of them).
+struct RowRange {
+  int y0 = 0, y1 = INT_MAX;
+};
+
+// Every template of the group. `keep(i, cell)` drops template i's coarsest-level candidates
+// outside a cascade's surviving windows, and `rows(i)` spares it the rows where it keeps none.
+template <typename Keep, typename Rows>
 void matchGroup(const Items& group, const FeaturePyramid& pyr, const MatchOptions& opt,
-                const simd::Kernels& k, Scratch& s, Keep keep) {
+                const simd::Kernels& k, Scratch& s, Keep keep, Rows rows) {
   const int top = static_cast<int>(pyr.levels.size()) - 1;
   // The coarsest level of the whole group first: its memories then stay in cache from template to
   // template instead of being evicted by the finer levels' windows in between.
@@ -594,7 +599,8 @@ void matchGroup(const Items& group, const FeaturePyramid& pyr, const MatchOption
     const Item& t = group[i];
     if (i + 1 < group.size()) prefetchFeatures(group[i + 1].levels[top]);
     s.cells.clear();
-    levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s);
+    const RowRange r = rows(i);
+    levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s, r.y0, r.y1);
     for (const auto& c : s.cells)
       if (keep(i, c.first) && mayReachRegion(*t.tpl, c.first, pyr, opt)) s.coarse.push_back(c);
     s.coarse_end.push_back(s.coarse.size());
@@ -721,9 +727,15 @@ void runCascade(const Cascade& c, const Items& members, const PackedTemplates& p
     const size_t w = static_cast<size_t>(wy) * ww + wx;
     return near[w] ? static_cast<long>(w) : -1;
   };
+  // A member's origin row is its window's less its anchor's: only the rows of windows near a
+  // passing one need scoring. (A one-level pyramid's level 0 is scored whole: its peaks compare
+  // every neighbour.)
+  auto memberRows = [&](size_t i) {
+    return top > 0 ? RowRange{y0 + ny0 - members[i].anchor.y, y0 + ny1 - members[i].anchor.y} : RowRange{};
+  };
   if (opt.cascade_best <= 0 || opt.coarse_only) {
     matchGroup(members, pyr, opt, k, s,
-               [&](size_t i, cv::Point cell) { return windowOf(members[i].anchor, cell) >= 0; });
+               [&](size_t i, cv::Point cell) { return windowOf(members[i].anchor, cell) >= 0; }, memberRows);
     return;
   }
   // The members' coarsest-level candidates near passing windows, by the window of their anchor;
@@ -733,15 +745,13 @@ void runCascade(const Cascade& c, const Items& members, const PackedTemplates& p
   std::vector<uint8_t>& held = s.window_held;
   best.resize(windows * K);
   held.assign(windows, 0);
-  const bool coarsest_only = top > 0;  // a one-level pyramid's level 0 is scored whole (its peaks)
   for (size_t i = 0; i < members.size(); ++i) {
     const Item& t = members[i];
     if (i + 1 < members.size()) prefetchFeatures(members[i + 1].levels[top]);
     const cv::Point d = t.anchor;
     s.cells.clear();
-    // Only the rows whose windows may pass: the member's origin row is its window's less d.y.
-    if (coarsest_only) levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s, y0 + ny0 - d.y, y0 + ny1 - d.y);
-    else levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s);
+    const RowRange r = memberRows(i);
+    levelPass(t.levels, pyr, top, t.threshold, t.coarse, opt.grid_margin, k, s, r.y0, r.y1);
     const size_t n = t.levels[top].features.size();
     for (const auto& c : s.cells) {
       const long w = windowOf(d, c.first);
@@ -884,7 +894,7 @@ std::vector<Match> Matcher::match(const FeaturePyramid& pyr, const MatchOptions&
   auto runTask = [&](const Task& t, Scratch& s) {
     const Items run{items.data() + t.begin, t.end - t.begin};
     if (t.cascade) runCascade(*t.cascade, run, p, pyr, opt, k, s);
-    else matchGroup(run, pyr, opt, k, s, [](size_t, cv::Point) { return true; });
+    else matchGroup(run, pyr, opt, k, s, [](size_t, cv::Point) { return true; }, [](size_t) { return RowRange{}; });
   };
   auto reset = [](Scratch& s) {
     s.out.clear();
