@@ -62,7 +62,7 @@ void score(const dtt::bench::Frame& f, const std::vector<std::pair<int, cv::Rect
 
 }  // namespace
 
-int main(int argc, char** argv) {
+static int run(int argc, char** argv) {
   std::string data, json_out, save_prefix;
   std::vector<int> counts = {1000, 3000, 10000, 30000};
   float threshold = 80;
@@ -228,4 +228,15 @@ int main(int argc, char** argv) {
     std::ofstream(json_out) << report.dump(2) << "\n";
   }
   return 0;
+}
+
+// Whatever goes wrong after the arguments (an unwritable --save-models folder, an unreadable
+// frame), a message and exit code 1, not an abort.
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "bench-linemod: %s\n", e.what());
+    return 1;
+  }
 }
