@@ -65,10 +65,12 @@ struct MatchOptions {
   // score best there on the coarsest level (by their margin over their coarse gate) go on to the
   // finer levels, at most this many (0..64); 0 = every member's candidates near a passing window.
   // The window's best members are where the object most likely is: far fewer candidates reach
-  // the pixel search, which at many templates is most of the time. Every match is still one that
-  // exhaustive matching makes, but which members win a window can depend on members whose
-  // footprints a searchArea() pyramid of regions does not cover: there, matches in the regions
-  // may differ from the whole frame's (0 keeps them equal). On LM-O it costs AP (docs/DTT.md).
+  // the pixel search, which at many templates is most of the time. Every match is scored as
+  // exhaustive matching scores it, within a few pixels of one of its matches of the same template
+  // (fewer cells scored can leave a peak a neighbour would beat). Which members win a window can
+  // depend on members whose footprints a searchArea() pyramid of regions does not cover: there,
+  // matches in the regions may differ from the whole frame's (0 keeps them equal). On LM-O it
+  // costs AP (docs/DTT.md).
   int cascade_best = defaults::kCascadeBest;
 
   float coarseGate() const { return coarse_threshold < 0 ? 50.0f + threshold / 2 : coarse_threshold; }
