@@ -4,11 +4,14 @@
 #include "dtt/camera_io.hpp"
 #include "dtt/render.hpp"
 
+#include <GL/osmesa.h>
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <fstream>
+#include <set>
+#include <utility>
 
 namespace {
 
@@ -114,6 +117,60 @@ TEST(Render, UncolouredMeshIsShadedGrey) {
   const cv::Vec3b rim = v.colour.at<cv::Vec3b>(240, 320 + 58);
   ASSERT_EQ(v.mask.at<uint8_t>(240, 320 + 58), 255);
   EXPECT_LT(rim[0] + 20, centre[0]);
+}
+
+// A crop camera: the same intrinsics, the image cut at (x, y), w x h.
+dtt::Camera crop(int x, int y, int w, int h) {
+  dtt::Camera c = camera(w, h);
+  c.cx -= x;
+  c.cy -= y;
+  return c;
+}
+
+void expectSameView(const dtt::RenderedView& a, const dtt::RenderedView& b, const std::string& what) {
+  ASSERT_EQ(a.colour.size(), b.colour.size()) << what;
+  EXPECT_EQ(cv::norm(a.colour, b.colour, cv::NORM_INF), 0) << what;
+  // llvmpipe's depth interpolation depends a little on the framebuffer's size: 0.002 mm at 900.
+  EXPECT_LT(cv::norm(a.depth, b.depth, cv::NORM_INF), 0.01) << what;
+  EXPECT_EQ(cv::norm(a.mask, b.mask, cv::NORM_INF), 0) << what;
+}
+
+// One renderer draws views of any size into a buffer that only grows: a small crop after a
+// large view (nothing of the larger one left over) and a large view after small crops come out
+// as a fresh renderer draws them.
+TEST(Render, ViewsOfAnySizeMatchAFreshRenderersAfterOthers) {
+  const dtt::Mesh mesh = dtt::test::sphereMesh(50, 3);
+  dtt::Renderer reused;
+  const dtt::Pose near = at(20, -10, 400), far = at(-30, 15, 900);
+  const dtt::Camera small = crop(250, 170, 150, 110);
+  const dtt::RenderedView small_alone = dtt::Renderer().render(mesh, far, small);
+  const dtt::RenderedView large_alone = dtt::Renderer().render(mesh, near, camera());
+  ASSERT_GT(cv::countNonZero(small_alone.mask), 100);
+  expectSameView(reused.render(mesh, near, camera()), large_alone, "large first");
+  expectSameView(reused.render(mesh, far, small), small_alone, "small after large");
+  expectSameView(reused.render(mesh, near, camera()), large_alone, "large after small");
+  expectSameView(reused.render(mesh, far, crop(0, 0, 700, 500)), dtt::Renderer().render(mesh, far, crop(0, 0, 700, 500)),
+                 "larger than any before");
+}
+
+// OSMesa keeps a framebuffer for every size a context is made current with until the process
+// ends: pose refinement renders crops of ever new sizes, which leaked about 0.3 MB a rendering.
+// The renderer's buffer takes few sizes whatever the views' sizes.
+TEST(Render, ManyViewSizesUseFewBufferSizes) {
+  const dtt::Mesh mesh = dtt::test::sphereMesh(50, 2);
+  dtt::Renderer r;
+  std::set<std::pair<GLint, GLint>> sizes;
+  for (int i = 0; i < 200; ++i) {
+    const int w = 40 + (i * 37) % 600, h = 30 + (i * 53) % 450;
+    r.render(mesh, at(0, 0, 600), crop(320 - w / 2, 240 - h / 2, w, h));
+    GLint bw = 0, bh = 0, format = 0;
+    void* buffer = nullptr;
+    ASSERT_TRUE(OSMesaGetColorBuffer(OSMesaGetCurrentContext(), &bw, &bh, &format, &buffer));
+    EXPECT_GE(bw, w);
+    EXPECT_GE(bh, h);
+    sizes.insert({bw, bh});
+  }
+  EXPECT_LE(sizes.size(), 8u) << "buffer sizes for 200 view sizes";
 }
 
 TEST(Render, BadArgumentsAreRejected) {

@@ -4,6 +4,7 @@
 #include <GL/osmesa.h>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 #include <vector>
@@ -12,7 +13,11 @@ namespace dtt {
 
 struct Renderer::Impl {
   OSMesaContext ctx = nullptr;
+  // The colour buffer OSMesa draws into, buffer_w x buffer_h, which only grows (by powers of
+  // two): OSMesa keeps a framebuffer for every size it is made current with until the process
+  // ends, so rendering crops of ever new sizes (pose refinement does) would grow without bound.
   std::vector<uint8_t> buffer;
+  int buffer_w = 0, buffer_h = 0;
   std::vector<float> depth;
   std::vector<cv::Vec3f> shaded;  // per-vertex colour after shading, for the current view
 
@@ -71,8 +76,17 @@ RenderedView Renderer::render(const Mesh& mesh, const Pose& pose, const Camera& 
     if (!d.ctx) throw std::runtime_error("render: cannot create an OSMesa context");
   }
   const int W = cam.width, H = cam.height;
-  d.buffer.assign(static_cast<size_t>(W) * H * 4, 0);
-  if (!OSMesaMakeCurrent(d.ctx, d.buffer.data(), GL_UNSIGNED_BYTE, W, H))
+  if (W > d.buffer_w || H > d.buffer_h) {
+    auto grown = [](int have, int need) {
+      int s = std::max(have, 64);
+      while (s < need) s *= 2;
+      return s;
+    };
+    d.buffer_w = grown(d.buffer_w, W);
+    d.buffer_h = grown(d.buffer_h, H);
+    d.buffer.assign(static_cast<size_t>(d.buffer_w) * d.buffer_h * 4, 0);
+  }
+  if (!OSMesaMakeCurrent(d.ctx, d.buffer.data(), GL_UNSIGNED_BYTE, d.buffer_w, d.buffer_h))
     throw std::runtime_error("render: OSMesaMakeCurrent failed");
 
   // Depth range just around the bounding sphere keeps the depth buffer precise.
@@ -82,7 +96,10 @@ RenderedView Renderer::render(const Mesh& mesh, const Pose& pose, const Camera& 
   projection(cam, n, f, P);
   modelview(pose, MV);
 
+  // The image is the buffer's first W x H pixels (its bottom rows, OSMesa's rows going up).
   glViewport(0, 0, W, H);
+  glScissor(0, 0, W, H);
+  glEnable(GL_SCISSOR_TEST);  // clears only those
   glClearColor(0, 0, 0, 0);
   glClearDepth(1.0);
   glClear(GL_COLOR_BUFFER_BIT | GL_DEPTH_BUFFER_BIT);
@@ -124,7 +141,7 @@ RenderedView Renderer::render(const Mesh& mesh, const Pose& pose, const Camera& 
   if (glGetError() != GL_NO_ERROR) throw std::runtime_error("render: OpenGL reported an error");
 
   RenderedView out;
-  const cv::Mat rgba(H, W, CV_8UC4, d.buffer.data());
+  const cv::Mat rgba(H, W, CV_8UC4, d.buffer.data(), static_cast<size_t>(d.buffer_w) * 4);
   cv::Mat flipped;
   cv::flip(rgba, flipped, 0);
   cv::cvtColor(flipped, out.colour, cv::COLOR_RGBA2BGR);
