@@ -80,6 +80,7 @@ struct Settings {
   std::vector<double> verify_sweep;  // more weights, for the last of our engines only (NAME+verify@W)
   bool refine_pose = false;    // also score our detections with 6D-refined poses (render/pose_refine.hpp)
   int pose_starts = 5;         // starts per detection: its template's pose and its suppressed neighbours'
+  double pose_separation = 0;  // degrees between the starts' rotations at least
   double calibration_quantile = dtt::learn::CalibrationOptions().quantile;
   int calibration_windows = dtt::learn::CalibrationOptions().windows;
   int dtt_tune = 0;  // DTT-OPT's feature tuning: counts within features +- this (0 = off)  // calibrated scores (learn/calibration.hpp) for our engines
@@ -137,6 +138,7 @@ void help() {
       "                        (engine line2d+pose)\n"
       "  --pose-starts N       starts per detection: its template's pose and its NMS-suppressed\n"
       "                        neighbours' at the same place (default 5)\n"
+      "  --pose-separation DEG  the starts' rotations differ by at least DEG (default 0)\n"
       "  --calibration-quantile Q  the clutter quantile calibration equalises (default the library's)\n"
       "  --calibration-windows N   pool windows per template for it (default the library's)\n"
       "  --negatives DIR       the negative images and videos for --dtt, --dtt-opt (default: opencv-doc's)\n"
@@ -252,7 +254,7 @@ int main(int argc, char** argv) {
   cli::Args args(argc, argv,
                  {"data", "out", "eval", "subdivisions", "elevation", "inplane", "distances", "features", "threshold",
                   "nms", "nms-mode", "per-object", "frames", "threads", "linemod-timing-frames", "color-check", "pyramid", "coarse-threshold", "cascade-best", "negatives", "clusters", "dtt-tune", "calibration-quantile",
-                  "calibration-windows", "pose-starts", "verify", "verify-weight", "verify-sweep"},
+                  "calibration-windows", "pose-starts", "pose-separation", "verify", "verify-weight", "verify-sweep"},
                  {"no-linemod", "dtt", "dtt-opt", "calibrate", "refine-pose", "help"});
   if (args.has("help")) { help(); return 0; }
   if (!args.ok()) return cli::usageError(kTool, args.error());
@@ -311,6 +313,7 @@ int main(int argc, char** argv) {
   if ((args.has("verify-weight") || args.has("verify-sweep")) && !args.has("verify"))
     return cli::usageError(kTool, "--verify-weight and --verify-sweep need --verify RANKER");
   s.pose_starts = args.integer("pose-starts", s.pose_starts, 1, 100);
+  s.pose_separation = args.number("pose-separation", s.pose_separation, 0, 180);
   s.dtt_tune = args.integer("dtt-tune", 0, 0, 4096);
   s.calibration_quantile = args.number("calibration-quantile", s.calibration_quantile, 0.5, 0.9999);
   s.calibration_windows = args.integer("calibration-windows", s.calibration_windows, 100, 1000000);
@@ -646,7 +649,7 @@ int main(int argc, char** argv) {
         r.poses.emplace_back();
         const std::vector<Match> raw = raw_of(frames[i]);
         for (const Match& m : r.detections[i]) {
-          const std::vector<Pose> starts = poseStarts(mdl, m, raw, s.pose_starts);
+          const std::vector<Pose> starts = poseStarts(mdl, m, raw, s.pose_starts, nullptr, s.pose_separation);
           if (starts.empty()) {
             r.poses.back().push_back(Pose());
             continue;
@@ -825,6 +828,7 @@ int main(int argc, char** argv) {
     if (s.refine_pose)
       summary["pose_refinement"] = {
           {"starts", s.pose_starts},
+          {"separation_deg", s.pose_separation},
           {"ours", {{"refined", refine_stats.ok}, {"detections", refine_stats.n},
                     {"ms_per_detection", refine_stats.n ? refine_stats.ms / refine_stats.n : 0.0}}},
           {"linemod", {{"refined", refine_lm_stats.ok}, {"detections", refine_lm_stats.n},

@@ -146,6 +146,11 @@ TEST(PoseRefine, StartsAreTheDetectionAndItsSuppressedNeighbours) {
   EXPECT_LT(angleDeg(starts[1].R, dtt::estimatePose(model, raw[1]).R), 1e-9);
   EXPECT_LT(angleDeg(starts[2].R, dtt::estimatePose(model, raw[4]).R), 1e-9);
   EXPECT_EQ(dtt::poseStarts(model, raw[0], raw, 2).size(), 2u);
+  // Templates 0, 1 and 2 are views 20 degrees apart: 25 degrees apart at least keeps 0 and 2.
+  ASSERT_NEAR(angleDeg(starts[0].R, starts[1].R), 20, 1);
+  const std::vector<dtt::Pose> apart = dtt::poseStarts(model, raw[0], raw, 5, nullptr, 25);
+  ASSERT_EQ(apart.size(), 2u);
+  EXPECT_LT(angleDeg(apart[1].R, dtt::estimatePose(model, raw[4]).R), 1e-9);
   dtt::Match unposed = raw[0];
   unposed.template_id = -1;
   EXPECT_TRUE(dtt::poseStarts(model, unposed, raw, 5).empty());

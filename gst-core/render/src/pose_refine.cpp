@@ -208,7 +208,7 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
 }
 
 std::vector<Pose> poseStarts(const Model& model, const Match& m, const std::vector<Match>& raw, int count,
-                             const Camera* camera) {
+                             const Camera* camera, double separation_deg) {
   std::vector<Pose> starts;
   const Pose own = estimatePose(model, m, camera);
   if (!own.valid) return starts;
@@ -217,7 +217,10 @@ std::vector<Pose> poseStarts(const Model& model, const Match& m, const std::vect
     if (static_cast<int>(starts.size()) >= count) break;
     if (c.object_id != m.object_id || c.template_id == m.template_id || iou(c.box, m.box) < 0.5) continue;
     const Pose p = estimatePose(model, c, camera);
-    if (p.valid) starts.push_back(p);
+    if (!p.valid) continue;
+    bool distinct = true;
+    for (const Pose& q : starts) distinct = distinct && angleDeg(q.R, p.R) >= separation_deg;
+    if (distinct) starts.push_back(p);
   }
   return starts;
 }

@@ -38,9 +38,10 @@ PoseRefineResult refinePose(const cv::Mat& gray, const Mesh& mesh, const Camera&
 // neighbours' may not be. The result of the first start when none succeeds.
 // Starts for detection `m`: its template's pose (estimatePose) and those of the best other raw
 // matches of the same object at the same place (box IoU >= 0.5; the ones NMS suppressed), at
-// most `count` in all, best first. Empty when `m` has no pose.
+// most `count` in all, best first, each at least `separation_deg` from those before it. Empty
+// when `m` has no pose.
 std::vector<Pose> poseStarts(const Model& model, const Match& m, const std::vector<Match>& raw, int count,
-                             const Camera* camera = nullptr);
+                             const Camera* camera = nullptr, double separation_deg = 0);
 
 PoseRefineResult refinePoseFromStarts(const cv::Mat& gray, const Mesh& mesh, const Camera& camera,
                                       const std::vector<Pose>& starts, Renderer& renderer,
