@@ -131,12 +131,10 @@ int main(int argc, char** argv) {
         const auto name = eval::lmoNames().find(g.obj_id);
         if (name == eval::lmoNames().end() || !object_of.count(name->second)) continue;
         const int id = object_of[name->second];
-        const auto sym = gt.symmetries.find(g.obj_id);
-        auto error = [&](const cv::Matx33d& R) {
-          if (sym == gt.symmetries.end()) return eval::rotationErrorDeg(g.pose.R, R);
-          double e = 180;
-          for (const cv::Matx33d& S : sym->second.R) e = std::min(e, eval::rotationErrorDeg(g.pose.R * S, R));
-          return e;
+        auto error = [&](const Pose& p) {
+          double rot = 0, trans = 0;
+          eval::poseErrors(g, p, gt, rot, trans);
+          return rot;
         };
         std::vector<Pose> kept;  // best first, each `separation` from the others
         for (const Match& m : matches) {
@@ -155,7 +153,7 @@ int main(int argc, char** argv) {
         brief.renders = 2;
         brief.steps = 3;
         for (size_t i = 0; i < kept.size(); ++i) {
-          best = std::min(best, error(kept[i].R));
+          best = std::min(best, error(kept[i]));
           const PoseRefineResult r = refinePose(gray, meshes[id], camera, kept[i], renderer, brief);
           if (r.ok && r.fit > fit_best) {
             fit_best = r.fit;
@@ -173,9 +171,9 @@ int main(int argc, char** argv) {
           }
         }
         auto& e = errors[name->second];
-        e[0].push_back(error(kept[0].R));
-        e[1].push_back(error(kept[by_fit].R));
-        e[2].push_back(error(kept[by_shading].R));
+        e[0].push_back(error(kept[0]));
+        e[1].push_back(error(kept[by_fit]));
+        e[2].push_back(error(kept[by_shading]));
         e[3].push_back(best);
         flips[name->second] += e[0].back() > 150;
       }

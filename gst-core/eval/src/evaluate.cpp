@@ -101,24 +101,6 @@ std::string imageKey(const GroundTruth& gt, const DetectionsFile& d, const Frame
   return {};
 }
 
-void poseErrors(const GtInstance& g, const DetectionRecord& d, const GroundTruth& gt, double& rot, double& trans) {
-  auto sym = gt.symmetries.find(g.obj_id);
-  if (g.obj_id == 0 || sym == gt.symmetries.end()) {
-    rot = rotationErrorDeg(g.pose.R, d.pose.R);
-    trans = cv::norm(g.pose.t - d.pose.t);
-    return;
-  }
-  // The GT pose composed with each model symmetry is an equally right answer; take the closest.
-  rot = std::numeric_limits<double>::infinity();
-  for (size_t s = 0; s < sym->second.R.size(); ++s) {
-    const double r = rotationErrorDeg(g.pose.R * sym->second.R[s], d.pose.R);
-    if (r < rot) {
-      rot = r;
-      trans = cv::norm(g.pose.R * sym->second.t[s] + g.pose.t - d.pose.t);
-    }
-  }
-}
-
 // BOP's pose errors of a detection against its GT instance, the model's symmetries taken into
 // account: MSPD (px, the largest distance between the model's projected vertices) and ADD (mm,
 // the mean distance of the vertices; ADD-S, to the nearest vertex, for symmetric objects).
@@ -262,7 +244,7 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
           const DetectionRecord& d = *c.dets[i].det;
           if (!g.pose.valid || !d.pose.valid) continue;
           double r = 0, t = 0;
-          poseErrors(g, d, gt, r, t);
+          poseErrors(g, d.pose, gt, r, t);
           rot_errs.push_back(r);
           trans_errs.push_back(t);
           const auto cam = gt.cameras.find(key);
@@ -356,6 +338,24 @@ EvalResult evaluate(const GroundTruth& gt, const DetectionsFile& dets, const Eva
   a.add_recall = add.empty() ? kNaN : mean(add);
   a.mspd_median_px = mspd_med.empty() ? kNaN : mean(mspd_med);
   return res;
+}
+
+void poseErrors(const GtInstance& g, const Pose& pose, const GroundTruth& gt, double& rot, double& trans) {
+  auto sym = gt.symmetries.find(g.obj_id);
+  if (g.obj_id == 0 || sym == gt.symmetries.end()) {
+    rot = rotationErrorDeg(g.pose.R, pose.R);
+    trans = cv::norm(g.pose.t - pose.t);
+    return;
+  }
+  // The GT pose composed with each model symmetry is an equally right answer; take the closest.
+  rot = std::numeric_limits<double>::infinity();
+  for (size_t s = 0; s < sym->second.R.size(); ++s) {
+    const double r = rotationErrorDeg(g.pose.R * sym->second.R[s], pose.R);
+    if (r < rot) {
+      rot = r;
+      trans = cv::norm(g.pose.R * sym->second.t[s] + g.pose.t - pose.t);
+    }
+  }
 }
 
 }  // namespace dtt::eval

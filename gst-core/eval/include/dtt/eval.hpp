@@ -96,6 +96,9 @@ DetectionsFile parseDetections(std::istream& in, const std::string& name);
 double iou(const cv::Rect2d& a, const cv::Rect2d& b);
 // Angle of R_gt^T R_det in degrees.
 double rotationErrorDeg(const cv::Matx33d& R_gt, const cv::Matx33d& R_det);
+// Rotation (degrees) and translation (the pose's units) errors of `pose` against instance g,
+// against the nearest of g's poses under its model's symmetries when gt has them.
+void poseErrors(const GtInstance& g, const Pose& pose, const GroundTruth& gt, double& rot, double& trans);
 
 // One detection after matching.
 struct Scored {
